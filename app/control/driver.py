@@ -7,6 +7,12 @@ the joint (after the reducer), time s on the driver's own clock.
 A control period is: ``read()`` the state, decide, ``command(q, qd)``, ``sync()``. ``sync()``
 starts the next period: a real-time driver waits for it (wall clock or bus SYNC); the twin in
 fast mode simply advances its physics by one period.
+
+A fast simulated driver may also be a :class:`BlockDriver`: it runs a block of periods on the
+set-points it is given and hands back every state it measured (:class:`JointStates`); the
+controller checks the block with the supervisor exactly as it would tick by tick and, when a
+check trips at some tick, rewinds the driver to that tick. Set-points never depend on the
+measurements until something trips, so the outcome is the tick-by-tick one, sample for sample.
 """
 
 from __future__ import annotations
@@ -34,6 +40,42 @@ class JointState(NamedTuple):
     tau_motor: np.ndarray
     tau_interaction: np.ndarray
     fault: str | None = None
+
+
+class JointStates(NamedTuple):
+    """Consecutive samples of one driver, stacked: the fields of :class:`JointState` with a
+    leading axis of ``n`` samples (t_s, seq (n,); q, qd, tau_motor, tau_interaction (n, dof)).
+    ``fault`` is the last sample's: a block ends at the driver's first fault."""
+
+    t_s: np.ndarray
+    seq: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau_motor: np.ndarray
+    tau_interaction: np.ndarray
+    fault: str | None = None
+
+    @classmethod
+    def of(cls, state: JointState) -> JointStates:
+        """One sample as a block of one (views of its arrays)."""
+        return cls(np.array((state.t_s,)), np.array((state.seq,)), state.q[None],
+                   state.qd[None], state.tau_motor[None], state.tau_interaction[None],
+                   state.fault)
+
+    @property
+    def n(self) -> int:
+        return len(self.t_s)
+
+    def head(self, n: int) -> JointStates:
+        """The first ``n`` samples (the fault only if the last sample is among them)."""
+        fault = self.fault if n >= self.n else None
+        return JointStates(*(a[:n] for a in self[:6]), fault)
+
+    def row(self, k: int) -> JointState:
+        """Sample ``k`` as a :class:`JointState` (array fields are views)."""
+        return JointState(float(self.t_s[k]), int(self.seq[k]), self.q[k], self.qd[k],
+                          self.tau_motor[k], self.tau_interaction[k],
+                          self.fault if k == self.n - 1 else None)
 
 
 class DriverFault(Exception):
@@ -71,3 +113,16 @@ class Driver(Protocol):
 
     def close(self) -> None:
         """Release the robot (disable, free the bus or the simulation)."""
+
+
+@runtime_checkable
+class BlockDriver(Driver, Protocol):
+    """A fast simulated driver that runs many control periods in one call."""
+
+    def run_block(self, q: np.ndarray, qd: np.ndarray) -> JointStates:
+        """One period per row of the set-points q, qd ((k, dof)): sample k is the state
+        measured before set-point k is applied. Ends early only at a driver fault (its sample
+        is the last, and its set-point is not applied)."""
+
+    def rewind(self, k: int) -> JointState:
+        """Put the driver back exactly where it was at sample ``k`` of the last block."""

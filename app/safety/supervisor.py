@@ -4,6 +4,11 @@ Independent of the planner: it knows only the limits, the state the driver measu
 set-points the controller sends and the console's heartbeat. It cannot be turned off; once it
 trips it stays tripped until ``resume`` is called explicitly and the arm is back inside.
 Non-finite values trip it (every check is written so that NaN fails it).
+
+It checks a block of consecutive samples at once (:meth:`Supervisor.check_block`), vectorised:
+one sample a tick on a real robot (:meth:`Supervisor.check`), a block of ticks on a fast twin.
+Either way each sample is judged exactly as if it came alone, in order, and the first one that
+trips is named.
 """
 
 from __future__ import annotations
@@ -13,15 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.control.driver import JointState
+from app.control.driver import JointState, JointStates
 from app.exceptions import ConsoleError
+from app.safety.acceleration import MeasuredAcceleration
 from app.safety.limits import SafetyLimits
 
 # The per-tick check packs these quantities, dof values each, into one vector.
 _CHANNELS = ("angle", "velocity", "tracking", "interaction_torque", "commanded_angle",
              "commanded_velocity", "commanded_acceleration", "acceleration")
 _POWER_OFF = {"driver_fault", "stale_data", "frozen_encoder"}
-_count_nonzero = np.count_nonzero
 _ACCEL_FILTER_S = 0.02        # low-pass time constant of the measured acceleration [s]
 
 
@@ -48,7 +53,7 @@ class ResumeRefused(ConsoleError):
 
 
 class Supervisor:
-    """Per-tick safety checks over ``limits`` for joints ``joint_names``."""
+    """Safety checks over ``limits`` for joints ``joint_names``, sampled every ``period_s``."""
 
     def __init__(self, limits: SafetyLimits, joint_names: tuple[str, ...], period_s: float):
         if len(joint_names) != limits.dof:
@@ -56,32 +61,26 @@ class Supervisor:
         self.limits, self.joint_names, self.period_s = limits, tuple(joint_names), period_s
         n = limits.dof
         tol = 1e-9
-        accel_measured = limits.measured_accel_max
         lo = [limits.q_lo - limits.margin, -limits.qd_max * limits.measured_factor,
               np.full(n, -limits.tracking_max), -limits.interaction_max, limits.q_lo - tol,
-              -limits.qd_max - tol, -limits.qdd_max - tol, -accel_measured]
+              -limits.qd_max - tol, -limits.qdd_max - tol, -limits.measured_accel_max]
         self._lo = np.concatenate(lo)
         self._hi = -self._lo
         self._hi[0:n] = limits.q_hi + limits.margin
         self._hi[4 * n:5 * n] = limits.q_hi + tol
-        self._x = np.zeros(8 * n)
-        self._x_tracking = self._x[2 * n:3 * n]
         self._n = n
         self._stale_ticks = max(1, math.ceil(limits.stale_after_s / period_s))
         self._frozen_ticks = max(2, math.ceil(limits.frozen_after_s / period_s))
+        self._acceleration = MeasuredAcceleration(n, _ACCEL_FILTER_S)
+        self._event: SafetyEvent | None = None
         self.reset()
 
     def reset(self) -> None:
         """Forget history (a new run); a latched event is kept."""
-        self._last_seq, self._same_seq, self._same_q = None, 0, 0
-        self._last_q_bytes = b""
-        self._qd_prev: np.ndarray | None = None
-        self._t_prev = 0.0
-        self._accel = np.zeros(self._n)
-        self._tmp = np.zeros(self._n)
-        self._inside = np.zeros(8 * self._n, dtype=bool)
-        self._upper = np.zeros(8 * self._n, dtype=bool)
-        self._event: SafetyEvent | None = getattr(self, "_event", None)
+        self._last_seq, self._same_seq = np.nan, 0
+        self._last_q: np.ndarray | None = None
+        self._same_q = 0
+        self._acceleration.reset()
 
     @property
     def tripped(self) -> SafetyEvent | None:
@@ -89,64 +88,76 @@ class Supervisor:
 
     def check(self, state: JointState, q_cmd: np.ndarray, qd_cmd: np.ndarray,
               qdd_cmd: np.ndarray, heartbeat_age_s: float) -> SafetyEvent | None:
-        """Check one tick; returns the (latched) event, or None when all is well."""
-        if self._event is None:
-            self._event = self._check(state, q_cmd, qd_cmd, qdd_cmd, heartbeat_age_s)
-        return self._event
+        """Check one tick: the measured ``state`` and the set-points about to be sent (each
+        (dof,)); returns the (latched) event, or None when all is well."""
+        hit = self.check_block(JointStates.of(state), np.reshape(q_cmd, (1, -1)),
+                               np.reshape(qd_cmd, (1, -1)), np.reshape(qdd_cmd, (1, -1)),
+                               np.array((heartbeat_age_s,), dtype=float))
+        return None if hit is None else hit[1]
 
-    def _check(self, state, q_cmd, qd_cmd, qdd_cmd, heartbeat_age_s) -> SafetyEvent | None:
-        t = state.t_s
-        if state.fault is not None:
-            return SafetyEvent(t, "driver_fault", f"driver fault: {state.fault}")
-        if self._last_seq == state.seq:
-            self._same_seq += 1
-            if self._same_seq >= self._stale_ticks:
-                return SafetyEvent(t, "stale_data", f"no new measurement for {self._same_seq} "
-                                   f"control periods (sample {state.seq})")
-        else:
-            self._same_seq = 0
-        self._last_seq = state.seq
-        q_bytes = state.q.tobytes()
-        if q_bytes == self._last_q_bytes and np.abs(qd_cmd).max() > 1e-3:
-            self._same_q += 1
-            if self._same_q >= self._frozen_ticks:
-                return SafetyEvent(t, "frozen_encoder", f"encoders repeat the same angles for "
-                                   f"{self._same_q * self.period_s * 1e3:.0f} ms while "
-                                   "commanded to move")
-        else:
-            self._same_q = 0
-        self._last_q_bytes = q_bytes
-        if not heartbeat_age_s <= self.limits.heartbeat_timeout_s:
-            return SafetyEvent(t, "heartbeat", f"console heartbeat missed for "
-                               f"{heartbeat_age_s * 1e3:.0f} ms (timeout "
-                               f"{self.limits.heartbeat_timeout_s * 1e3:.0f} ms)",
-                               value=heartbeat_age_s, limit=self.limits.heartbeat_timeout_s)
-        x, q, qd, acc = self._x, state.q, state.qd, self._accel
-        # Measured acceleration, low-passed over ~10 ms: a <- (1 - f) a + f (qd - qd_prev) / dt
-        # over the interval since the last new sample (a late tick spans several periods).
-        dt = t - self._t_prev
-        if self._qd_prev is not None and dt > 0.0:
-            f = dt / (_ACCEL_FILTER_S + dt)
-            tmp = self._tmp
-            np.subtract(qd, self._qd_prev, out=tmp)
-            tmp *= f / dt
-            acc *= 1.0 - f
-            acc += tmp
-        if dt > 0.0 or self._qd_prev is None:
-            self._qd_prev, self._t_prev = qd, t
-        np.concatenate((q, qd, q_cmd, state.tau_interaction, q_cmd, qd_cmd, qdd_cmd, acc), out=x)
-        np.subtract(q_cmd, q, out=self._x_tracking)
-        inside, upper = self._inside, self._upper
-        np.greater_equal(x, self._lo, out=inside)
-        np.less_equal(x, self._hi, out=upper)
-        inside &= upper
-        if _count_nonzero(inside) == inside.size:       # a C call, unlike ndarray.all()
+    def check_block(self, states: JointStates, q_cmd: np.ndarray, qd_cmd: np.ndarray,
+                    qdd_cmd: np.ndarray, heartbeat_age_s: np.ndarray
+                    ) -> tuple[int, SafetyEvent] | None:
+        """Check ``states.n`` consecutive ticks: the samples, the set-points sent after each
+        ((n, dof)) and the console heartbeat's age at each ((n,) [s]). Returns the first tick
+        that trips and its event (tick 0 and the latched event when already stopped), or
+        None when all is well."""
+        if self._event is not None:
+            return 0, self._event
+        hit = self._first_trip(states, q_cmd, qd_cmd, qdd_cmd, heartbeat_age_s)
+        if hit is not None:
+            self._event = hit[1]
+        return hit
+
+    def _first_trip(self, states, q_cmd, qd_cmd, qdd_cmd, heartbeat_age_s):
+        n, t = states.n, states.t_s
+        # Stale data: the sample counter repeats for stale_ticks ticks.
+        seq = states.seq
+        same_seq = seq == np.concatenate(((self._last_seq,), seq[:-1]))
+        seq_runs = _run_lengths(same_seq, self._same_seq)
+        # Frozen encoder: every angle repeats bit for bit while the set-points move.
+        bits = np.ascontiguousarray(states.q).view(np.int64)
+        same_q = np.zeros(n, dtype=bool)
+        same_q[1:] = (bits[1:] == bits[:-1]).all(axis=1)
+        if self._last_q is not None:
+            same_q[0] = (bits[0] == self._last_q).all()
+        frozen = same_q & (np.abs(qd_cmd).max(axis=1) > 1e-3)
+        q_runs = _run_lengths(frozen, self._same_q)
+        self._last_seq, self._same_seq = seq[-1], int(seq_runs[-1])
+        self._last_q, self._same_q = bits[-1].copy(), int(q_runs[-1])
+        # The limits on every channel, the measured acceleration among them.
+        q = states.q
+        x = np.concatenate((q, states.qd, q_cmd - q, states.tau_interaction, q_cmd, qd_cmd,
+                            qdd_cmd, self._acceleration.update(t, states.qd)), axis=1)
+        inside = (x >= self._lo) & (x <= self._hi)
+        firsts = (n - 1 if states.fault is not None else n,
+                  _first(same_seq & (seq_runs >= self._stale_ticks), n),
+                  _first(frozen & (q_runs >= self._frozen_ticks), n),
+                  _first(~(heartbeat_age_s <= self.limits.heartbeat_timeout_s), n),
+                  _first(~inside.all(axis=1), n))
+        k = min(firsts)
+        if k == n:
             return None
-        return self._describe(t, int(np.argmin(inside)))
+        tk = float(t[k])
+        if k == firsts[0]:
+            return k, SafetyEvent(tk, "driver_fault", f"driver fault: {states.fault}")
+        if k == firsts[1]:
+            return k, SafetyEvent(tk, "stale_data", f"no new measurement for {seq_runs[k]} "
+                                  f"control periods (sample {seq[k]})")
+        if k == firsts[2]:
+            return k, SafetyEvent(tk, "frozen_encoder", f"encoders repeat the same angles for "
+                                  f"{q_runs[k] * self.period_s * 1e3:.0f} ms while commanded "
+                                  "to move")
+        if k == firsts[3]:
+            age, timeout = float(heartbeat_age_s[k]), self.limits.heartbeat_timeout_s
+            return k, SafetyEvent(tk, "heartbeat", f"console heartbeat missed for "
+                                  f"{age * 1e3:.0f} ms (timeout {timeout * 1e3:.0f} ms)",
+                                  value=age, limit=timeout)
+        return k, self._describe(tk, x[k], int(np.argmin(inside[k])))
 
-    def _describe(self, t: float, index: int) -> SafetyEvent:
+    def _describe(self, t: float, x: np.ndarray, index: int) -> SafetyEvent:
         channel, j = _CHANNELS[index // self._n], index % self._n
-        joint, value = self.joint_names[j], float(self._x[index])
+        joint, value = self.joint_names[j], float(x[index])
         lo, hi = float(self._lo[index]), float(self._hi[index])
         kind = {"angle": "rom", "commanded_angle": "rom", "velocity": "velocity",
                 "commanded_velocity": "velocity", "tracking": "tracking",
@@ -175,3 +186,17 @@ class Supervisor:
                                 f"{math.degrees(lim.q_hi[j]):.2f}°; move it back by hand first")
         self._event = None
         self.reset()
+
+
+def _run_lengths(condition: np.ndarray, carried: int) -> np.ndarray:
+    """For each sample, how many samples in a row up to it met ``condition`` (0 where it is
+    not met); ``carried``: the run at the end of the previous block."""
+    index = np.arange(len(condition))
+    last_unmet = np.maximum.accumulate(np.where(condition, -1, index))
+    return np.where(last_unmet >= 0, index - last_unmet, index + 1 + carried)
+
+
+def _first(mask: np.ndarray, none: int) -> int:
+    """The index of the first True in ``mask``, or ``none``."""
+    k = int(mask.argmax())
+    return k if mask[k] else none

@@ -5,6 +5,11 @@ masses and inertias, and their passive tone; no exoskeleton, no drives) at joint
 ``M_arm(q) qdd + c_arm(q, qd) + g_arm(q) - tau_tone(q, qd)``. The twin's interaction-torque
 sensor is this minus the patient's spastic and end-range torque; a supervisor can use
 ``torque(q)`` as the load a relaxed arm puts on the robot at rest (its weight and tone).
+
+Computed as MuJoCo's recursive Newton-Euler (``mj_rne`` after the position and velocity
+kinematics) minus the passive joint torques (``mj_passive``): the arm model has no constraints
+and no armature, so this is ``mj_inverse``'s answer (equal to 1e-12, tested) at about half its
+cost, since the mass matrix and its factorisation are never built. All five calls keep the GIL.
 """
 
 from __future__ import annotations
@@ -16,7 +21,8 @@ from app.exceptions import InvalidInput
 from app.twin.mjcf import DEFAULT_BODY_MASS_KG, twin_mjcf
 from app.twin.patient import PatientModel
 
-_inverse = mujoco.mj_inverseSkip      # keeps the GIL (mj_inverse releases it)
+_kinematics, _com_pos, _com_vel = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel
+_rne, _passive, _subtract = mujoco.mj_rne, mujoco.mj_passive, np.subtract
 
 
 class ArmDynamics:
@@ -28,18 +34,34 @@ class ArmDynamics:
         self.model = mujoco.MjModel.from_xml_string(
             twin_mjcf(robot, patient=patient, body_mass_kg=body_mass_kg, arm_only=True,
                       **mjcf_options))
+        if self.model.dof_armature.any() or self.model.neq or self.model.njnt != self.dof:
+            raise ValueError("the arm model must be a bare chain (no armature, no equality)")
         self.data = mujoco.MjData(self.model)
         d = self.data
-        self._qpos, self._qvel, self._qacc, self._out = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
+        self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
+        self._passive_out = d.qfrc_passive
+        self._rne_out = np.zeros(self.dof)
 
-    def inverse(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    def inverse_into(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     out: np.ndarray) -> None:
         """The generalized torque (dof,) [N·m] the cuffs apply to the arm for (q, qd, qdd),
-        each (dof,) [rad, rad/s, rad/s²]; a new array. No checks: the hot path."""
+        each (dof,) [rad, rad/s, rad/s²], written into ``out``. No checks: the hot path."""
+        m, d = self.model, self.data
         self._qpos[:] = q
         self._qvel[:] = qd
         self._qacc[:] = qdd
-        _inverse(self.model, self.data, 0, 1)
-        return self._out.copy()
+        _kinematics(m, d)
+        _com_pos(m, d)
+        _com_vel(m, d)
+        _rne(m, d, 1, self._rne_out)
+        _passive(m, d)
+        _subtract(self._rne_out, self._passive_out, out=out)
+
+    def inverse(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """:meth:`inverse_into` into a new array."""
+        out = np.empty(self.dof)
+        self.inverse_into(q, qd, qdd, out)
+        return out
 
     def torque(self, q, qd=None, qdd=None) -> np.ndarray:
         """:meth:`inverse` with checks; qd and qdd default to zero (the arm held still)."""

@@ -1,0 +1,62 @@
+"""The joint acceleration the supervisor checks: estimated from the measured velocities.
+
+``a <- (1 - f) a + f (qd - qd_prev) / dt`` with ``f = dt / (tau + dt)``: a first-order low pass
+(time constant ``tau``) of the finite difference over ``dt``, the time since the last accepted
+sample. A sample that is not later than that one (the same sample read twice, a clock that went
+back, a non-finite time) is skipped. A late tick spans several periods and gets a larger ``f``.
+
+Over a block of samples the recurrence is solved in closed form, in log space, so that it is
+the same for one sample or many and stays finite for any ``dt``:
+``a_i = D_i a_prev + sum_{m <= i} (D_i / D_m) f_m g_m`` with ``D_i = prod_{j <= i} (1 - f_j)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class MeasuredAcceleration:
+    """The low-passed acceleration of ``dof`` joints, ``time_constant_s`` [s]."""
+
+    def __init__(self, dof: int, time_constant_s: float = 0.02):
+        self.dof, self.time_constant_s = dof, float(time_constant_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self._t_last = -np.inf
+        self._qd_last: np.ndarray | None = None
+        self._a = np.zeros(self.dof)
+
+    def update(self, t_s: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The estimate at each of the samples (t_s (n,) [s], qd (n, dof) [rad/s]) in order,
+        (n, dof) [rad/s²]; the filter moves on past them."""
+        n = len(t_s)
+        t_before = np.fmax.accumulate(np.concatenate(((self._t_last,), t_s)))[:-1]
+        accepted = t_s > t_before
+        taken = np.flatnonzero(accepted)
+        if taken.size == 0:
+            return np.broadcast_to(self._a, (n, self.dof))
+        t, v = t_s[taken], qd[taken]
+        first = self._qd_last is None
+        v_before = np.concatenate((v[:1] if first else self._qd_last[None], v[:-1]))
+        dt = t - t_before[taken]
+        if first:
+            dt[0] = 1.0                      # the first sample only starts the filter
+        f = dt / (self.time_constant_s + dt)
+        if first:
+            f[0] = 0.0
+        g = (v - v_before) / dt[:, None]
+        log_decay = np.cumsum(np.log1p(-f))
+        gap = log_decay[:, None] - log_decay[None, :]
+        weights = np.tril(np.exp(np.minimum(gap, 0.0)))
+        step = f[:, None] * g
+        broken = ~np.isfinite(step)
+        if broken.any():          # a non-finite sample spoils the estimate from itself on only
+            step[broken] = 0.0
+        a = np.exp(log_decay)[:, None] * self._a + weights @ step
+        if broken.any():
+            a[np.logical_or.accumulate(broken, axis=0)] = np.nan
+        # Each sample carries the estimate of the last accepted sample up to it.
+        held = np.concatenate((self._a[None], a))[np.cumsum(accepted)]
+        self._t_last, self._qd_last, self._a = float(t[-1]), v[-1].copy(), a[-1].copy()
+        return held
