@@ -7,6 +7,11 @@ approach move (rest-to-rest quintic within the caps) is generated and checked fi
 request (from any thread) is read at the next tick. On a supervisor event or a stop request the
 controller performs a protective stop: decelerate to a hold within the limits, or hold and remove
 power when the sensors or drive cannot be trusted. It never restarts by itself.
+
+On a fast-mode :class:`BlockDriver` (the twin's dry run) the loop runs ``block_ticks`` ticks a
+call and lets the supervisor check them together; when one trips, the driver is rewound to that
+tick and the stop starts there, so the run is the tick-by-tick run sample for sample (tested).
+Stop requests are then read once a block (a block takes well under a millisecond of wall time).
 """
 
 from __future__ import annotations
@@ -18,13 +23,14 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from app.control.driver import Driver
+from app.control.driver import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
 from app.exceptions import ConsoleError, JointLimitViolation
 from app.safety import SafetyEvent, Supervisor, decelerate_to_hold
 from app.trajectory.quintic import Quintic
 
 APPROACH_TOLERANCE_RAD = math.radians(0.25)
+BLOCK_TICKS = 64       # ticks a fast block driver runs between supervisor checks
 
 
 class MotionRefused(ConsoleError):
@@ -64,16 +70,22 @@ class Heartbeat:
     def age_s(self) -> float:
         return self._clock() - self._last
 
+    def ages_s(self, t_s: np.ndarray) -> np.ndarray:
+        """The age at each of a block's samples (driver clock ``t_s``): all read now."""
+        return np.full(len(t_s), self.age_s())
+
 
 class Controller:
     """Runs motions on ``driver`` under ``supervisor``."""
 
     def __init__(self, driver: Driver, supervisor: Supervisor, *, heartbeat: Heartbeat,
-                 publish: Callable[[dict], None] | None = None, publish_every: int = 10):
+                 publish: Callable[[dict], None] | None = None, publish_every: int = 10,
+                 block_ticks: int = BLOCK_TICKS):
         if supervisor.limits.dof != driver.dof:
             raise ValueError("the supervisor's limits and the driver have different joints")
         self.driver, self.supervisor, self.heartbeat = driver, supervisor, heartbeat
         self.publish, self.publish_every = publish, max(1, publish_every)
+        self.block_ticks = max(1, int(block_ticks))
         self._stop = threading.Event()
         self._stop_reason = "stop requested"
         self._stop_requested_at = self._stop_seen_at = None
@@ -161,8 +173,12 @@ class Controller:
                          latency)
 
     def _loop(self, phases, recording: Recording, on_tick):
+        driver = self.driver
+        if (on_tick is None and self.block_ticks > 1 and not driver.realtime
+                and isinstance(driver, BlockDriver)):
+            return self._loop_blocks(phases, recording)
         # The hot path: every name it calls is bound once, outside the loop.
-        driver, publish, every = self.driver, self.publish, self.publish_every
+        publish, every = self.publish, self.publish_every
         read, command, sync = driver.read, driver.command, driver.sync
         check, age, append = self.supervisor.check, self.heartbeat.age_s, recording.append
         stopped = self._stop.is_set
@@ -174,10 +190,8 @@ class Controller:
                     on_tick(tick, state.t_s)
                 event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
                 if event is not None or stopped():
-                    last = recording.last_command()
-                    q_last, qd_last = last if last is not None else (state.q,
-                                                                     np.zeros(driver.dof))
-                    return self._protective_stop(event, q_last, qd_last, recording, tick)
+                    return self._protective_stop(event, *self._last_command(recording),
+                                                 recording, tick)
                 command(q_cmd, qd_cmd)
                 append(state.t_s, phase, state, q_cmd, qd_cmd)
                 if publish is not None and tick % every == 0:
@@ -185,6 +199,43 @@ class Controller:
                 sync()
                 tick += 1
         return "completed", None, None
+
+    def _loop_blocks(self, phases, recording: Recording):
+        driver, size, tick = self.driver, self.block_ticks, 0
+        check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
+        for phase, motion in phases:
+            for start in range(0, len(motion.q), size):
+                q_cmd, qd_cmd, qdd_cmd = (a[start:start + size] for a in motion)
+                if stopped():
+                    return self._protective_stop(None, *self._last_command(recording),
+                                                 recording, tick)
+                states = driver.run_block(q_cmd, qd_cmd)
+                n = states.n
+                hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
+                done = n if hit is None else hit[0]
+                recording.extend(phase, states.head(done), q_cmd[:done].copy(),
+                                 qd_cmd[:done].copy())
+                self._publish_block(tick, phase, states, q_cmd, qd_cmd, done)
+                tick += done
+                if hit is not None:
+                    driver.rewind(done)
+                    return self._protective_stop(hit[1], *self._last_command(recording),
+                                                 recording, tick)
+                if n < len(q_cmd):          # a driver may end a block early only at a fault
+                    driver.disable()
+                    raise DriverFault("the driver ended a block early without a fault")
+        return "completed", None, None
+
+    def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done) -> None:
+        if self.publish is None:
+            return
+        for i in range(-tick % self.publish_every, done, self.publish_every):
+            self.publish(_snapshot(tick + i, phase, states.row(i), q_cmd[i], qd_cmd[i],
+                                   "running"))
+
+    def _last_command(self, recording: Recording):
+        last = recording.last_command()
+        return last if last is not None else (self.driver.read().q, np.zeros(self.driver.dof))
 
     def _protective_stop(self, event: SafetyEvent | None, q_last, qd_last,
                          recording: Recording, tick: int):

@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from app.control.driver import Driver, JointState
+from app.control.driver import BlockDriver, Driver, JointState, JointStates
 
 
 @dataclass(frozen=True)
@@ -32,36 +32,45 @@ class Fault:
 
 
 class FaultInjection:
-    """``driver`` with ``fault`` injected; every other call passes through."""
+    """``driver`` with ``fault`` injected; every other call passes through. Wrapping a fast
+    block driver (the twin's dry run), it is one too, and breaks the blocks the same way."""
+
+    def __new__(cls, driver: Driver, fault: Fault):
+        if cls is FaultInjection and isinstance(driver, BlockDriver) and not driver.realtime:
+            cls = _BlockFaultInjection
+        return super().__new__(cls)
 
     def __init__(self, driver: Driver, fault: Fault):
         self.inner, self.fault = driver, fault
         self.dof, self.period_s, self.realtime = driver.dof, driver.period_s, driver.realtime
         self._held: JointState | None = None
-        self._faulted = False
 
     def read(self) -> JointState:
-        state = self.inner.read()
-        f = self.fault
-        if state.t_s < f.at_s - 1e-12:
-            return state
-        if f.kind == "driver_fault":
-            self._faulted = True
-            return state._replace(fault=state.fault or f.reason)
+        return self._broken(JointStates.of(self.inner.read())).row(0)
+
+    def _broken(self, states: JointStates) -> JointStates:
+        """``states`` as the fault makes them look from ``at_s`` on."""
+        f, t = self.fault, states.t_s
+        on = t >= f.at_s - 1e-12
+        if not on.any():
+            return states
+        first = int(on.argmax())
+        if f.kind == "driver_fault":        # the drive reports it; the block ends there
+            return states.head(first + 1)._replace(fault=states.fault or f.reason)
+        fields = {name: value.copy() for name, value in zip(JointStates._fields[:6], states)}
         if f.kind in ("frozen_encoder", "stale_data"):
             if self._held is None:
-                self._held = state
-            if f.kind == "stale_data":
-                return self._held
-            return state._replace(q=self._held.q, qd=self._held.qd)
-        if state.t_s < f.at_s + f.duration_s:
-            tau = state.tau_interaction.copy()
-            tau[f.joint] += f.torque_nm
-            return state._replace(tau_interaction=tau)
-        return state
+                self._held = states.row(first)
+            held = self._held
+            names = ("q", "qd") if f.kind == "frozen_encoder" else JointStates._fields[:6]
+            for name in names:
+                fields[name][first:] = getattr(held, name)
+        else:
+            spike = on & (t < f.at_s + f.duration_s)
+            fields["tau_interaction"][spike, f.joint] += f.torque_nm
+        return JointStates(**fields, fault=states.fault)
 
     def reset_fault(self) -> None:
-        self._faulted = False
         self.fault = replace(self.fault, at_s=np.inf)
         self._held = None
         self.inner.reset_fault()
@@ -84,3 +93,16 @@ class FaultInjection:
 
     def close(self):
         self.inner.close()
+
+
+class _BlockFaultInjection(FaultInjection):
+    """:class:`FaultInjection` of a fast block driver."""
+
+    def run_block(self, q: np.ndarray, qd: np.ndarray) -> JointStates:
+        return self._broken(self.inner.run_block(q, qd))
+
+    def rewind(self, k: int) -> JointState:
+        state = self.inner.rewind(k)
+        if self._held is not None and self._held.t_s > state.t_s:
+            self._held = None               # the fault is not yet on at the rewound sample
+        return self.read()

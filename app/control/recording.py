@@ -32,6 +32,19 @@ class Recording:
         if len(self._pending) >= _BLOCK:
             self._stack()
 
+    def extend(self, phase: int, states, q_cmd: np.ndarray, qd_cmd: np.ndarray) -> None:
+        """Record a block of ticks at once: :class:`JointStates` and the set-points sent after
+        each ((n, dof)); the arrays are kept as they are (the caller hands them over)."""
+        if states.n == 0:
+            return
+        self._stack()
+        self._blocks.append({
+            "t_s": states.t_s, "phase": np.full(states.n, phase, dtype=np.int8),
+            "q": states.q, "qd": states.qd, "q_cmd": q_cmd, "qd_cmd": qd_cmd,
+            "tau_motor": states.tau_motor, "tau_interaction": states.tau_interaction})
+        self.n += states.n
+        self._cache = None
+
     def _stack(self) -> None:
         rows = self._pending
         if not rows:

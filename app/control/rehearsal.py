@@ -9,18 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.control.controller import Controller, Heartbeat, Motion, MotionRefused
+from app.control.controller import BLOCK_TICKS, Controller, Heartbeat, Motion, MotionRefused
 from app.control.summary import run_summary
 from app.safety import SafetyLimits, Supervisor
 
 
 def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
-             console_lost_at_s: float = np.inf, torque_limits_nm=None) -> dict:
+             console_lost_at_s: float = np.inf, torque_limits_nm=None,
+             block_ticks: int = BLOCK_TICKS) -> dict:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
-    ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``."""
+    ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
+    ``block_ticks``: ticks checked together on a fast block driver (1: tick by tick)."""
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
     controller = Controller(driver, Supervisor(limits, robot.joint_names, driver.period_s),
-                            heartbeat=heartbeat)
+                            heartbeat=heartbeat, block_ticks=block_ticks)
     try:
         result = controller.run(motion)
     except MotionRefused as exc:
@@ -44,5 +46,7 @@ class _ConsoleInTheLoop(Heartbeat):
         pass
 
     def age_s(self) -> float:
-        t = self._driver.read().t_s
-        return 0.0 if t < self._lost_at_s else t - self._lost_at_s
+        return float(self.ages_s(np.array((self._driver.read().t_s,)))[0])
+
+    def ages_s(self, t_s: np.ndarray) -> np.ndarray:
+        return np.where(t_s < self._lost_at_s, 0.0, t_s - self._lost_at_s)

@@ -5,14 +5,20 @@
 sample. A sample that is not later than that one (the same sample read twice, a clock that went
 back, a non-finite time) is skipped. A late tick spans several periods and gets a larger ``f``.
 
-Over a block of samples the recurrence is solved in closed form, in log space, so that it is
-the same for one sample or many and stays finite for any ``dt``:
-``a_i = D_i a_prev + sum_{m <= i} (D_i / D_m) f_m g_m`` with ``D_i = prod_{j <= i} (1 - f_j)``.
+Over a block of samples the recurrence is solved in closed form, vectorised:
+``a_i = D_i (a_prev + sum_{m <= i} f_m g_m / D_m)`` with ``D_i = prod_{j <= i} (1 - f_j)`` and
+``g`` the finite differences. ``D`` is built in log space in chunks of ``_CHUNK`` samples, each
+step's decay floored at e^-10 (a gap of over 400 time constants; the past then weighs under 5e-5
+either way), so that ``1 / D`` stays finite. A non-finite sample spoils the estimate from itself
+on, never before it.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+_CHUNK = 64                 # samples solved together: 64 steps of at most e^-10 stay finite
+_LOG_DECAY_FLOOR = -10.0
 
 
 class MeasuredAcceleration:
@@ -33,30 +39,33 @@ class MeasuredAcceleration:
         n = len(t_s)
         t_before = np.fmax.accumulate(np.concatenate(((self._t_last,), t_s)))[:-1]
         accepted = t_s > t_before
-        taken = np.flatnonzero(accepted)
-        if taken.size == 0:
-            return np.broadcast_to(self._a, (n, self.dof))
-        t, v = t_s[taken], qd[taken]
+        every = accepted.all()
+        if every:                               # the usual case: every sample is new
+            t, v, t_prev = t_s, qd, t_before
+        else:
+            taken = np.flatnonzero(accepted)
+            if taken.size == 0:
+                return np.broadcast_to(self._a, (n, self.dof))
+            t, v, t_prev = t_s[taken], qd[taken], t_before[taken]
         first = self._qd_last is None
         v_before = np.concatenate((v[:1] if first else self._qd_last[None], v[:-1]))
-        dt = t - t_before[taken]
+        dt = t - t_prev
         if first:
             dt[0] = 1.0                      # the first sample only starts the filter
         f = dt / (self.time_constant_s + dt)
         if first:
             f[0] = 0.0
         g = (v - v_before) / dt[:, None]
-        log_decay = np.cumsum(np.log1p(-f))
-        gap = log_decay[:, None] - log_decay[None, :]
-        weights = np.tril(np.exp(np.minimum(gap, 0.0)))
         step = f[:, None] * g
-        broken = ~np.isfinite(step)
-        if broken.any():          # a non-finite sample spoils the estimate from itself on only
-            step[broken] = 0.0
-        a = np.exp(log_decay)[:, None] * self._a + weights @ step
-        if broken.any():
-            a[np.logical_or.accumulate(broken, axis=0)] = np.nan
+        log_decay = np.maximum(np.log1p(-f), _LOG_DECAY_FLOOR)
+        a = np.empty_like(step)
+        a_prev = self._a
+        for lo in range(0, len(f), _CHUNK):
+            chunk = slice(lo, lo + _CHUNK)
+            decay = np.exp(np.cumsum(log_decay[chunk]))[:, None]
+            a[chunk] = decay * (a_prev + np.cumsum(step[chunk] / decay, axis=0))
+            a_prev = a[chunk][-1]
         # Each sample carries the estimate of the last accepted sample up to it.
-        held = np.concatenate((self._a[None], a))[np.cumsum(accepted)]
+        held = a if every else np.concatenate((self._a[None], a))[np.cumsum(accepted)]
         self._t_last, self._qd_last, self._a = float(t[-1]), v[-1].copy(), a[-1].copy()
         return held

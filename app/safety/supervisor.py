@@ -110,31 +110,28 @@ class Supervisor:
         return hit
 
     def _first_trip(self, states, q_cmd, qd_cmd, qdd_cmd, heartbeat_age_s):
-        n, t = states.n, states.t_s
+        n, t, seq, q = states.n, states.t_s, states.seq, states.q
         # Stale data: the sample counter repeats for stale_ticks ticks.
-        seq = states.seq
         same_seq = seq == np.concatenate(((self._last_seq,), seq[:-1]))
-        seq_runs = _run_lengths(same_seq, self._same_seq)
+        self._same_seq, stale, seq_runs = _runs(same_seq, self._same_seq, self._stale_ticks)
+        self._last_seq = seq[-1]
         # Frozen encoder: every angle repeats bit for bit while the set-points move.
-        bits = np.ascontiguousarray(states.q).view(np.int64)
-        same_q = np.zeros(n, dtype=bool)
-        same_q[1:] = (bits[1:] == bits[:-1]).all(axis=1)
-        if self._last_q is not None:
-            same_q[0] = (bits[0] == self._last_q).all()
-        frozen = same_q & (np.abs(qd_cmd).max(axis=1) > 1e-3)
-        q_runs = _run_lengths(frozen, self._same_q)
-        self._last_seq, self._same_seq = seq[-1], int(seq_runs[-1])
-        self._last_q, self._same_q = bits[-1].copy(), int(q_runs[-1])
+        bits = np.ascontiguousarray(q).view(np.int64)
+        before = ~bits[0] if self._last_q is None else self._last_q
+        same_q = (bits == np.concatenate((before[None], bits[:-1]))).all(axis=1)
+        if same_q.any():
+            same_q &= np.abs(qd_cmd).max(axis=1) > 1e-3
+        self._same_q, frozen, q_runs = _runs(same_q, self._same_q, self._frozen_ticks)
+        self._last_q = bits[-1].copy()
         # The limits on every channel, the measured acceleration among them.
-        q = states.q
         x = np.concatenate((q, states.qd, q_cmd - q, states.tau_interaction, q_cmd, qd_cmd,
                             qdd_cmd, self._acceleration.update(t, states.qd)), axis=1)
-        inside = (x >= self._lo) & (x <= self._hi)
-        firsts = (n - 1 if states.fault is not None else n,
-                  _first(same_seq & (seq_runs >= self._stale_ticks), n),
-                  _first(frozen & (q_runs >= self._frozen_ticks), n),
-                  _first(~(heartbeat_age_s <= self.limits.heartbeat_timeout_s), n),
-                  _first(~inside.all(axis=1), n))
+        inside = x >= self._lo
+        inside &= x <= self._hi
+        beating = heartbeat_age_s <= self.limits.heartbeat_timeout_s
+        firsts = (n - 1 if states.fault is not None else n, stale, frozen,
+                  n if beating.all() else _first(~beating, n),
+                  n if inside.all() else _first(~inside.all(axis=1), n))
         k = min(firsts)
         if k == n:
             return None
@@ -188,12 +185,17 @@ class Supervisor:
         self.reset()
 
 
-def _run_lengths(condition: np.ndarray, carried: int) -> np.ndarray:
-    """For each sample, how many samples in a row up to it met ``condition`` (0 where it is
-    not met); ``carried``: the run at the end of the previous block."""
-    index = np.arange(len(condition))
+def _runs(condition: np.ndarray, carried: int, limit: int):
+    """Runs of consecutive samples meeting ``condition`` (``carried``: the run at the end of
+    the previous block): (the run at the last sample, the first sample whose run reaches
+    ``limit`` or len(condition), the run at each sample or None when no sample meets it)."""
+    n = len(condition)
+    if not condition.any():
+        return 0, n, None
+    index = np.arange(n)
     last_unmet = np.maximum.accumulate(np.where(condition, -1, index))
-    return np.where(last_unmet >= 0, index - last_unmet, index + 1 + carried)
+    runs = np.where(last_unmet >= 0, index - last_unmet, index + 1 + carried)
+    return int(runs[-1]), _first(runs >= limit, n), runs
 
 
 def _first(mask: np.ndarray, none: int) -> int:

@@ -7,9 +7,11 @@ sensor is this minus the patient's spastic and end-range torque; a supervisor ca
 ``torque(q)`` as the load a relaxed arm puts on the robot at rest (its weight and tone).
 
 Computed as MuJoCo's recursive Newton-Euler (``mj_rne`` after the position and velocity
-kinematics) minus the passive joint torques (``mj_passive``): the arm model has no constraints
-and no armature, so this is ``mj_inverse``'s answer (equal to 1e-12, tested) at about half its
-cost, since the mass matrix and its factorisation are never built. All five calls keep the GIL.
+kinematics) minus the passive tone, the arm model's joint springs and dampers: the arm model has
+no constraints and no armature, so this is ``mj_inverse``'s answer (equal to 1e-12, tested) at
+about half its cost, since the mass matrix and its factorisation are never built. The MuJoCo
+calls keep the GIL. The tone is vectorised (:meth:`ArmDynamics.passive`), so a block of samples
+pays for it once.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from app.twin.mjcf import DEFAULT_BODY_MASS_KG, twin_mjcf
 from app.twin.patient import PatientModel
 
 _kinematics, _com_pos, _com_vel = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel
-_rne, _passive, _subtract = mujoco.mj_rne, mujoco.mj_passive, np.subtract
+_rne = mujoco.mj_rne
 
 
 class ArmDynamics:
@@ -39,13 +41,14 @@ class ArmDynamics:
         self.data = mujoco.MjData(self.model)
         d = self.data
         self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
-        self._passive_out = d.qfrc_passive
-        self._rne_out = np.zeros(self.dof)
+        m = self.model
+        self._stiffness, self._damping = m.jnt_stiffness.copy(), m.dof_damping.copy()
+        self._spring_q = m.qpos_spring.copy()
 
-    def inverse_into(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                     out: np.ndarray) -> None:
-        """The generalized torque (dof,) [N·m] the cuffs apply to the arm for (q, qd, qdd),
-        each (dof,) [rad, rad/s, rad/s²], written into ``out``. No checks: the hot path."""
+    def rne_into(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                 out: np.ndarray) -> None:
+        """``M_arm(q) qdd + c_arm(q, qd) + g_arm(q)`` (dof,) [N·m] for q, qd, qdd, each (dof,)
+        [rad, rad/s, rad/s²], written into ``out``. No checks: the hot path."""
         m, d = self.model, self.data
         self._qpos[:] = q
         self._qvel[:] = qd
@@ -53,14 +56,18 @@ class ArmDynamics:
         _kinematics(m, d)
         _com_pos(m, d)
         _com_vel(m, d)
-        _rne(m, d, 1, self._rne_out)
-        _passive(m, d)
-        _subtract(self._rne_out, self._passive_out, out=out)
+        _rne(m, d, 1, out)
+
+    def passive(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The arm's passive tone at (q, qd), each (..., dof): ``-k (q - q_rest) - b qd``."""
+        return -self._stiffness * (q - self._spring_q) - self._damping * qd
 
     def inverse(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """:meth:`inverse_into` into a new array."""
+        """The generalized torque (dof,) [N·m] the cuffs apply to the arm for (q, qd, qdd):
+        :meth:`rne_into` minus :meth:`passive`; a new array."""
         out = np.empty(self.dof)
-        self.inverse_into(q, qd, qdd, out)
+        self.rne_into(q, qd, qdd, out)
+        out -= self.passive(q, qd)
         return out
 
     def torque(self, q, qd=None, qdd=None) -> np.ndarray:

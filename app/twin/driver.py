@@ -21,9 +21,15 @@ States: constructed unpowered; ``enable()`` powers the joints and holds the meas
 state MuJoCo had to reset, a non-finite set-point, ``inject_fault``) removes power and latches
 until ``reset_fault()``, after which the drive is unpowered until ``enable()``.
 
-Only MuJoCo calls that keep the GIL are used (``mj_step1``/``mj_step2``, ``mj_inverseSkip``):
-``mj_step`` and ``mj_inverse`` release it, and in a process with another busy Python thread each
-release costs up to a GIL switch interval to win it back.
+In fast mode the twin is also a :class:`app.control.driver.BlockDriver`: ``run_block`` runs a
+block of periods in one call and returns every sample (the controller checks them with the
+supervisor afterwards), and ``rewind(k)`` puts the physics back at sample k exactly: the block's
+start state is restored (``mj_setState``) and its first k periods run again on the same
+set-points (MuJoCo is deterministic).
+
+Only MuJoCo calls that keep the GIL are used (``mj_step1``/``mj_step2``, the arm's RNE, the
+state copies): ``mj_step`` and ``mj_inverse`` release it, and in a process with another busy
+Python thread each release costs up to a GIL switch interval to win it back.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ import sys
 import mujoco
 import numpy as np
 
-from app.control.driver import DriverFault, JointState
+from app.control.driver import DriverFault, JointState, JointStates
 from app.exceptions import InvalidInput
 from app.twin.arm import ArmDynamics
 from app.twin.device import DeviceParameters, load_device_parameters
@@ -46,6 +52,7 @@ _ACTUATION = int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
 _BAD_QPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
 _BAD_QVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
 _BAD_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 # The split step keeps the GIL (mj_step releases it).
 _step1, _step2 = mujoco.mj_step1, mujoco.mj_step2
 
@@ -92,6 +99,7 @@ class TwinDriver:
             sys.setswitchinterval(min(sys.getswitchinterval(), gil_switch_interval_s))
         self._bind_views()
         self._fault: str | None = None
+        self._diverged = False
         self._closed = False
         self._start(self.q0)
 
@@ -127,11 +135,13 @@ class TwinDriver:
 
     def sync(self) -> None:
         self._check_open()
-        self._advance(self._steps)
+        if self._advance(self._steps):
+            self._physics_fault()
         if self._pacer is not None:
             missed = self._pacer.wait()
-            if missed:      # the wall clock went on, and so does the arm, on the held set-points
-                self._advance(missed * self._steps)
+            # the wall clock went on, and so does the arm, on the held set-points
+            if missed and self._advance(missed * self._steps):
+                self._physics_fault()
         self._seq += 1
         self._state = None
 
@@ -150,7 +160,7 @@ class TwinDriver:
 
     def reset_fault(self) -> None:
         self._check_open()
-        self._fault = None
+        self._fault, self._diverged = None, False
         self._warnings[:] = 0
         self._state = None
 
@@ -181,8 +191,79 @@ class TwinDriver:
         """Back to rest at ``q0`` (default the start pose), unpowered, fault cleared, clock 0."""
         self._check_open()
         self.disable()
-        self._fault = None
+        self._fault, self._diverged = None, False
         self._start(self.q0 if q0 is None else home_pose(self.robot, q0))
+        return self.read()
+
+    # -- fast mode: a block of periods in one call ---------------------------------------------
+    def run_block(self, q: np.ndarray, qd: np.ndarray) -> JointStates:
+        """Fast mode: per row of the set-points q, qd ((k, dof)), measure, apply, advance one
+        period; sample i is the state before set-point i. Ends early at a fault (that sample
+        is the last; its set-point is not applied). Non-finite set-points are refused whole."""
+        if self.realtime:
+            raise DriverFault("run_block is for fast mode; a real-time twin runs tick by tick")
+        if not self._powered:
+            self._refuse("run_block")
+        if q.shape[1:] != (self.dof,) or qd.shape != q.shape:
+            raise InvalidInput("run_block", (q.shape, qd.shape), f"(k, {self.dof}) set-points")
+        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+            raise DriverFault("non-finite set-points refused")
+        k, data, dof = len(q), self.data, self.dof
+        mujoco.mj_getState(self.model, data, self._snapshot, _STATE)
+        self._block = (self._seq, q, qd)
+        t, seq = np.empty(k), np.arange(self._seq, self._seq + k)
+        q_m, qd_m, tau_m, rne = (np.empty((k, dof)) for _ in range(4))
+        nonlinear = self._tone.has_nonlinear
+        applied_m = np.empty((k, dof)) if nonlinear else None
+        set_points = np.concatenate((q, qd), axis=1)
+        qpos, qvel, qacc, actuator, applied = (self._qpos, self._qvel, self._qacc,
+                                               self._actuator, self._applied)
+        ctrl, advance, arm_rne, steps = self._ctrl, self._advance, self.arm.rne_into, self._steps
+        applied_count = k
+        for i in range(k):
+            t[i] = data.time
+            q_m[i] = qpos
+            qd_m[i] = qvel
+            tau_m[i] = actuator
+            if nonlinear:
+                applied_m[i] = applied
+            arm_rne(qpos, qvel, qacc, rne[i])
+            if self._fault is not None:
+                k, applied_count = i + 1, i
+                break
+            ctrl[:] = set_points[i]
+            if advance(steps):
+                self._last_good = (q_m[i], qd_m[i])
+                self._physics_fault()
+        self._seq += applied_count
+        self._state = None
+        states = JointStates(t, seq, q_m, qd_m, tau_m,
+                             self._interaction(rne, q_m, qd_m, applied_m), self._fault)
+        return states if k == len(t) else states.head(k)
+
+    def rewind(self, k: int) -> JointState:
+        """Back to sample ``k`` of the last block, exactly; returns that state."""
+        if self._block is None:
+            raise DriverFault("rewind needs a block run first")
+        seq0, q, qd = self._block
+        if not 0 <= k <= len(q):
+            raise InvalidInput("k", k, f"a sample of the last block, 0..{len(q)}")
+        external_fault = self._fault is not None and not self._diverged
+        if self._seq - seq0 != k and not external_fault:
+            mujoco.mj_setState(self.model, self.data, self._snapshot, _STATE)
+            # The block started powered and fault-free; a divergence in it comes after k.
+            self._fault, self._diverged = None, False
+            self._warnings[:] = 0
+            self.model.opt.disableflags &= ~_ACTUATION
+            self._powered = True
+            for i in range(k):
+                self._ctrl_q[:] = q[i]
+                self._ctrl_qd[:] = qd[i]
+                if self._advance(self._steps):
+                    self._physics_fault()
+            self._seq = seq0 + k
+        self._block = None
+        self._state = None
         return self.read()
 
     # -- internals ----------------------------------------------------------------------------
@@ -192,6 +273,8 @@ class TwinDriver:
         self._ctrl, self._ctrl_q, self._ctrl_qd = d.ctrl, d.ctrl[:n], d.ctrl[n:]
         self._applied, self._actuator = d.qfrc_applied, d.qfrc_actuator
         self._warnings = d.warning.number
+        self._snapshot = np.empty(mujoco.mj_stateSize(self.model, _STATE))
+        self._block = None
 
     def _start(self, q0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -204,7 +287,8 @@ class TwinDriver:
         self._seq = 0
         self._state = None
 
-    def _advance(self, steps: int) -> None:
+    def _advance(self, steps: int) -> bool:
+        """Run ``steps`` physics steps; True when the physics diverged (the caller faults)."""
         m, d = self.model, self.data
         nonlinear = self._tone.nonlinear_torque if self._tone.has_nonlinear else None
         for _ in range(steps):
@@ -213,8 +297,7 @@ class TwinDriver:
             if nonlinear is not None:
                 nonlinear(self._qpos, self._qvel, self._applied)
         w = self._warnings
-        if w[_BAD_QPOS] or w[_BAD_QVEL] or w[_BAD_QACC]:
-            self._physics_fault()
+        return bool(w[_BAD_QPOS] or w[_BAD_QVEL] or w[_BAD_QACC])
 
     def _patient_torque(self) -> None:
         if self._tone.has_nonlinear:
@@ -224,6 +307,7 @@ class TwinDriver:
         """MuJoCo reset a diverged state to qpos0: put the arm back where it was last measured."""
         q, qd = self._last_good
         self.inject_fault("physics state not finite (the twin diverged)")
+        self._diverged = True
         t = self.data.time
         mujoco.mj_resetData(self.model, self.data)
         self.data.time = t
@@ -233,14 +317,23 @@ class TwinDriver:
         mujoco.mj_forward(self.model, self.data)
 
     def _measure(self) -> JointState:
-        qpos, qvel = self._qpos, self._qvel
-        tau_interaction = self.arm.inverse(qpos, qvel, self._qacc)
-        if self._tone.has_nonlinear:
-            np.subtract(tau_interaction, self._applied, out=tau_interaction)
-        q, qd = qpos.copy(), qvel.copy()
+        q, qd = self._qpos.copy(), self._qvel.copy()
+        rne = np.empty(self.dof)
+        self.arm.rne_into(q, qd, self._qacc, rne)
+        applied = self._applied if self._tone.has_nonlinear else None
         self._last_good = (q, qd)
         return JointState(self.data.time, self._seq, q, qd, self._actuator.copy(),
-                          tau_interaction, self._fault)
+                          self._interaction(rne, q, qd, applied), self._fault)
+
+    def _interaction(self, rne: np.ndarray, q: np.ndarray, qd: np.ndarray,
+                     applied: np.ndarray | None) -> np.ndarray:
+        """The interaction-torque sensor from the arm's RNE at (q, qd) (each (..., dof)):
+        minus its passive tone and minus the patient's spastic and end-range torque
+        (``applied``, None for a relaxed arm); ``rne`` is updated in place and returned."""
+        rne -= self.arm.passive(q, qd)
+        if applied is not None:
+            rne -= applied
+        return rne
 
     def _refuse(self, request: str) -> None:
         self._check_open()
