@@ -1,5 +1,6 @@
-"""Twin timings: fast-mode ticks of exo7 with a patient (the issue's >= 50x real time) and the
-real-time mode's period error at 1 kHz: alone, beside a CPU-bound Python thread, and beside it
+"""Twin timings: fast-mode ticks of exo7 with a patient, in blocks (how the dry run runs: the
+issue's >= 50x real time) and one at a time (how a real-time session runs), and the real-time
+mode's period error at 1 kHz: alone, beside a CPU-bound Python thread, and beside it
 under SCHED_FIFO (where the system permits; the row says when it did not)."""
 
 from __future__ import annotations
@@ -18,9 +19,13 @@ from app.twin import TwinDriver, realtime_priority
 def run(*, quick: bool) -> list[Timing]:
     robot = load_robot("exo7")
     ticks = 2000 if quick else 10_000
-    timings = [Timing("twin", f"exo7 fast tick, {patient}", ticks, "tick",
-                      _fast_tick_s(robot, patient, ticks, repeat=2 if quick else 5), 20e-6)
+    repeat = 2 if quick else 5
+    timings = [Timing("twin", f"exo7 fast tick in blocks of 64, {patient}", ticks, "tick",
+                      _block_tick_s(robot, patient, ticks, repeat=repeat), 20e-6)
                for patient in ("relaxed", "spastic")]
+    timings += [Timing("twin", f"exo7 fast tick one at a time, {patient}", ticks, "tick",
+                       _fast_tick_s(robot, patient, ticks, repeat=repeat))
+                for patient in ("relaxed", "spastic")]
     seconds = 0.5 if quick else 2.0
     for loaded, fifo in ((False, False), (True, False), (True, True)):
         stats, granted = _realtime_stats(robot, seconds, loaded=loaded, fifo=fifo)
@@ -48,6 +53,21 @@ def _fast_tick_s(robot, patient: str, ticks: int, *, repeat: int) -> float:
             sync()
             read()
         best = min(best, (time.perf_counter() - start) / ticks)
+    driver.close()
+    return best
+
+
+def _block_tick_s(robot, patient: str, ticks: int, *, repeat: int) -> float:
+    """Best time [s] a tick of ``run_block`` (64 ticks a call), holding the start pose."""
+    driver = TwinDriver(robot, patient=patient)
+    q = np.repeat(driver.enable().q[None], 64, axis=0)
+    qd = np.zeros_like(q)
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(ticks // 64):
+            driver.run_block(q, qd)
+        best = min(best, (time.perf_counter() - start) / (ticks // 64 * 64))
     driver.close()
     return best
 
