@@ -111,3 +111,25 @@ def test_publishing_from_blocks_hands_out_every_tenth_tick_as_tick_by_tick():
     by_tick, by_block = published(1), published(64)
     assert [s["tick"] for s in by_block] == [s["tick"] for s in by_tick] == list(range(0, 333, 10))
     assert all(np.array_equal(a["q"], b["q"]) for a, b in zip(by_tick, by_block))
+
+
+def test_a_stop_request_during_a_block_run_is_seen_at_the_next_block_and_the_arm_holds():
+    twin = TwinDriver(ROBOT, q0=LIFT.q[0])
+    twin.enable()
+    limits = limits_for(ROBOT, ROM, interaction_max_nm=interaction_limits_nm(ROBOT.joint_names))
+    ctl = None
+
+    def publish(snapshot):
+        if snapshot["tick"] == 500:
+            ctl.request_stop("therapist pressed Stop")
+
+    ctl = Controller(twin, Supervisor(limits, ROBOT.joint_names, twin.period_s),
+                     heartbeat=Heartbeat(), publish=publish)
+    result = ctl.run(Motion(LIFT.q[:5000], LIFT.qd[:5000], LIFT.qdd[:5000]))
+    rec = result.recording
+    assert result.status == "stopped" and result.stop_reason == "therapist pressed Stop"
+    assert int((rec.phase == 1).sum()) == 512            # the block that held tick 500 ran out
+    assert result.stop_latency_s is not None and result.stop_latency_s < 0.05
+    stopped = rec.phase == 2
+    assert np.abs(rec.qd[stopped][-1]).max() < np.radians(0.5)
+    assert ((rec.q >= limits.q_lo - limits.margin) & (rec.q <= limits.q_hi + limits.margin)).all()
