@@ -47,7 +47,8 @@ def _dry_run(quick: bool) -> Timing:
 
 def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing]:
     """A real-time exo6 session in the console's controller process while ``concurrency``
-    clients hammer the REST API of the same console; the twin's period error p50/p99."""
+    clients hammer the REST API of the same console; the twin's period error p50/p99. A request
+    on a connection the server closed (keep-alive races under this load) is counted, not fatal."""
     import httpx
 
     from app.api.embedded import serve_in_thread
@@ -72,7 +73,7 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
             headers = {"Authorization": f"Bearer {token}"}
             with httpx.Client(base_url=server.url, headers=headers, timeout=30) as client:
                 sid = _start_session(client)
-                served, stop_http_s = asyncio.run(_load(server.url, headers, seconds,
+                served, errors, stop_http_s = asyncio.run(_load(server.url, headers, seconds,
                                                         concurrency, stop_session=sid))
                 session = _wait_final(client, sid)
         finally:
@@ -86,8 +87,9 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
                    pacing["period_error_p50_ms"] / 1e3),
             Timing("control", f"{label} p99", pacing["periods"], "period",
                    pacing["period_error_p99_ms"] / 1e3, 1e-3),
-            Timing("control", f"API under that load ({served / seconds:.0f} req/s)", served,
-                   "request", seconds / max(served, 1)),
+            Timing("control", f"API under that load ({served / seconds:.0f} req/s, "
+                   f"{errors} dropped connections)", served, "request",
+                   seconds / max(served, 1)),
             Timing("control", "stop under that load: HTTP round trip", 1, "stop", stop_http_s),
             Timing("control", "stop: controller request -> loop", 1, "stop",
                    (session["metrics"].get("stop_latency_ms") or float("nan")) / 1e3, 1e-3)]
@@ -118,28 +120,38 @@ async def _load(url: str, headers: dict, seconds: float, concurrency: int, *,
     of ``stop_session`` (its HTTP round trip under the load is returned)."""
     import httpx
 
-    done = 0
+    done = errors = 0
     stop_at = time.monotonic() + seconds
     stop_time = {}
     limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
     async with httpx.AsyncClient(base_url=url, headers=headers, limits=limits,
                                  timeout=60) as client:
         async def worker() -> None:
-            nonlocal done
+            nonlocal done, errors
             while time.monotonic() < stop_at:
-                reply = await client.get("/api/v1/patients")
+                try:
+                    reply = await client.get("/api/v1/patients")
+                except httpx.TransportError:    # a keep-alive connection closed under us
+                    errors += 1
+                    continue
                 reply.raise_for_status()
                 done += 1
         async def stop() -> None:
             await asyncio.sleep(seconds / 2)
             start = time.perf_counter()
-            reply = await client.post(f"/api/v1/sessions/{stop_session}/stop",
-                                      json={"reason": "bench stop under load"})
+            for attempt in range(3):
+                try:
+                    reply = await client.post(f"/api/v1/sessions/{stop_session}/stop",
+                                              json={"reason": "bench stop under load"})
+                    break
+                except httpx.TransportError:
+                    if attempt == 2:
+                        raise
             reply.raise_for_status()
             stop_time["s"] = time.perf_counter() - start
 
         await asyncio.gather(stop(), *(worker() for _ in range(concurrency)))
-    return done, stop_time["s"]
+    return done, errors, stop_time["s"]
 
 
 def _wait_final(client, sid: int) -> dict:

@@ -1,0 +1,20 @@
+"""``rehab bench --quick`` runs its fast suites and reports every row with its target (a smoke
+run of the benchmark code: the figures are read by people, never asserted on)."""
+
+import json
+import math
+
+from app.cli import main
+
+
+def test_the_quick_bench_reports_the_dry_run_paths_with_their_targets(capsys):
+    assert main(["bench", "--quick", "--only", "twin", "--only", "trajectory", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    rows = {row["name"]: row for row in report["timings"]}
+    for patient in ("relaxed", "spastic"):
+        block = rows[f"exo7 fast tick in blocks of 64, {patient}"]
+        assert block["target_us"] == 20.0 and isinstance(block["meets_target"], bool)
+        assert math.isfinite(block["per_item_us"]) and block["per_item_us"] > 0
+        assert f"exo7 fast tick one at a time, {patient}" in rows
+    assert all(math.isfinite(row["per_item_us"]) for row in report["timings"])
+    assert report["quick"] is True and report["machine"]["cores"] >= 1
