@@ -1,7 +1,6 @@
 """The supervisor alone: every check trips on its fault, latches, and resumes only explicitly."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest

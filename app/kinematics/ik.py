@@ -103,7 +103,6 @@ class ClosedFormIK:
         """Every branch as (q tuple, valid) for poses given as column tuples R, point p."""
         d3, d5 = self.d3, self.d5
         s1, s2, s3, s4 = self.sigma[:4]
-        shoulder = (0.0, 0.0, self.d1)
         hx, hy, hz = self.hand_offset
         wrist = tuple(p[i] - (hx * R[0][i] + hy * R[1][i] + hz * R[2][i]) for i in range(3))
         sw = (wrist[0], wrist[1], wrist[2] - self.d1)

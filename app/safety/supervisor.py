@@ -116,7 +116,7 @@ class Supervisor:
         self._same_seq, stale, seq_runs = _runs(same_seq, self._same_seq, self._stale_ticks)
         self._last_seq = seq[-1]
         # Frozen encoder: every angle repeats bit for bit while the set-points move.
-        bits = np.ascontiguousarray(q).view(np.int64)
+        bits = np.ascontiguousarray(q, dtype=np.float64).view(np.int64)
         before = ~bits[0] if self._last_q is None else self._last_q
         same_q = (bits == np.concatenate((before[None], bits[:-1]))).all(axis=1)
         if same_q.any():
