@@ -121,7 +121,7 @@ def test_the_spastic_arm_is_refused_by_the_dry_run_with_the_twins_reason(clinici
     session = _wait(clinician, sid, ("completed", "stopped", "aborted"))
     assert session["status"] == "aborted"
     assert session["stop_reason"].startswith("refused by the twin dry run: elbow_flexion "
-                                             "interaction torque")
+                                             "resistance")
     assert session["samples"] == 0                          # nothing moved
 
 

@@ -15,11 +15,12 @@ from app.kinematics import load_robot
 from app.safety import Supervisor, limits_for
 from app.safety.interaction import interaction_limits_nm
 from app.trajectory import RomProfile, plan_exercise
-from app.twin import TwinDriver
+from app.twin import ArmWeight, TwinDriver
 
 ROBOT = load_robot("exo6")
 ROM = RomProfile.for_robot(ROBOT)
 LIFT = plan_exercise(ROBOT, "elbow_lift", rom=ROM).sample(1000)
+ARM_WEIGHT = ArmWeight(ROBOT)
 FIELDS = ("t_s", "phase", "q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction")
 
 
@@ -36,7 +37,7 @@ def _run(block_ticks, *, patient="relaxed", fault=None, seconds=4.0, lost_at_s=n
     if limit_overrides:
         limits = replace(limits, **limit_overrides)
     return rehearse(driver, ROBOT, limits, motion, console_lost_at_s=lost_at_s,
-                    block_ticks=block_ticks)
+                    arm_weight=ARM_WEIGHT, block_ticks=block_ticks)
 
 
 def _same_run(a, b):
@@ -133,3 +134,16 @@ def test_a_stop_request_during_a_block_run_is_seen_at_the_next_block_and_the_arm
     stopped = rec.phase == 2
     assert np.abs(rec.qd[stopped][-1]).max() < np.radians(0.5)
     assert ((rec.q >= limits.q_lo - limits.margin) & (rec.q <= limits.q_hi + limits.margin)).all()
+
+
+@pytest.mark.parametrize("k", [0, 1, 31, 49])
+def test_rewind_goes_back_to_any_sample_of_the_block_exactly(k):
+    twin = TwinDriver(ROBOT, patient="spastic", q0=LIFT.q[0])
+    twin.enable()
+    twin.run_block(LIFT.q[:100], LIFT.qd[:100])          # the step before the block matters
+    states = twin.run_block(LIFT.q[100:150], LIFT.qd[100:150])
+    back = twin.rewind(k)
+    row = states.row(k)
+    assert (back.t_s, back.seq, back.fault) == (row.t_s, row.seq, row.fault)
+    for name in ("q", "qd", "tau_motor", "tau_interaction"):
+        assert np.array_equal(getattr(back, name), getattr(row, name)), name

@@ -116,3 +116,17 @@ def test_limits_are_validated(sup):
         limits(interaction_max=np.array([5, 0, 5.0]))
     with pytest.raises(InvalidInput, match="heartbeat_timeout_s"):
         limits(heartbeat_timeout_s=float("nan"))
+
+
+def test_with_the_arm_weight_the_interaction_limit_is_on_the_resistance():
+    weight = np.array([0.0, 12.0, -3.0])            # a heavy arm at any pose: 12 N·m on b
+    sup = Supervisor(limits(), NAMES, 0.001, arm_weight=lambda q: np.broadcast_to(weight, q.shape))
+    assert check(sup, state(tau=[0, 16.9, -7.9])) is None       # 4.9 N·m beyond the weight
+    event = check(sup, state(seq=1, tau=[0, 17.2, -3.0]))
+    assert (event.kind, event.joint) == ("interaction_torque", "b")
+    assert event.value == pytest.approx(5.2)
+    assert "b resistance 5.200 N·m (interaction torque minus the arm's weight)" in event.message
+
+
+def test_without_the_arm_weight_the_limit_is_on_the_interaction_torque_itself(sup):
+    assert check(sup, state(tau=[0, 5.2, 0])).kind == "interaction_torque"

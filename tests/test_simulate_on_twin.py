@@ -13,7 +13,7 @@ from app.kinematics import load_robot
 from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
 from app.trajectory import RomProfile, plan_exercise
-from app.twin import TwinDriver
+from app.twin import ArmWeight, TwinDriver
 
 
 def simulate(capsys, *argv):
@@ -41,11 +41,12 @@ def test_the_default_spastic_arm_trips_the_interaction_stop_and_the_arm_holds_in
     limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names))
     twin = TwinDriver(robot, patient="spastic", q0=samples.q[0])
     twin.enable()
-    result = rehearse(twin, robot, limits, Motion(samples.q, samples.qd, samples.qdd))
+    result = rehearse(twin, robot, limits, Motion(samples.q, samples.qd, samples.qdd),
+                      arm_weight=ArmWeight(robot))
     assert result["status"] == "aborted"
     assert result["event"]["kind"] == "interaction_torque"
     assert result["event"]["joint"] == "elbow_flexion"
-    assert "elbow_flexion interaction torque" in result["stop_reason"]
+    assert "elbow_flexion resistance" in result["stop_reason"]
     rec = result["recording"]
     assert (rec.phase == 2).any()                           # a protective stop ran
     for _ in range(500):                                     # held: half a second later
@@ -54,6 +55,33 @@ def test_the_default_spastic_arm_trips_the_interaction_stop_and_the_arm_holds_in
     assert np.all(q >= limits.q_lo - limits.margin) and np.all(q <= limits.q_hi + limits.margin)
     assert abs(q[3] - rec.q_cmd[-1][3]) < np.radians(1.0)
     twin.close()
+
+
+@pytest.mark.parametrize("body_mass_kg", [50.0, 150.0])
+def test_the_resistance_limit_holds_for_light_and_heavy_arms(body_mass_kg):
+    """A relaxed arm's weight is not resistance: a 150 kg patient's relaxed shoulder carries
+    27 N·m in shoulder flexion, far over the 10 N·m limit, and the run completes; a spastic
+    elbow still trips, at either body mass."""
+    robot = load_robot("exo7")
+    rom = RomProfile.for_robot(robot)
+    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names))
+    weight = ArmWeight(robot, body_mass_kg=body_mass_kg)
+    outcomes = {}
+    for exercise, patient in (("shoulder_flexion", "relaxed"), ("elbow_lift", "spastic")):
+        samples = plan_exercise(robot, exercise, rom=rom).sample(1000)
+        twin = TwinDriver(robot, patient=patient, body_mass_kg=body_mass_kg, q0=samples.q[0])
+        twin.enable()
+        outcomes[patient] = rehearse(twin, robot, limits,
+                                     Motion(samples.q, samples.qd, samples.qdd),
+                                     arm_weight=weight)
+        twin.close()
+    relaxed, spastic = outcomes["relaxed"], outcomes["spastic"]
+    assert relaxed["status"] == "completed"
+    shoulder = relaxed["max_interaction_by_joint_nm"]["shoulder_flexion"]
+    assert shoulder > 10.0 * (body_mass_kg / 75.0)          # the arm's weight, not resistance
+    assert spastic["status"] == "aborted"
+    assert (spastic["event"]["kind"], spastic["event"]["joint"]) == ("interaction_torque",
+                                                                     "elbow_flexion")
 
 
 @pytest.mark.parametrize("fault,kind,within_s", [

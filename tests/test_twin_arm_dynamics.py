@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from app.kinematics import load_robot
-from app.twin import ArmDynamics
+from app.twin import ArmDynamics, ArmWeight
 
 
 @pytest.mark.parametrize("robot_name", ["exo6", "exo7"])
@@ -25,3 +25,17 @@ def test_arm_torque_names_a_bad_input():
     arm = ArmDynamics(load_robot("exo6"))
     with pytest.raises(Exception, match="qd"):
         arm.torque(np.zeros(6), qd=[0.0, np.nan, 0, 0, 0, 0])
+
+
+@pytest.mark.parametrize("robot_name", ["exo6", "exo7"])
+def test_the_arm_weight_is_the_held_still_arm_without_its_tone(robot_name):
+    robot = load_robot(robot_name)
+    weight = ArmWeight(robot, body_mass_kg=120.0)
+    arm = ArmDynamics(robot, body_mass_kg=120.0)
+    q = np.random.default_rng(5).uniform(-3, 3, (40, robot.dof))
+    zero = np.zeros(robot.dof)
+    expected = np.array([arm.inverse(x, zero, zero) + arm.passive(x, zero) for x in q])
+    assert weight(q) == pytest.approx(expected, abs=1e-12, rel=1e-12)
+    assert np.abs(weight(q)).max() > 10.0          # a 120 kg arm weighs on the shoulder
+    light = ArmWeight(robot, body_mass_kg=60.0)(q)
+    assert light == pytest.approx(weight(q) / 2, rel=1e-6, abs=1e-6)   # masses scale with body

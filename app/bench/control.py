@@ -16,7 +16,7 @@ from app.kinematics import load_robot
 from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
 from app.trajectory import RomProfile, plan_exercise
-from app.twin import TwinDriver
+from app.twin import ArmWeight, TwinDriver
 
 
 def run(*, quick: bool) -> list[Timing]:
@@ -39,7 +39,7 @@ def _dry_run(quick: bool) -> Timing:
         twin = TwinDriver(robot, q0=motion.q[0])
         twin.enable()
         start = time.perf_counter()
-        result = rehearse(twin, robot, limits, motion)
+        result = rehearse(twin, robot, limits, motion, arm_weight=ArmWeight(robot))
         best = min(best, (time.perf_counter() - start) / result["samples"])
         twin.close()
     return Timing("control", "exo7 dry-run tick (50x = 20 µs)", n, "tick", best, 20e-6)

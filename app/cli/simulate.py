@@ -35,7 +35,8 @@ def register(commands) -> None:
     twin.add_argument("--body-mass-kg", type=positive_float, default=75.0, metavar="KG",
                       help="patient body mass for the arm segments' masses (default 75)")
     twin.add_argument("--interaction-max-nm", type=positive_float, default=None, metavar="NM",
-                      help="spasm / resistance protection threshold, every joint [N·m] "
+                      help="spasm protection: the largest resistance (interaction torque "
+                      "minus the arm's weight), every joint [N·m] "
                       "(default per joint: " + ", ".join(
                           f"{k} {v:g}" for k, v in DEFAULT_INTERACTION_MAX_NM.items()) + ")")
     twin.add_argument("--fault", choices=FAULT_KINDS, default=None,
@@ -66,7 +67,8 @@ def _simulate(args: argparse.Namespace) -> Result:
     driver.enable()
     try:
         summary = rehearse(driver, robot, limits, Motion(samples.q, samples.qd, samples.qdd),
-                           console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits)
+                           console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,
+                           arm_weight=spec.arm_weight())
     finally:
         driver.close()
     summary.pop("recording", None)

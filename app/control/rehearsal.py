@@ -15,14 +15,16 @@ from app.safety import SafetyLimits, Supervisor
 
 
 def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
-             console_lost_at_s: float = np.inf, torque_limits_nm=None,
+             console_lost_at_s: float = np.inf, torque_limits_nm=None, arm_weight=None,
              block_ticks: int = BLOCK_TICKS) -> dict:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
     ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
-    ``block_ticks``: ticks checked together on a fast block driver (1: tick by tick)."""
+    ``arm_weight``: the supervisor's model of the arm's weight (its limit is then on the
+    resistance); ``block_ticks``: ticks checked together on a fast block driver (1: tick by
+    tick)."""
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
-    controller = Controller(driver, Supervisor(limits, robot.joint_names, driver.period_s),
-                            heartbeat=heartbeat, block_ticks=block_ticks)
+    supervisor = Supervisor(limits, robot.joint_names, driver.period_s, arm_weight=arm_weight)
+    controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks)
     try:
         result = controller.run(motion)
     except MotionRefused as exc:

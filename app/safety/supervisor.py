@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -53,12 +54,20 @@ class ResumeRefused(ConsoleError):
 
 
 class Supervisor:
-    """Safety checks over ``limits`` for joints ``joint_names``, sampled every ``period_s``."""
+    """Safety checks over ``limits`` for joints ``joint_names``, sampled every ``period_s``.
 
-    def __init__(self, limits: SafetyLimits, joint_names: tuple[str, ...], period_s: float):
+    ``arm_weight``: q (n, dof) -> the torque the patient's arm weighs on each joint there
+    (``app.twin.arm.ArmWeight``, the patient's anthropometric segments). Given, the interaction
+    limit applies to the resistance, the interaction torque minus that weight, so it means the
+    same for a light and a heavy arm; without it, to the interaction torque itself.
+    """
+
+    def __init__(self, limits: SafetyLimits, joint_names: tuple[str, ...], period_s: float, *,
+                 arm_weight: Callable[[np.ndarray], np.ndarray] | None = None):
         if len(joint_names) != limits.dof:
             raise ValueError("one joint name per limit")
         self.limits, self.joint_names, self.period_s = limits, tuple(joint_names), period_s
+        self.arm_weight = arm_weight
         n = limits.dof
         tol = 1e-9
         lo = [limits.q_lo - limits.margin, -limits.qd_max * limits.measured_factor,
@@ -124,7 +133,10 @@ class Supervisor:
         self._same_q, frozen, q_runs = _runs(same_q, self._same_q, self._frozen_ticks)
         self._last_q = bits[-1].copy()
         # The limits on every channel, the measured acceleration among them.
-        x = np.concatenate((q, states.qd, q_cmd - q, states.tau_interaction, q_cmd, qd_cmd,
+        resistance = states.tau_interaction
+        if self.arm_weight is not None:
+            resistance = resistance - self.arm_weight(q)
+        x = np.concatenate((q, states.qd, q_cmd - q, resistance, q_cmd, qd_cmd,
                             qdd_cmd, self._acceleration.update(t, states.qd)), axis=1)
         inside = x >= self._lo
         inside &= x <= self._hi
@@ -162,6 +174,10 @@ class Supervisor:
                 "commanded_acceleration": "acceleration"}[channel]
         if channel == "interaction_torque":
             reading = f"{value:.3f} N·m; allowed {lo:.2f}..{hi:.2f} N·m"
+            if self.arm_weight is not None:
+                channel = "resistance"
+                reading = reading.replace(" N·m;", " N·m (interaction torque minus the arm's "
+                                          "weight);", 1)
         else:
             unit = {"velocity": "°/s", "acceleration": "°/s²"}.get(kind, "°")
             reading = (f"{math.degrees(value):.2f}{unit}; allowed {math.degrees(lo):.2f}.."

@@ -43,6 +43,12 @@ class DriverSpec:
             return canopen_driver_from_settings(robot, q0=q0, **self.can)
         raise ValueError(f"unknown driver kind {self.kind!r}; one of twin, canopen")
 
+    def arm_weight(self):
+        """The weight of the patient's arm on the fitted robot's joints, for the supervisor's
+        resistance check (:class:`app.twin.arm.ArmWeight`)."""
+        from app.twin import ArmWeight
+        return ArmWeight(self.robot(), body_mass_kg=self.body_mass_kg)
+
 
 @dataclass(frozen=True)
 class RunRequest:

@@ -140,6 +140,7 @@ class ControllerWorker:
         motion = Motion(request.q, request.qd, request.qdd)
         self.current, self.cancelled, self.controller = sid, None, None
         self.robot = request.driver.robot()
+        self.arm_weight = request.driver.arm_weight()
         names = self.robot.joint_names
         driver = self._driver_for(request)
         if request.dry_run is not None:
@@ -151,7 +152,8 @@ class ControllerWorker:
                                                f"{rehearsal['stop_reason']}"}))
                 return
         driver.enable()                 # holds the pose and restarts real-time pacing
-        supervisor = Supervisor(request.limits, names, driver.period_s)
+        supervisor = Supervisor(request.limits, names, driver.period_s,
+                                arm_weight=self.arm_weight)
         publisher = _Publisher(self.events, sid)
         self.controller = Controller(driver, supervisor, heartbeat=self.heartbeat,
                                      publish=publisher, publish_every=request.record_every)
@@ -186,7 +188,8 @@ class ControllerWorker:
         twin = request.dry_run.build(q0=self.driver.read().q)
         twin.enable()
         try:
-            summary = rehearse(twin, self.robot, request.limits, motion)
+            summary = rehearse(twin, self.robot, request.limits, motion,
+                               arm_weight=self.arm_weight)
         finally:
             twin.close()
         summary.pop("recording", None)

@@ -7,7 +7,7 @@ segments follow Winter's anthropometric table, and ``TwinDriver`` runs it in fas
 
 from app.twin.anthropometrics import (TABLE_SOURCE, WINTER_2009, SegmentFractions, SegmentInertia,
                                       segment_inertias)
-from app.twin.arm import ArmDynamics
+from app.twin.arm import ArmDynamics, ArmWeight
 from app.twin.device import DeviceParameters, JointDrive, load_device_parameters
 from app.twin.driver import TwinDriver
 from app.twin.mjcf import DEFAULT_BODY_MASS_KG, home_pose, twin_mjcf, write_twin_mjcf
@@ -15,7 +15,7 @@ from app.twin.pacing import PacingStats, WallClockPacer, realtime_priority
 from app.twin.patient import (PATIENT_MODELS, JointTone, PatientModel, PatientTorque,
                               patient_model)
 
-__all__ = ["ArmDynamics", "DEFAULT_BODY_MASS_KG", "DeviceParameters", "JointDrive", "JointTone",
+__all__ = ["ArmDynamics", "ArmWeight", "DEFAULT_BODY_MASS_KG", "DeviceParameters", "JointDrive", "JointTone",
            "PATIENT_MODELS", "PacingStats", "PatientModel", "PatientTorque", "SegmentFractions",
            "SegmentInertia", "TABLE_SOURCE", "TwinDriver", "WINTER_2009", "WallClockPacer",
            "home_pose", "load_device_parameters", "patient_model", "realtime_priority",

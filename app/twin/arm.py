@@ -78,3 +78,28 @@ class ArmDynamics:
             if x.shape != (self.dof,) or not np.all(np.isfinite(x)):
                 raise InvalidInput(name, x.tolist(), f"{self.dof} finite numbers")
         return self.inverse(*arrays)
+
+
+class ArmWeight:
+    """The torque the weight of the patient's arm puts on each joint at q [N·m]: what the cuffs
+    carry while the arm is held still (the anthropometric segments of :class:`ArmDynamics`,
+    gravity only: no tone, no motion). The supervisor subtracts it from the interaction torque,
+    so its threshold is on the patient's resistance and the same for a light or a heavy arm."""
+
+    def __init__(self, robot, *, body_mass_kg: float = DEFAULT_BODY_MASS_KG):
+        self.dof = robot.dof
+        self.model = mujoco.MjModel.from_xml_string(
+            twin_mjcf(robot, body_mass_kg=body_mass_kg, arm_only=True))
+        self.data = mujoco.MjData(self.model)      # qvel stays 0, so the RNE is gravity alone
+        self._qpos = self.data.qpos
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        """q (n, dof) [rad] -> the arm's weight at each joint (n, dof) [N·m]."""
+        m, d, qpos = self.model, self.data, self._qpos
+        out = np.empty((len(q), self.dof))
+        for i in range(len(q)):
+            qpos[:] = q[i]
+            _kinematics(m, d)
+            _com_pos(m, d)
+            _rne(m, d, 0, out[i])
+        return out

@@ -111,6 +111,9 @@ class TwinDriver:
         self.model.opt.disableflags &= ~_ACTUATION
         self._powered = True
         self.hold()
+        # The sensors now see the powered hold (acceleration, motor torque), not the limp arm.
+        mujoco.mj_forward(self.model, self.data)
+        self._state = None
         if self._pacer is not None:
             self._pacer.start()
         return self.read()
@@ -210,7 +213,8 @@ class TwinDriver:
             raise DriverFault("non-finite set-points refused")
         k, data, dof = len(q), self.data, self.dof
         mujoco.mj_getState(self.model, data, self._snapshot, _STATE)
-        self._block = (self._seq, q, qd)
+        # What the sensors read besides the state: results of the step before the block.
+        self._block = (self._seq, q, qd, self._qacc.copy(), self._actuator.copy())
         t, seq = np.empty(k), np.arange(self._seq, self._seq + k)
         q_m, qd_m, tau_m, rne = (np.empty((k, dof)) for _ in range(4))
         nonlinear = self._tone.has_nonlinear
@@ -245,7 +249,7 @@ class TwinDriver:
         """Back to sample ``k`` of the last block, exactly; returns that state."""
         if self._block is None:
             raise DriverFault("rewind needs a block run first")
-        seq0, q, qd = self._block
+        seq0, q, qd, qacc0, actuator0 = self._block
         if not 0 <= k <= len(q):
             raise InvalidInput("k", k, f"a sample of the last block, 0..{len(q)}")
         external_fault = self._fault is not None and not self._diverged
@@ -256,6 +260,7 @@ class TwinDriver:
             self._warnings[:] = 0
             self.model.opt.disableflags &= ~_ACTUATION
             self._powered = True
+            self._qacc[:], self._actuator[:] = qacc0, actuator0
             for i in range(k):
                 self._ctrl_q[:] = q[i]
                 self._ctrl_qd[:] = qd[i]

@@ -18,8 +18,8 @@ class SessionStart(Input):
     patient_model: Literal["relaxed", "spastic", "stiff"] = Field(
         "relaxed", description="the twin's arm (twin driver and the dry run)")
     interaction_max_nm: FiniteFloat | None = Field(
-        None, gt=0, le=100, description="spasm / resistance threshold for every joint [N·m]; "
-        "default per joint")
+        None, gt=0, le=100, description="spasm protection: the largest resistance (interaction "
+        "torque minus the arm's weight) at every joint [N·m]; default per joint")
 
     model_config = {"json_schema_extra": {"examples": [{"driver": "twin", "realtime": True}]}}
 
