@@ -21,6 +21,11 @@ def _limits():
                         measured_accel_max=r(600))
 
 
+def _weight(q):
+    """A stand-in for the arm's weight: smooth in the pose, up to 2 N·m."""
+    return 2.0 * np.sin(3.0 * q)
+
+
 @st.composite
 def runs(draw):
     """A run of samples: mostly healthy motion, with any of the faults spliced in."""
@@ -74,7 +79,7 @@ def test_blocks_and_ticks_stop_at_the_same_sample_for_the_same_reason(run):
     qdd_cmd = np.zeros_like(q_cmd)
     fault = "overcurrent" if faulted else None
 
-    one = Supervisor(_limits(), ("a", "b", "c"), PERIOD)
+    one = Supervisor(_limits(), ("a", "b", "c"), PERIOD, arm_weight=_weight)
     by_tick = None
     for k in range(n):
         states = JointStates(t[k:k + 1], seq[k:k + 1], q[k:k + 1], qd[k:k + 1], tau[k:k + 1],
@@ -85,7 +90,7 @@ def test_blocks_and_ticks_stop_at_the_same_sample_for_the_same_reason(run):
             by_tick = (k, hit[1])
             break
 
-    blocks = Supervisor(_limits(), ("a", "b", "c"), PERIOD)
+    blocks = Supervisor(_limits(), ("a", "b", "c"), PERIOD, arm_weight=_weight)
     by_block = None
     for lo, hi in zip([0, *cuts], [*cuts, n]):
         states = JointStates(t[lo:hi], seq[lo:hi], q[lo:hi], qd[lo:hi], tau[lo:hi],
@@ -125,3 +130,24 @@ def test_an_acceleration_estimate_over_a_block_is_the_tick_by_tick_one():
         if t_last is None or t[k] > t_last:
             t_last, v_last = t[k], qd[k]
         assert np.allclose(whole[k], a, rtol=1e-9, atol=1e-9)
+
+
+def test_the_arm_weight_is_evaluated_once_per_4_ms_cell_and_held_between():
+    from app.safety.arm_weight import HeldArmWeight
+
+    calls = []
+
+    def model(q):
+        calls.append(len(q))
+        return np.cumsum(q, axis=1)
+
+    t = np.arange(40) * PERIOD
+    q = np.random.default_rng(1).uniform(-1, 1, (40, N))
+    block, tick = HeldArmWeight(model, N), HeldArmWeight(model, N)
+    whole = block.update(t, q)
+    assert sum(calls) == 10                          # samples 0, 4, 8, ...: one per cell
+    one_by_one = np.vstack([tick.update(t[k:k + 1], q[k:k + 1]) for k in range(40)])
+    assert np.array_equal(whole, one_by_one)
+    assert np.array_equal(whole[5], np.cumsum(q[4]))  # held from the cell's first sample
+    nan_time = block.update(np.array([np.nan]), q[:1])
+    assert np.array_equal(nan_time[0], np.cumsum(q[0]))   # a bad clock re-evaluates

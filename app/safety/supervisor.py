@@ -22,6 +22,7 @@ import numpy as np
 from app.control.driver import JointState, JointStates
 from app.exceptions import ConsoleError
 from app.safety.acceleration import MeasuredAcceleration
+from app.safety.arm_weight import HeldArmWeight
 from app.safety.limits import SafetyLimits
 
 # The per-tick check packs these quantities, dof values each, into one vector.
@@ -58,8 +59,9 @@ class Supervisor:
 
     ``arm_weight``: q (n, dof) -> the torque the patient's arm weighs on each joint there
     (``app.twin.arm.ArmWeight``, the patient's anthropometric segments). Given, the interaction
-    limit applies to the resistance, the interaction torque minus that weight, so it means the
-    same for a light and a heavy arm; without it, to the interaction torque itself.
+    limit applies to the resistance, the interaction torque minus that weight (evaluated every
+    4 ms of driver time, :mod:`app.safety.arm_weight`), so it means the same for a light and a
+    heavy arm; without it, to the interaction torque itself.
     """
 
     def __init__(self, limits: SafetyLimits, joint_names: tuple[str, ...], period_s: float, *,
@@ -68,6 +70,7 @@ class Supervisor:
             raise ValueError("one joint name per limit")
         self.limits, self.joint_names, self.period_s = limits, tuple(joint_names), period_s
         self.arm_weight = arm_weight
+        self._weight = None if arm_weight is None else HeldArmWeight(arm_weight, limits.dof)
         n = limits.dof
         tol = 1e-9
         lo = [limits.q_lo - limits.margin, -limits.qd_max * limits.measured_factor,
@@ -90,6 +93,8 @@ class Supervisor:
         self._last_q: np.ndarray | None = None
         self._same_q = 0
         self._acceleration.reset()
+        if self._weight is not None:
+            self._weight.reset()
 
     @property
     def tripped(self) -> SafetyEvent | None:
@@ -134,8 +139,8 @@ class Supervisor:
         self._last_q = bits[-1].copy()
         # The limits on every channel, the measured acceleration among them.
         resistance = states.tau_interaction
-        if self.arm_weight is not None:
-            resistance = resistance - self.arm_weight(q)
+        if self._weight is not None:
+            resistance = resistance - self._weight.update(t, q)
         x = np.concatenate((q, states.qd, q_cmd - q, resistance, q_cmd, qd_cmd,
                             qdd_cmd, self._acceleration.update(t, states.qd)), axis=1)
         inside = x >= self._lo
