@@ -4,10 +4,15 @@ records what it sent, every attempt and the answer."""
 
 import json
 import threading
+import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 from fhir.resources.R4B import get_fhir_model_class
+from pydantic import ValidationError
+
+from app.api.settings import Settings
+from app.cli import main
 
 from app.storage import Storage
 from tests.api_server import client_for
@@ -149,3 +154,41 @@ def test_without_a_configured_server_the_push_says_what_to_set(api_server, api):
     db.commit()
     reply = api["clinician"].post(f"/api/v1/sessions/{session['id']}/fhir-push")
     assert reply.status_code == 422 and reply.json()["field"] == "fhir_push_url"
+
+
+def test_a_console_set_to_push_on_finish_pushes_each_session_as_it_ends(tmp_path):
+    hospital = FhirEndpoint()
+    hospital.script[:] = [503]                          # busy once: retried
+    made = twin_sessions(tmp_path, runs=1, fhir_push_url=hospital.url,
+                         fhir_push_on_finish=True, fhir_push_backoff_s=0.05)
+    try:
+        sid = made.sessions[0]
+        clinician = client_for(made.server, "clinician")
+        deadline = time.monotonic() + 60
+        while not (pushes := clinician.get(f"/api/v1/sessions/{sid}/fhir-pushes").json()
+                   ["pushes"]) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        clinician.close()
+        assert len(pushes) == 1, "nothing was pushed when the session finished"
+        record = pushes[0]
+        assert record["status"] == "delivered" and record["created_by"] == "console (on finish)"
+        assert [a["status"] for a in record["attempts"]] == [503, 200]
+        procedures = [e["resource"] for e in hospital.received[-1]["bundle"]["entry"]
+                      if e["resource"]["resourceType"] == "Procedure"]
+        assert [p["identifier"][0]["value"] for p in procedures] == [str(sid)]
+        db = Storage(made.server.settings.db_path).connect()
+        row = db.execute("SELECT principal_kind, principal_name, method FROM audit_log WHERE "
+                         "action = 'session.fhir_push'").fetchall()
+        assert row == [("system", "console", "AUTO")]
+    finally:
+        made.server.stop()
+        hospital.close()
+
+
+def test_push_on_finish_needs_a_fhir_server(tmp_path, capsys):
+    with pytest.raises(ValidationError, match="fhir_push_on_finish needs fhir_push_url"):
+        Settings(db_path=tmp_path / "c.db", fhir_push_on_finish=True)
+    assert main(["serve", "--fhir-push-on-finish", "--db", str(tmp_path / "c.db")]) == 2
+    assert "--fhir-push-on-finish" in capsys.readouterr().err
+    assert main(["serve", "--fhir-push-url", "ftp://hospital/fhir"]) == 2
+    assert "http:// or https://" in capsys.readouterr().err

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 
 def default_data_dir() -> Path:
@@ -47,6 +47,14 @@ class Settings(BaseModel):
     web_dir: Path | None = None
     fhir_push_url: str | None = Field(None, pattern="^https?://", description=(
         "base URL of a hospital FHIR server that POST /sessions/{sid}/fhir-push sends to"))
+    fhir_push_on_finish: bool = Field(False, description=(
+        "push every session to fhir_push_url as soon as it finishes"))
     fhir_push_attempts: int = Field(4, ge=1, le=10)
     fhir_push_backoff_s: float = Field(0.5, ge=0, le=30)
     fhir_push_timeout_s: float = Field(10.0, gt=0, le=120)
+
+    @model_validator(mode="after")
+    def _push_needs_a_server(self) -> "Settings":
+        if self.fhir_push_on_finish and not self.fhir_push_url:
+            raise ValueError("fhir_push_on_finish needs fhir_push_url, the FHIR server's base URL")
+        return self

@@ -39,6 +39,11 @@ def register(commands) -> None:
                        "bus) or virtual (simulated CiA 402 drives in the console; default)")
     serve.add_argument("--can-channel", default="rehab0", metavar="CHANNEL",
                        help="with --driver canopen: the CAN channel, e.g. can0 or vcan0")
+    serve.add_argument("--fhir-push-url", type=_http_url, default=None, metavar="URL",
+                       help="base URL of the hospital's FHIR server that sessions are pushed "
+                       "to (POST /api/v1/sessions/{sid}/fhir-push)")
+    serve.add_argument("--fhir-push-on-finish", action="store_true",
+                       help="push every session to --fhir-push-url as soon as it finishes")
     _add_db(serve)
 
     users = commands.add_parser("users", help="manage console users",
@@ -109,9 +114,14 @@ def _serve(args: argparse.Namespace) -> Result:
 
     from app.api.app import create_app
     from app.api.settings import Settings, default_db_path
+    if args.fhir_push_on_finish and not args.fhir_push_url:
+        raise InvalidInput("--fhir-push-on-finish", True, "with --fhir-push-url URL, the FHIR "
+                           "server to push to")
     settings = Settings(db_path=args.db or default_db_path(), host=args.host, port=args.port,
                         viewer_port=args.viewer_port, driver=args.driver,
-                        can_interface=args.can_interface, can_channel=args.can_channel)
+                        can_interface=args.can_interface, can_channel=args.can_channel,
+                        fhir_push_url=args.fhir_push_url,
+                        fhir_push_on_finish=args.fhir_push_on_finish)
     storage = _storage(args)
     password = ensure_first_admin(storage)
     if password:
@@ -122,6 +132,12 @@ def _serve(args: argparse.Namespace) -> Result:
     uvicorn.run(create_app(settings), host=args.host, port=args.port, access_log=False,
                 log_level="info")
     return Result("console stopped", {"stopped": True})
+
+
+def _http_url(value: str) -> str:
+    if not value.startswith(("http://", "https://")) or len(value) < 10:
+        raise argparse.ArgumentTypeError(f"got {value!r}; allowed: an http:// or https:// URL")
+    return value
 
 
 def _read_password() -> str:

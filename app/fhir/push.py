@@ -98,3 +98,40 @@ def push_session(db, sid: int, *, url: str, created_by: str, attempts: int = 4,
                                      status="delivered" if delivered else "failed",
                                      attempts=log, response_status=status, response_body=text,
                                      created_by=created_by, created_at=created_at)
+
+
+class PushOnFinish:
+    """Pushes every session that finishes to ``settings.fhir_push_url``, one at a time, in a
+    background thread (building the Bundle renders the report PDF, and the retries wait), with
+    its record in ``fhir_pushes`` and a row in the audit log by the console itself."""
+
+    def __init__(self, storage, settings):
+        from concurrent.futures import ThreadPoolExecutor
+        self.storage, self.settings = storage, settings
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fhir-push")
+
+    def submit(self, sid: int):
+        """Queue session ``sid`` (finished) for a push; returns the future of its record."""
+        return self._pool.submit(self._push, sid)
+
+    def close(self) -> None:
+        """Let the push in flight finish; drop those not started (each can be pushed again with
+        ``POST /api/v1/sessions/{sid}/fhir-push``)."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def _push(self, sid: int) -> dict:
+        from app.storage.audit import record_audit
+        s, db = self.settings, self.storage.connect()
+        try:
+            record = push_session(db, sid, url=s.fhir_push_url, created_by="console (on finish)",
+                                  attempts=s.fhir_push_attempts, backoff_s=s.fhir_push_backoff_s,
+                                  timeout_s=s.fhir_push_timeout_s)
+            patient_id = session_store.require_session(db, sid)["patient_id"]
+            with write_transaction(db):
+                record_audit(db, principal=None, action="session.fhir_push", method="AUTO",
+                             path=f"session {sid} finished", patient_id=patient_id,
+                             after={"push": record["id"], "status": record["status"],
+                                    "url": s.fhir_push_url})
+            return record
+        finally:
+            db.close()

@@ -45,6 +45,10 @@ class SessionManager:
         self._resume_reply: dict = {}
         self._running = False
         self.ready = threading.Event()
+        self.pusher = None
+        if settings.fhir_push_on_finish:           # the hospital gets each session as it ends
+            from app.fhir.push import PushOnFinish
+            self.pusher = PushOnFinish(storage, settings)
 
     # -- lifecycle ------------------------------------------------------------------------------
     def start(self) -> None:
@@ -74,6 +78,8 @@ class SessionManager:
         self._events.put(("closed", None, {}))
         for thread in self._threads:
             thread.join(timeout=2)
+        if self.pusher is not None:
+            self.pusher.close()
 
     @property
     def alive(self) -> bool:
@@ -196,6 +202,8 @@ class SessionManager:
                     self.active = None
             self._broadcast(sid, {"status": payload["status"],
                                   "stop_reason": payload.get("stop_reason")})
+            if self.pusher is not None:
+                self.pusher.submit(sid)
         elif kind in ("resumed", "resume_refused"):
             self._resume_reply = {"resumed": kind == "resumed", **payload}
             if kind == "resumed":
