@@ -47,8 +47,9 @@ def _dry_run(quick: bool) -> Timing:
 
 def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing]:
     """A real-time exo6 session in the console's controller process while ``concurrency``
-    clients hammer the REST API of the same console; the twin's period error p50/p99. A request
-    on a connection the server closed (keep-alive races under this load) is counted, not fatal."""
+    clients in another process hammer the REST API of the same console; the twin's period error
+    p50/p99. A request on a connection the server closed (keep-alive races under this load) is
+    counted, not fatal."""
     import httpx
 
     from app.api.embedded import serve_in_thread
@@ -73,8 +74,8 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
             headers = {"Authorization": f"Bearer {token}"}
             with httpx.Client(base_url=server.url, headers=headers, timeout=30) as client:
                 sid = _start_session(client)
-                served, errors, stop_http_s = asyncio.run(_load(server.url, headers, seconds,
-                                                        concurrency, stop_session=sid))
+                served, errors, stop_http_s = _stop_under_load(client, server.url, headers,
+                                                               seconds, concurrency, sid)
                 session = _wait_final(client, sid)
         finally:
             server.stop()
@@ -114,15 +115,17 @@ def _start_session(client) -> int:
     return sid
 
 
-async def _load(url: str, headers: dict, seconds: float, concurrency: int, *,
-                stop_session: int) -> tuple[int, float]:
-    """``concurrency`` clients on GET /patients for ``seconds``; in the middle of it, the Stop
-    of ``stop_session`` (its HTTP round trip under the load is returned)."""
+def _load_process(url: str, headers: dict, seconds: float, concurrency: int, results) -> None:
+    """The load generator, in its own process as a hospital's systems would be: ``concurrency``
+    clients on GET /patients for ``seconds``; puts (requests served, dropped connections)."""
+    results.put(asyncio.run(_hammer(url, headers, seconds, concurrency)))
+
+
+async def _hammer(url: str, headers: dict, seconds: float, concurrency: int) -> tuple[int, int]:
     import httpx
 
     done = errors = 0
     stop_at = time.monotonic() + seconds
-    stop_time = {}
     limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
     async with httpx.AsyncClient(base_url=url, headers=headers, limits=limits,
                                  timeout=60) as client:
@@ -136,22 +139,30 @@ async def _load(url: str, headers: dict, seconds: float, concurrency: int, *,
                     continue
                 reply.raise_for_status()
                 done += 1
-        async def stop() -> None:
-            await asyncio.sleep(seconds / 2)
-            start = time.perf_counter()
-            for attempt in range(3):
-                try:
-                    reply = await client.post(f"/api/v1/sessions/{stop_session}/stop",
-                                              json={"reason": "bench stop under load"})
-                    break
-                except httpx.TransportError:
-                    if attempt == 2:
-                        raise
-            reply.raise_for_status()
-            stop_time["s"] = time.perf_counter() - start
 
-        await asyncio.gather(stop(), *(worker() for _ in range(concurrency)))
-    return done, errors, stop_time["s"]
+        await asyncio.gather(*(worker() for _ in range(concurrency)))
+    return done, errors
+
+
+def _stop_under_load(client, url: str, headers: dict, seconds: float, concurrency: int,
+                     sid: int) -> tuple[int, int, float]:
+    """The load from another process; in the middle of it, the Stop of session ``sid`` from
+    here. Returns (requests served, dropped connections, the Stop's HTTP round trip [s])."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    results = ctx.Queue()
+    load = ctx.Process(target=_load_process, args=(url, headers, seconds, concurrency, results),
+                       daemon=True)
+    load.start()
+    time.sleep(1.0 + seconds / 2)               # the child's start-up, then half the load
+    start = time.perf_counter()
+    client.post(f"/api/v1/sessions/{sid}/stop",
+                json={"reason": "bench stop under load"}).raise_for_status()
+    stop_http_s = time.perf_counter() - start
+    served, errors = results.get(timeout=seconds + 120)
+    load.join(timeout=10)
+    return served, errors, stop_http_s
 
 
 def _wait_final(client, sid: int) -> dict:
