@@ -20,8 +20,9 @@ class SafetyLimits:
     qdd_max: acceleration cap for commands; measured acceleration (low-passed) may reach
     ``measured_accel_max`` (default the larger of 3 x qdd_max and 5 rad/s²: a runaway joint
     is far beyond it, while quantised velocities and bus jitter of a real drive stay below).
-    tracking_max: largest |commanded - measured| angle. interaction_max: largest |interaction
-    torque| (spasm / resistance protection). stale_after_s: the newest sample may be this old.
+    tracking_max: largest |commanded - measured| angle. interaction_max: largest resistance,
+    |interaction torque - the arm's weight| (spasm protection; the raw interaction torque for a
+    supervisor without the arm's weight). stale_after_s: the newest sample may be this old.
     frozen_after_s: an encoder that repeats the same value this long while commanded to move is
     frozen. heartbeat_timeout_s: the console must beat at least this often. stop_decel: the
     deceleration of a protective stop; emergency_decel its ceiling when a limit is near.
