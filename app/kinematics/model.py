@@ -95,13 +95,19 @@ def load_model(robot_id: str, *, models_dir: Path = MODELS_DIR) -> RobotModel:
     return parse_model(path)
 
 
+def read_toml(path: Path, error: type[ModelFileError] = ModelFileError) -> dict:
+    """A model, twin or exercise file's table; ``error`` (naming the file) when it is not
+    valid UTF-8 TOML."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise error(str(path), "(file)", f"not valid TOML: {exc}") from None
+
+
 def parse_model(path: Path) -> RobotModel:
     """Parse one model file; raise :class:`ModelFileError` naming the file and field."""
     source = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelFileError(source, "(file)", f"not valid TOML: {exc}") from None
+    data = read_toml(path)
     field = _FieldReader(source)
     segments = {name: field.length(data, "segments", name) for name in SEGMENTS}
     rows = field.get(data, "joints", list)

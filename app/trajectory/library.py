@@ -16,14 +16,13 @@ joint>``.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
 from app.exceptions import ExerciseFileError, InvalidInput, UnknownExercise, UnknownRobot
 from app.kinematics import JOINT_ORDER
-from app.kinematics.model import MODELS_DIR, load_model
+from app.kinematics.model import MODELS_DIR, load_model, read_toml
 
 EXERCISES_DIR = MODELS_DIR / "exercises"
 
@@ -158,10 +157,7 @@ def _load_all(directory: str) -> tuple[tuple[str, ExerciseTemplate], ...]:
 
 def _parse(path: Path) -> list[ExerciseTemplate]:
     source = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ExerciseFileError(source, "(file)", f"not valid TOML: {exc}") from None
+    data = read_toml(path, ExerciseFileError)
     read = _Reader(source)
     kind = data.get("kind", "keyframes")
     if kind not in ("keyframes", "single_joint"):

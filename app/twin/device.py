@@ -9,13 +9,13 @@ a bad file is refused with :class:`app.exceptions.ModelFileError` naming the fil
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from app.exceptions import ModelFileError, UnknownRobot
+from app.kinematics.model import read_toml
 
 TWIN_DIR = Path(__file__).resolve().parents[2] / "models" / "twin"
 
@@ -77,10 +77,7 @@ def load_device_parameters(robot, *, twin_dir: Path = TWIN_DIR) -> DeviceParamet
 def parse_device_parameters(path: Path, joint_names: tuple[str, ...]) -> DeviceParameters:
     """Parse one twin parameter file for a robot with ``joint_names``."""
     source = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelFileError(source, "(file)", f"not valid TOML: {exc}") from None
+    data = read_toml(path)
     _only(source, data, "", {"robot", "source", "servo", "end_stops", "joints"})
     robot = _value(source, data, "robot", str)
     if robot != path.stem:
