@@ -104,3 +104,19 @@ def test_device_limits_in_joint_coordinates_follow_the_anatomical_mapping(exo6):
     assert (lo[0], hi[0]) == pytest.approx((-210, -90))
     assert (lo[3], hi[3]) == pytest.approx((-105, 0))
     assert not exo6.q_limits.flags.writeable
+
+
+@pytest.mark.parametrize("kind", ["twin", "exercise"])
+def test_twin_and_exercise_files_that_are_not_toml_are_refused_naming_the_file(tmp_path, kind):
+    from app.exceptions import ExerciseFileError
+    from app.trajectory.library import exercise_templates
+    from app.twin.device import parse_device_parameters
+
+    path = tmp_path / "exo6.toml"
+    path.write_bytes(b"robot = [unclosed" if kind == "twin" else b"id = \xff\xfe")
+    with pytest.raises(ExerciseFileError if kind == "exercise" else ModelFileError,
+                       match=rf"{path.name}.*not valid TOML"):
+        if kind == "twin":
+            parse_device_parameters(path, ("a",) * 6)
+        else:
+            exercise_templates(tmp_path)
