@@ -69,7 +69,6 @@ class Supervisor:
         if len(joint_names) != limits.dof:
             raise ValueError("one joint name per limit")
         self.limits, self.joint_names, self.period_s = limits, tuple(joint_names), period_s
-        self.arm_weight = arm_weight
         self._weight = None if arm_weight is None else HeldArmWeight(arm_weight, limits.dof)
         n = limits.dof
         tol = 1e-9
@@ -179,7 +178,7 @@ class Supervisor:
                 "commanded_acceleration": "acceleration"}[channel]
         if channel == "interaction_torque":
             reading = f"{value:.3f} N·m; allowed {lo:.2f}..{hi:.2f} N·m"
-            if self.arm_weight is not None:
+            if self._weight is not None:
                 channel = "resistance"
                 reading = reading.replace(" N·m;", " N·m (interaction torque minus the arm's "
                                           "weight);", 1)
