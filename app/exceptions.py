@@ -60,18 +60,71 @@ class TrajectoryRefused(ConsoleError):
     """A planned trajectory failed its safety check; nothing may move along it."""
 
 
-class RomViolation(JointLimitViolation, TrajectoryRefused):
+class MotionRefused(ConsoleError):
+    """A motion was not started: it leaves the limits, or the robot is not ready."""
+
+
+class LimitViolation(TrajectoryRefused, MotionRefused):
+    """A motion leaves its envelope: a joint angle, the humerus twist, a velocity or an
+    acceleration outside what is allowed, or a non-finite value. Raised by the one limit checker
+    (:class:`app.envelope.MotionEnvelope`) that planning validation, the controller's pre-motion
+    check and the supervisor share.
+
+    ``field``: the joint id or ``humerus_twist``; ``quantity``: angle, twist, velocity,
+    acceleration or finite; ``value``, ``lo``, ``hi`` in ``unit`` (deg, deg/s, deg/s²;
+    anatomical where the envelope knows the mapping); ``t_s`` the time, when one applies;
+    ``allowed`` the range as text. ``si``: (value, lo, hi) in rad, rad/s, rad/s².
+    """
+
+    def __init__(self, field: str, quantity: str, value: float, lo: float, hi: float,
+                 unit: str, *, t_s: float | None = None, limit: str = "the limits",
+                 si: tuple[float, float, float] | None = None):
+        self.field, self.quantity, self.lo, self.hi, self.unit, self.t_s = (
+            field, quantity, lo, hi, unit, t_s)
+        self.limit, self.si = limit, si
+        when = "" if t_s is None else f" at t={t_s:.3f} s"
+        if quantity == "finite":
+            self.value, self.allowed = repr(value), "a finite number"
+            message = f"{field} has a non-finite value ({value!r}){when}; {limit} need finite values"
+        elif quantity in ("angle", "twist"):
+            self.value, self.allowed = value, f"{lo:.2f}..{hi:.2f} {unit}"
+            verb = "allows" if quantity == "twist" else "allow"
+            message = f"{field} reaches {value:.2f}°{when}; {limit} {verb} {lo:.2f}°..{hi:.2f}°"
+        else:
+            self.value, self.allowed = value, f"<= {hi:.3f} {unit}"
+            message = (f"{field} {quantity} reaches {value:.3f} {unit}{when}; the cap allows "
+                       f"{hi:.3f} {unit}")
+        ConsoleError.__init__(self, message)
+
+    def append_reason(self, reason: str) -> None:
+        """Say why in the message itself (what a refusal body's ``detail`` shows)."""
+        self.args = (f"{self.args[0]}; {reason}",)
+
+
+class RomViolation(LimitViolation, JointLimitViolation):
     """A planned trajectory leaves the ROM limits (the patient's ROM within the device limits)."""
 
-    def __init__(self, joint: str, angle_deg: float, lo_deg: float, hi_deg: float, *, t_s: float):
-        super().__init__(joint, angle_deg, lo_deg, hi_deg, t_s=t_s, limit="ROM limits")
+    def __init__(self, joint: str, angle_deg: float, lo_deg: float, hi_deg: float, *,
+                 t_s: float | None, limit: str = "ROM limits", si=None):
+        self.joint, self.angle_deg, self.lo_deg, self.hi_deg = joint, angle_deg, lo_deg, hi_deg
+        LimitViolation.__init__(self, joint, "angle", angle_deg, lo_deg, hi_deg, "deg", t_s=t_s,
+                                limit=limit, si=si)
 
 
-class RateLimitViolation(TrajectoryRefused):
+class TwistViolation(LimitViolation):
+    """A motion turns the humerus about its long axis beyond the allowed twist."""
+
+    def __init__(self, twist_deg: float, lo_deg: float, hi_deg: float, *, t_s: float | None,
+                 si=None):
+        LimitViolation.__init__(self, "humerus_twist", "twist", twist_deg, lo_deg, hi_deg,
+                                "deg", t_s=t_s, si=si,
+                                limit="the humerus twist range (internal positive)")
+
+
+class RateLimitViolation(LimitViolation):
     """A planned trajectory exceeds the velocity or acceleration cap of the ROM profile."""
 
     def __init__(self, joint: str, quantity: str, value: float, cap: float, unit: str, *,
-                 t_s: float):
-        self.joint, self.quantity, self.value, self.cap, self.t_s = joint, quantity, value, cap, t_s
-        super().__init__(f"{joint} {quantity} reaches {value:.3f} {unit} at t={t_s:.3f} s; the "
-                         f"cap allows {cap:.3f} {unit}")
+                 t_s: float | None, si=None):
+        self.joint, self.cap = joint, cap
+        LimitViolation.__init__(self, joint, quantity, value, -cap, cap, unit, t_s=t_s, si=si)

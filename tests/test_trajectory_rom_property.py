@@ -1,6 +1,7 @@
 """Property: for random ROM profiles and exercises, a returned trajectory stays inside the ROM
-limits and the caps at 1 kHz (checked here independently), and a refusal names a joint that
-really leaves them, at the time it names."""
+limits and the caps at 1 kHz (checked here
+independently; the twist at 10 kHz in test_humerus_twist.py), and a refusal names a
+joint (or the twist) that really leaves them, at the time it names."""
 
 import math
 
@@ -9,8 +10,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.exceptions import RateLimitViolation, RomViolation
+from app.exceptions import RateLimitViolation, RomViolation, TwistViolation
 from app.kinematics import load_robot
+from app.kinematics.twist import swing_twist_angle
 from app.trajectory import (Keyframe, RomProfile, exercise_templates, keyframe_motion,
                             plan_exercise, validate)
 
@@ -26,9 +28,23 @@ def rom_profiles(draw, robot):
             lo = draw(st.floats(spec.min_deg, spec.max_deg))
             hi = draw(st.floats(lo, spec.max_deg))
             joints[spec.id] = (lo, hi)
+    twist = None
+    if draw(st.booleans()):
+        lo = draw(st.floats(-90.0, 0.0))
+        twist = (lo, draw(st.floats(max(lo, 0.0), 70.0)))
     return RomProfile.for_robot(robot, joints,
                                 max_velocity_deg_s=draw(st.floats(2.0, 180.0)),
-                                max_acceleration_deg_s2=draw(st.floats(2.0, 1000.0)))
+                                max_acceleration_deg_s2=draw(st.floats(2.0, 1000.0)),
+                                humerus_twist_deg=twist)
+
+
+def twist_from_frames(robot, q):
+    """The humerus twist (n,) [rad], from the FK frames: the swing-twist of the humerus frame
+    relative to its neutral about the neutral long axis (elbow -> shoulder), internal positive."""
+    neutral = robot.frames(robot.q_from_anatomical(np.zeros(robot.dof)))
+    axis = neutral[1, :3, 3] - neutral[3, :3, 3]
+    return swing_twist_angle(robot.frames(q)[:, 3, :3, :3], neutral[3, :3, :3],
+                             axis / np.linalg.norm(axis))
 
 
 def _independent_check(robot, rom, trajectory):
@@ -41,8 +57,15 @@ def _independent_check(robot, rom, trajectory):
 
 
 def _refusal_is_real(robot, rom, refusal):
-    j = robot.joint_names.index(refusal.joint)
     at = refusal.trajectory.at(refusal.t_s)
+    if isinstance(refusal, TwistViolation):
+        twist = twist_from_frames(robot, at.q)[0]
+        assert twist < rom.twist_lo - TOL_RAD or twist > rom.twist_hi + TOL_RAD
+        assert refusal.field == "humerus_twist" and "humerus_twist" in str(refusal)
+        wrapped = (refusal.value + 180.0) % 360.0 - 180.0     # the frames give (-180, 180]
+        assert math.degrees(twist) == pytest.approx(wrapped, abs=1e-6)
+        return
+    j = robot.joint_names.index(refusal.joint)
     if isinstance(refusal, RomViolation):
         angle = robot.anatomical_from_q(at.q[0])[j]
         assert angle < rom.lo[j] - TOL_RAD or angle > rom.hi[j] + TOL_RAD
@@ -71,7 +94,7 @@ def test_every_planned_exercise_stays_in_the_rom_or_is_refused_for_a_real_reason
     robot, exercise, rom, options = case
     try:
         plan = plan_exercise(robot, exercise, rom=rom, **options)
-    except (RomViolation, RateLimitViolation) as refusal:
+    except (RomViolation, RateLimitViolation, TwistViolation) as refusal:
         _refusal_is_real(robot, rom, refusal)
         return
     _independent_check(robot, rom, plan.trajectory)
@@ -98,7 +121,7 @@ def test_random_splines_with_chosen_through_values_are_checked_honestly(robot_id
                              accelerations=a)
     try:
         validate(motion.trajectory, robot, rom)
-    except (RomViolation, RateLimitViolation) as refusal:
+    except (RomViolation, RateLimitViolation, TwistViolation) as refusal:
         _refusal_is_real(robot, rom, refusal)
         return
     _independent_check(robot, rom, motion.trajectory)

@@ -52,7 +52,8 @@ def add_plan_options(parser: argparse.ArgumentParser) -> None:
     rom.add_argument("--rom", nargs=3, action="append", default=[],
                      metavar=("JOINT", "MIN", "MAX"),
                      help="the patient's range of a joint [anatomical deg] (repeatable; "
-                     "other joints keep the device limits)")
+                     "other joints keep the device limits); JOINT humerus_twist narrows the "
+                     "twist range (internal positive, default -90 70)")
     rom.add_argument("--max-velocity-deg-s", type=finite_float,
                      default=DEFAULT_MAX_VELOCITY_DEG_S, metavar="V",
                      help=f"velocity cap, every joint (default {DEFAULT_MAX_VELOCITY_DEG_S:g})")
@@ -75,7 +76,8 @@ def add_plan_options(parser: argparse.ArgumentParser) -> None:
 def plan_from_args(args: argparse.Namespace):
     """(robot, rom, plan) from the options of :func:`add_plan_options`."""
     robot = load_robot(args.robot, **segments_from(args))
-    rom = RomProfile.for_robot(robot, _rom_table(args.rom),
+    joints = _rom_table(args.rom)
+    rom = RomProfile.for_robot(robot, joints, humerus_twist_deg=joints.pop("humerus_twist", None),
                                max_velocity_deg_s=args.max_velocity_deg_s,
                                max_acceleration_deg_s2=args.max_acceleration_deg_s2)
     start_q = None

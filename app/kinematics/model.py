@@ -63,6 +63,7 @@ class RobotModel:
     segments_m: dict[str, float]
     default_segments_m: dict[str, float]
     source: str
+    humerus_twist: JointSpec | None = None     # the coupled limit (app.kinematics.twist)
 
     def with_segments(self, **lengths_m: float) -> RobotModel:
         """The same robot with patient segment lengths [m] (upper_arm, forearm, hand)."""
@@ -143,7 +144,21 @@ def parse_model(path: Path) -> RobotModel:
         raise ModelFileError(source, "side", f"got {side!r}; must be 'left' or 'right'")
     return RobotModel(id=field.get(data, "id", str), name=field.get(data, "name", str), side=side,
                       links=tuple(links), joints=tuple(joints), segments_m=segments,
-                      default_segments_m=dict(segments), source=source)
+                      default_segments_m=dict(segments), source=source,
+                      humerus_twist=_humerus_twist(field, data))
+
+
+def _humerus_twist(field: _FieldReader, data: dict) -> JointSpec:
+    """The ``[humerus_twist]`` table: the default anatomical range of the humerus twist
+    (internal positive), which a patient's ROM profile may narrow."""
+    where = "humerus_twist"
+    table = field.get(data, where, dict)
+    lo, hi = field.number(table, "min_deg", where), field.number(table, "max_deg", where)
+    if not lo < 0 < hi:
+        raise ModelFileError(field.source, f"{where}.min_deg",
+                             f"got {lo}..{hi}; the range must contain the neutral 0")
+    return JointSpec(id=where, min_deg=lo, max_deg=hi, anatomical_offset_deg=0.0,
+                     anatomical_sign=1, limits_source=field.get(table, "source", str, where))
 
 
 class _FieldReader:

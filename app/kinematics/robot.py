@@ -10,6 +10,7 @@ from app.exceptions import InvalidInput, JointLimitViolation
 from app.kinematics import chain
 from app.kinematics.ik import ClosedFormIK, IKBatch
 from app.kinematics.model import RobotModel, load_model
+from app.kinematics.twist import HumerusTwist
 
 
 class Robot:
@@ -33,6 +34,8 @@ class Robot:
         self.q_limits = np.sort(q_limits, axis=0)
         self.q_limits.setflags(write=False)
         self._ik = ClosedFormIK(model, self.q_limits)
+        self.humerus_twist = HumerusTwist(self)
+        """q (..., dof) -> the humerus twist (...) [rad], internal positive (app.kinematics.twist)"""
 
     def __repr__(self) -> str:
         return f"Robot({self.id!r}, dof={self.dof}, segments_m={self.model.segments_m})"

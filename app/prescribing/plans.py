@@ -9,11 +9,11 @@ import numpy as np
 
 from app.exceptions import InvalidInput
 from app.prescribing.robots import fitted_robot
+from app.trajectory.planner import MAX_PLANNED_S
 from app.trajectory import (ExercisePlan, FitChange, PiecewiseQuintic, PlannedKeyframe,
                             RomProfile, exercise_template, plan_exercise, validate)
 from app.trajectory.export import trajectory_document
 
-MAX_PLANNED_S = 1800.0            # our bound on one prescription (half an hour of motion)
 MAX_TRAJECTORY_SAMPLES = 100_000  # our bound on one trajectory document
 PLAN_OPTIONS = ("duration_s", "repetitions", "hold_s", "fraction", "fit_fraction",
                 "warm_up_cycles", "warm_up_start_deg")
@@ -41,7 +41,6 @@ def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], r
     robot = fitted_robot(robot_id, segments_m)
     rom = rom_profile(robot, rom_row)
     asked = {k: v for k, v in options.items() if k in PLAN_OPTIONS and v is not None}
-    _check_length(robot, rom, exercise, asked)
     plan = plan_exercise(robot, exercise, rom=rom, **asked)
     parameters = {**plan.parameters, **{k: asked[k] for k in ("fit_fraction", "warm_up_cycles",
                                                               "warm_up_start_deg") if k in asked}}
@@ -58,24 +57,6 @@ def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], r
                 "fit": [c._asdict() for c in plan.fit],
                 "warm_up_margins_deg": list(plan.warm_up_margins_deg),
                 "validated_at_hz": plan.validated.rate_hz}}
-
-
-def _check_length(robot, rom: RomProfile, exercise: str, asked: dict) -> None:
-    """Refuse, before planning it all, a prescription longer than MAX_PLANNED_S: one
-    repetition is planned first and the total estimated from it."""
-    template = exercise_template(exercise, robot)
-    repetitions = int(asked.get("repetitions", template.defaults["repetitions"]))
-    cycles = repetitions + int(asked.get("warm_up_cycles", 0))
-    if cycles <= 1:
-        return
-    one = plan_exercise(robot, exercise, rom=rom, **{**asked, "repetitions": 1,
-                                                     "warm_up_cycles": 0}).duration_s
-    if one * cycles > MAX_PLANNED_S:
-        most = max(1, math.floor(MAX_PLANNED_S / one))
-        raise InvalidInput("repetitions", repetitions,
-                           f"repetitions + warm_up_cycles <= {most}: one repetition of "
-                           f"{exercise} takes {one:.1f} s within this ROM and a prescription "
-                           f"moves at most {MAX_PLANNED_S:g} s")
 
 
 def plan_from_record(prescription: dict, *, rom_row: dict | None = None) -> ExercisePlan:

@@ -27,6 +27,7 @@ def trajectory_document(plan: ExercisePlan, rate_hz: float) -> dict:
         "qd_deg_s": np.degrees(samples.qd).tolist(),
         "qdd_deg_s2": np.degrees(samples.qdd).tolist(),
         "anatomical_deg": np.degrees(robot.anatomical_from_q(samples.q)).tolist(),
+        "humerus_twist_deg": np.degrees(robot.humerus_twist(samples.q)).tolist(),
         "keyframes": [{"name": k.name, "cycle": k.cycle, "t_s": k.t_s,
                        "q_deg": np.degrees(k.q).tolist(),
                        "anatomical_deg": np.degrees(robot.anatomical_from_q(k.q)).tolist(),
@@ -40,7 +41,9 @@ def trajectory_document(plan: ExercisePlan, rate_hz: float) -> dict:
                        "anatomical_min_deg": np.degrees(peaks.anatomical_min).tolist(),
                        "anatomical_max_deg": np.degrees(peaks.anatomical_max).tolist(),
                        "peak_velocity_deg_s": np.degrees(peaks.speed).tolist(),
-                       "peak_acceleration_deg_s2": np.degrees(peaks.acceleration).tolist()},
+                       "peak_acceleration_deg_s2": np.degrees(peaks.acceleration).tolist(),
+                       "humerus_twist_min_deg": float(np.degrees(peaks.twist_min)),
+                       "humerus_twist_max_deg": float(np.degrees(peaks.twist_max))},
     }
 
 

@@ -25,6 +25,7 @@ from app.kinematics import JOINT_ORDER
 from app.kinematics.model import MODELS_DIR, load_model, read_toml
 
 EXERCISES_DIR = MODELS_DIR / "exercises"
+MIN_REPETITION_S = 0.1     # our floor: shorter is no exercise, and 1e-300 s breaks the planner
 
 
 @dataclass(frozen=True)
@@ -58,8 +59,8 @@ class Parameter:
 
 
 PARAMETERS = {p.name: p for p in (
-    Parameter("duration_s", float, 0.0, 600.0, "s", "moving time of one repetition "
-              "(dwells add to it); stretched when the caps need it", exclusive_minimum=True),
+    Parameter("duration_s", float, MIN_REPETITION_S, 600.0, "s", "moving time of one "
+              "repetition (dwells add to it); stretched when the caps need it"),
     Parameter("repetitions", int, 1, 200, "", "full-range repetitions"),
     Parameter("hold_s", float, 0.0, 60.0, "s", "dwell at each dwell keyframe"),
     Parameter("fraction", float, 0.0, 1.0, "", "part of the patient's range the exercised joint "

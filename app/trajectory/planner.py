@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from app.exceptions import InvalidInput
+from app.exceptions import InvalidInput, TwistViolation
 from app.trajectory.fit import FitChange, check_fraction, fit_keyframes
 from app.trajectory.keyframes import join
 from app.trajectory.library import PARAMETERS, ExerciseTemplate, exercise_template
@@ -28,6 +28,7 @@ from app.trajectory.validation import ValidatedTrajectory, validate
 from app.trajectory.warmup import check_warm_up, warm_up_cycle, warm_up_margins_deg
 
 _MIN_APPROACH_S = 0.5
+MAX_PLANNED_S = 1800.0            # our bound on one plan (half an hour of motion)
 _AT_START_RAD = 1e-6
 
 
@@ -115,13 +116,38 @@ def plan_exercise(robot, exercise_id: str, *, rom: RomProfile | None = None,
         adjustments.append(f"time scaling: moves stretched from {before:.2f} s to {after:.2f} s "
                            f"to hold {math.degrees(rom.max_velocity):g} deg/s and "
                            f"{math.degrees(rom.max_acceleration):g} deg/s²")
+    _check_total(template.id, timing.moving_s.sum() + dwell.sum(), len(cycles),
+                  params["repetitions"])
     trajectory, arrival = join(q, timing.moving_s, stop, dwell, v=timing.v, a=timing.a)
-    validated = validate(trajectory, robot, rom)
+    try:
+        validated = validate(trajectory, robot, rom)
+    except TwistViolation as refusal:
+        held = [a for a in adjustments if a.startswith("held: ")]
+        if held:               # say why: the held posture was clamped into a twisting pose
+            refusal.append_reason("the template's held posture was moved into the patient's ROM ("
+                             + "; ".join(h[6:] for h in held) + "), which twists the humerus")
+        raise
     keyframes = tuple(PlannedKeyframe(name, c, float(t), qk, src) for name, c, t, qk, src in
                       zip(seq.names, seq.cycle_of, arrival, q, seq.sources))
     return ExercisePlan(template.id, robot.id, params, validated, keyframes, tuple(adjustments),
                         tuple(changes), tuple(margins),
                         float(timing.nominal_s.sum() + dwell[1:-1].sum()))
+
+
+def _check_total(exercise: str, total_s: float, cycles: int, repetitions: int) -> None:
+    """Refuse a plan that would move longer than MAX_PLANNED_S, before it is sampled (the
+    time-scaled moves and dwells give its exact length)."""
+    if total_s <= MAX_PLANNED_S:
+        return
+    if cycles > 1:
+        most = max(1, math.floor(MAX_PLANNED_S / (total_s / cycles)))
+        raise InvalidInput("repetitions", repetitions,
+                           f"repetitions + warm_up_cycles <= {most}: one repetition of "
+                           f"{exercise} takes {total_s / cycles:.1f} s within this ROM and a "
+                           f"plan moves at most {MAX_PLANNED_S:g} s")
+    raise InvalidInput("duration_s", round(total_s, 3),
+                       f"a plan that moves at most {MAX_PLANNED_S:g} s; within these caps one "
+                       f"repetition of {exercise} takes {total_s:.1f} s")
 
 
 class _Sequence(NamedTuple):

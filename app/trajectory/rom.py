@@ -26,7 +26,10 @@ _BOUND_TOL_DEG = 1e-7
 @dataclass(frozen=True, eq=False)
 class RomProfile:
     """Allowed motion: lo, hi (dof,) anatomical [rad] per joint, within the device limits;
-    max_velocity [rad/s] and max_acceleration [rad/s²] for every joint."""
+    max_velocity [rad/s] and max_acceleration [rad/s²] for every joint; the humerus twist
+    (:mod:`app.kinematics.twist`, internal positive) within twist_lo..twist_hi [rad], by
+    default the model's anatomical range (AAOS: external 90°, internal 70°). ``given`` names
+    what the clinician set (joint ids, and ``humerus_twist``)."""
 
     robot_id: str
     joint_names: tuple[str, ...]
@@ -35,13 +38,16 @@ class RomProfile:
     max_velocity: float
     max_acceleration: float
     given: tuple[str, ...] = ()
+    twist_lo: float = -math.inf
+    twist_hi: float = math.inf
 
     @classmethod
     def for_robot(cls, robot, joints_deg: Mapping[str, object] | None = None, *,
                   max_velocity_deg_s: float = DEFAULT_MAX_VELOCITY_DEG_S,
-                  max_acceleration_deg_s2: float = DEFAULT_MAX_ACCELERATION_DEG_S2
-                  ) -> RomProfile:
-        """``joints_deg`` maps joint id -> (min_deg, max_deg) or {"min_deg", "max_deg"}."""
+                  max_acceleration_deg_s2: float = DEFAULT_MAX_ACCELERATION_DEG_S2,
+                  humerus_twist_deg: object = None) -> RomProfile:
+        """``joints_deg`` maps joint id -> (min_deg, max_deg) or {"min_deg", "max_deg"};
+        ``humerus_twist_deg`` the same for the twist (None: the model's default range)."""
         specs = {j.id: j for j in robot.model.joints}
         lo = np.array([j.min_deg for j in robot.model.joints], dtype=float)
         hi = np.array([j.max_deg for j in robot.model.joints], dtype=float)
@@ -66,8 +72,23 @@ class RomProfile:
         v = _cap("rom.max_velocity_deg_s", max_velocity_deg_s, CEILING_VELOCITY_DEG_S, "deg/s")
         a = _cap("rom.max_acceleration_deg_s2", max_acceleration_deg_s2,
                  CEILING_ACCELERATION_DEG_S2, "deg/s²")
+        twist = robot.model.humerus_twist
+        t_lo, t_hi = twist.min_deg, twist.max_deg
+        if humerus_twist_deg is not None:
+            t_lo, t_hi = _bounds("humerus_twist", humerus_twist_deg)
+            for name, value in (("min_deg", t_lo), ("max_deg", t_hi)):
+                if not twist.min_deg - _BOUND_TOL_DEG <= value <= twist.max_deg + _BOUND_TOL_DEG:
+                    raise InvalidInput(f"rom.humerus_twist.{name}", value,
+                                       f"within the anatomical twist range "
+                                       f"{twist.min_deg:g}..{twist.max_deg:g} deg (internal "
+                                       "positive; a ROM narrows it, never widens it)")
+            if t_lo > t_hi:
+                raise InvalidInput("rom.humerus_twist", {"min_deg": t_lo, "max_deg": t_hi},
+                                   "min_deg <= max_deg")
+            t_lo, t_hi = max(t_lo, twist.min_deg), min(t_hi, twist.max_deg)
+            given.append("humerus_twist")
         return cls(robot.id, robot.joint_names, np.radians(lo), np.radians(hi), math.radians(v),
-                   math.radians(a), tuple(given))
+                   math.radians(a), tuple(given), math.radians(t_lo), math.radians(t_hi))
 
     @classmethod
     def from_document(cls, robot, document: Mapping[str, object]) -> RomProfile:
@@ -76,18 +97,19 @@ class RomProfile:
         if not isinstance(document, Mapping):
             raise InvalidInput("rom", type(document).__name__, "an object")
         unknown = set(document) - {"robot", "joints", "max_velocity_deg_s",
-                                   "max_acceleration_deg_s2"}
+                                   "max_acceleration_deg_s2", "humerus_twist"}
         if unknown:
             raise InvalidInput("rom", sorted(unknown)[0], "robot, joints, max_velocity_deg_s, "
-                                                          "max_acceleration_deg_s2")
+                                                          "max_acceleration_deg_s2, humerus_twist")
         if document.get("robot", robot.id) != robot.id:
             raise InvalidInput("rom.robot", document["robot"], f"{robot.id!r}")
         joints = document.get("joints") or {}
         if not isinstance(joints, Mapping):
             raise InvalidInput("rom.joints", type(joints).__name__, "an object of joint ids")
-        return cls.for_robot(robot, joints, **{k: document[k] for k in
-                                               ("max_velocity_deg_s", "max_acceleration_deg_s2")
-                                               if k in document})
+        options = {k: document[k] for k in ("max_velocity_deg_s", "max_acceleration_deg_s2")
+                   if k in document}
+        return cls.for_robot(robot, joints, humerus_twist_deg=document.get("humerus_twist"),
+                             **options)
 
     @property
     def lo_deg(self) -> np.ndarray:
@@ -107,7 +129,9 @@ class RomProfile:
                 "joints": {j: {"min_deg": float(lo), "max_deg": float(hi)}
                            for j, lo, hi in zip(self.joint_names, self.lo_deg, self.hi_deg)},
                 "max_velocity_deg_s": math.degrees(self.max_velocity),
-                "max_acceleration_deg_s2": math.degrees(self.max_acceleration)}
+                "max_acceleration_deg_s2": math.degrees(self.max_acceleration),
+                "humerus_twist": {"min_deg": math.degrees(self.twist_lo),
+                                  "max_deg": math.degrees(self.twist_hi)}}
 
 
 def _bounds(joint: str, bounds: object) -> tuple[float, float]:

@@ -2,7 +2,8 @@
 
 Every sample, and the position at every segment boundary, must be finite and inside the ROM
 limits (the patient's ROM within the device limits, inclusive, with a few 1e-9 rad for
-round-off), every |qd| and |qdd| within the caps, the
+round-off), the humerus twist inside its range, every |qd| and |qdd| within the caps (one limit
+checker, :class:`app.envelope.MotionEnvelope`, shared with the controller and the supervisor), the
 motion must start and end at rest, and the segments must join with continuous q, qd and qdd. The
 first failure, in time, is refused with an error naming the joint, the time, the value and what is
 allowed. Only :func:`validate` makes a :class:`ValidatedTrajectory`, and resampling one checks the
@@ -11,18 +12,16 @@ new samples again: fail closed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from app.exceptions import RateLimitViolation, RomViolation, TrajectoryRefused
+from app.envelope import MotionEnvelope
+from app.exceptions import TrajectoryRefused
 from app.trajectory.piecewise import PiecewiseQuintic, Samples, boundary_jumps, sample_times
 from app.trajectory.rom import RomProfile
 
 CONTROL_RATE_HZ = 1000.0
-POSITION_TOL_RAD = 3e-9
-_CAP_RTOL = 1e-9
 _JUMP_TOL = 1e-9          # q [rad], qd [rad/s], qdd [rad/s²]: round-off only
 _REST_TOL = 1e-9
 
@@ -30,12 +29,14 @@ _REST_TOL = 1e-9
 @dataclass(frozen=True, eq=False)
 class Peaks:
     """What the checked samples reached, per joint (dof,): anatomical min/max [rad], largest
-    |qd| [rad/s] and |qdd| [rad/s²]."""
+    |qd| [rad/s] and |qdd| [rad/s²]; the humerus twist's min and max [rad]."""
 
     anatomical_min: np.ndarray
     anatomical_max: np.ndarray
     speed: np.ndarray
     acceleration: np.ndarray
+    twist_min: float = 0.0         # the humerus twist reached [rad]
+    twist_max: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,47 +103,24 @@ def _validate(trajectory, robot, rom, rate_hz) -> ValidatedTrajectory:
 
 
 def check_samples(samples: Samples, robot, rom: RomProfile) -> Peaks:
-    """Raise at the first sample outside the ROM limits or the caps; else what was reached."""
+    """Raise at the first sample outside the ROM limits, the humerus twist range or the caps;
+    else what was reached."""
     channels = np.stack([np.asarray(x, dtype=float).T for x in samples[1:]])
     return check_channels(np.asarray(samples.t_s, dtype=float), channels, robot, rom)
 
 
 def check_channels(t: np.ndarray, channels: np.ndarray, robot, rom: RomProfile) -> Peaks:
-    """The check of :func:`check_samples` on q, qd, qdd as one array (3, dof, n)."""
-    flat = channels.reshape(-1, channels.shape[2])
-    low, high = flat.min(axis=1).reshape(3, -1), flat.max(axis=1).reshape(3, -1)
-    if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
-        n, j = _first(~np.all(np.isfinite(channels), axis=0))
-        raise TrajectoryRefused(f"{robot.joint_names[j]} has a non-finite sample at "
-                                f"t={t[n]:.3f} s")
-    q_lo, q_hi = rom.q_bounds(robot)
-    if np.any(low[0] < q_lo - POSITION_TOL_RAD) or np.any(high[0] > q_hi + POSITION_TOL_RAD):
-        _check_positions(t, channels[0], robot, rom)
+    """The check of :func:`check_samples` on q, qd, qdd as one array (3, dof, n), by the one
+    limit checker (:class:`app.envelope.MotionEnvelope`)."""
+    MotionEnvelope.for_rom(robot, rom).check(t, channels[0].T, channels[1].T, channels[2].T)
+    low, high = channels.min(axis=2), channels.max(axis=2)
     speed, acceleration = np.maximum(-low[1], high[1]), np.maximum(-low[2], high[2])
-    for name, values, peak, cap, unit in (
-            ("velocity", channels[1], speed, rom.max_velocity, "deg/s"),
-            ("acceleration", channels[2], acceleration, rom.max_acceleration, "deg/s²")):
-        limit = cap * (1.0 + _CAP_RTOL)
-        if peak.max() > limit:
-            n, j = _first(np.abs(values) > limit)
-            raise RateLimitViolation(robot.joint_names[j], name, math.degrees(abs(values[j, n])),
-                                     math.degrees(cap), unit, t_s=float(t[n]))
     anatomical = robot.anatomical_from_q(np.stack([low[0], high[0]]))
-    return Peaks(anatomical.min(axis=0), anatomical.max(axis=0), speed, acceleration)
+    twist = robot.humerus_twist(channels[0].T)
+    return Peaks(anatomical.min(axis=0), anatomical.max(axis=0), speed, acceleration,
+                 float(twist.min()), float(twist.max()))
 
 
 def _check_positions(t: np.ndarray, q: np.ndarray, robot, rom: RomProfile) -> None:
-    """Raise :class:`RomViolation` at the first of q (dof, n) at times t outside the limits."""
-    q_lo, q_hi = rom.q_bounds(robot)
-    outside = (q < (q_lo - POSITION_TOL_RAD)[:, None]) | (q > (q_hi + POSITION_TOL_RAD)[:, None])
-    if outside.any():
-        n, j = _first(outside)
-        angle = robot.anatomical_from_q(q[:, n])[j]
-        raise RomViolation(robot.joint_names[j], math.degrees(angle), float(rom.lo_deg[j]),
-                           float(rom.hi_deg[j]), t_s=float(t[n]))
-
-
-def _first(mask: np.ndarray) -> tuple[int, int]:
-    """(sample, joint) of the earliest True in mask (dof, n), lowest joint index first."""
-    n = int(np.argmax(mask.any(axis=0)))
-    return n, int(np.argmax(mask[:, n]))
+    """Raise at the first of q (dof, n) at times t outside the ROM limits or the twist range."""
+    MotionEnvelope.for_rom(robot, rom).check(t, q.T)
