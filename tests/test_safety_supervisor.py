@@ -53,13 +53,20 @@ def test_a_healthy_tick_passes(sup):
     (state(), {"qdd_cmd": [0, r(41), 0]}, "acceleration", "b"),
     (state(q=[0.1, 0, 0]), {"q_cmd": [0.1 + r(6), 0, 0]}, "tracking", "a"),
     (state(tau=[0, 0, -5.5]), {}, "interaction_torque", "c"),
-    (state(q=[0, np.nan, 0]), {}, "rom", "b"),
 ])
 def test_each_limit_trips_naming_the_joint(sup, st, kw, kind, joint):
     event = check(sup, st, **kw)
     assert event.kind == kind and event.joint == joint
-    assert joint in event.message and "allowed" in event.message
+    assert joint in event.message and "allow" in event.message
     assert not event.power_off
+
+
+@pytest.mark.parametrize("st,kw", [(state(q=[0, np.nan, 0]), {}),
+                                   (state(qd=[0, np.inf, 0]), {}),
+                                   (state(), {"q_cmd": [0, np.nan, 0]})])
+def test_a_non_finite_measurement_or_set_point_removes_power(sup, st, kw):
+    event = check(sup, st, **kw)
+    assert event.kind == "non_finite" and event.joint == "b" and event.power_off
 
 
 def test_a_measured_angle_within_the_margin_passes(sup):

@@ -18,8 +18,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
-from app.exceptions import (ConsoleError, InvalidInput, JointLimitViolation, RateLimitViolation,
-                            TrajectoryRefused)
+from app.exceptions import (ConsoleError, InvalidInput, JointLimitViolation, LimitViolation,
+                            MotionRefused, RateLimitViolation, TrajectoryRefused)
 from app.storage.audit import SECRET_MARKERS
 
 log = logging.getLogger(__name__)
@@ -89,7 +89,6 @@ def _validation_body(exc: RequestValidationError) -> dict:
 
 
 def _status(request: Request, exc: ConsoleError) -> int:
-    from app.control.controller import MotionRefused
     from app.safety.supervisor import ResumeRefused
     if isinstance(exc, ResumeRefused):
         return 409
@@ -103,7 +102,10 @@ def _status(request: Request, exc: ConsoleError) -> int:
 
 def _console_body(exc: ConsoleError) -> dict:
     body: dict = {"detail": str(exc)}
-    if isinstance(exc, InvalidInput):
+    if isinstance(exc, LimitViolation):
+        body.update(field=exc.field, value=exc.value, allowed=exc.allowed, t_s=exc.t_s,
+                    quantity=exc.quantity)
+    elif isinstance(exc, InvalidInput):
         body.update(field=exc.field, value=_safe_value(exc.field, exc.value),
                     allowed=exc.allowed)
     elif isinstance(exc, JointLimitViolation):

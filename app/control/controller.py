@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import threading
+from dataclasses import replace
 import time
 from typing import Callable, NamedTuple
 
@@ -25,16 +26,12 @@ import numpy as np
 
 from app.control.driver import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
-from app.exceptions import ConsoleError, JointLimitViolation
+from app.exceptions import MotionRefused
 from app.safety import SafetyEvent, Supervisor, decelerate_to_hold
 from app.trajectory.quintic import Quintic
 
 APPROACH_TOLERANCE_RAD = math.radians(0.25)
 BLOCK_TICKS = 64       # ticks a fast block driver runs between supervisor checks
-
-
-class MotionRefused(ConsoleError):
-    """A motion was not started: it leaves the limits, or the robot is not ready."""
 
 
 class Motion(NamedTuple):
@@ -100,26 +97,12 @@ class Controller:
 
     # -- before any motion ----------------------------------------------------------------------
     def check_motion(self, motion: Motion, *, start_s: float = 0.0) -> None:
-        """Refuse a motion with any set-point outside the supervisor's limits, naming the joint,
-        the time, the value and the allowed range."""
-        lim, period = self.supervisor.limits, self.driver.period_s
-        tol = 1e-9
-        for values, lo, hi, what in ((motion.q, lim.q_lo, lim.q_hi, "angle"),
-                                     (motion.qd, -lim.qd_max, lim.qd_max, "velocity"),
-                                     (motion.qdd, -lim.qdd_max, lim.qdd_max, "acceleration")):
-            bad = ~((values >= lo - tol) & (values <= hi + tol))
-            if bad.any():
-                k, j = np.unravel_index(int(np.argmax(bad)), bad.shape)
-                joint = self.supervisor.joint_names[j]
-                if what == "angle":
-                    raise MotionRefused(str(JointLimitViolation(
-                        joint, math.degrees(values[k, j]), math.degrees(lo[j]),
-                        math.degrees(hi[j]), t_s=start_s + k * period,
-                        limit="the joint-coordinate limits")))
-                unit = "°/s" if what == "velocity" else "°/s²"
-                raise MotionRefused(f"{joint} {what} {math.degrees(values[k, j]):.2f}{unit} at "
-                                    f"t={start_s + k * period:.3f} s exceeds the cap "
-                                    f"±{math.degrees(hi[j]):.2f}{unit}")
+        """Refuse a motion with any set-point outside the supervisor's limits (angles, the
+        humerus twist, the caps, NaN), naming the joint or quantity, the time, the value and
+        the allowed range (:class:`LimitViolation`, from the one limit checker)."""
+        t = start_s + np.arange(len(motion.q)) * self.driver.period_s
+        self.supervisor.limits.envelope(self.supervisor.joint_names).check(
+            t, motion.q, motion.qd, motion.qdd)
 
     def approach(self, q_from: np.ndarray, q_to: np.ndarray) -> Motion:
         """A rest-to-rest quintic from the measured pose to the motion's start, within caps."""
@@ -143,14 +126,11 @@ class Controller:
         state = self.driver.read()
         if state.fault is not None:
             raise MotionRefused(f"driver fault: {state.fault}; resume explicitly first")
-        lim = self.supervisor.limits
-        outside = (state.q < lim.q_lo) | (state.q > lim.q_hi)
-        if outside.any():
-            j = int(np.argmax(outside))
-            raise MotionRefused(str(JointLimitViolation(
-                self.supervisor.joint_names[j], math.degrees(state.q[j]),
-                math.degrees(lim.q_lo[j]), math.degrees(lim.q_hi[j]),
-                limit="the limits (measured start pose)")))
+        start = self.supervisor.limits.envelope(self.supervisor.joint_names)
+        refusal = replace(start, label="the limits (measured start pose)").first_violation(
+            None, state.q)
+        if refusal is not None:            # outside, or not finite: never a start pose
+            raise refusal
         phases = []
         if np.max(np.abs(state.q - motion.q[0])) > APPROACH_TOLERANCE_RAD:
             approach = self.approach(state.q, motion.q[0])

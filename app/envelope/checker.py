@@ -81,6 +81,11 @@ class MotionEnvelope:
         """The first sample of q, qd, qdd ((n, dof) each; qd, qdd may be None) at times
         ``t_s`` ((n,), or None: no time applies) that leaves the envelope, as an exception to
         raise or report; None when every sample is inside."""
+        hit = self.first_outside(t_s, q, qd, qdd)
+        return None if hit is None else hit[1]
+
+    def first_outside(self, t_s, q, qd=None, qdd=None) -> tuple[int, LimitViolation] | None:
+        """:meth:`first_violation` with the index of the sample."""
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
             q = q[None]
@@ -103,11 +108,11 @@ class MotionEnvelope:
             row = x[k]
             if not np.all(np.isfinite(row)):
                 j = -1 if name == "twist" else int(np.argmin(np.isfinite(row)))
-                return self._violation("finite", j, float(row[max(j, 0)]), t)
+                return k, self._violation("finite", j, float(row[max(j, 0)]), t)
         for (name, x, lo, hi), first in zip(quantities, firsts):
             if first == k:
                 j = int(np.argmin((x[k] >= lo) & (x[k] <= hi)))
-                return self._violation(name, j, float(x[k, j]), t)
+                return k, self._violation(name, j, float(x[k, j]), t)
         raise AssertionError("a sample outside the envelope was not found")   # unreachable
 
     def _violation(self, quantity: str, j: int, value: float, t: float | None

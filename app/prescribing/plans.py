@@ -23,15 +23,19 @@ def rom_profile(robot, rom_row: dict) -> RomProfile:
     """A stored ROM version (or a prescription's snapshot) as a profile for ``robot``."""
     return RomProfile.for_robot(robot, rom_row["joints"],
                                 max_velocity_deg_s=rom_row["max_velocity_deg_s"],
-                                max_acceleration_deg_s2=rom_row["max_acceleration_deg_s2"])
+                                max_acceleration_deg_s2=rom_row["max_acceleration_deg_s2"],
+                                humerus_twist_deg=rom_row.get("humerus_twist"))
 
 
 def rom_document(rom_row: dict) -> dict:
     """A stored ROM version with every joint's range (the device's where none was given)."""
     profile = rom_profile(fitted_robot(rom_row["robot"], {}), rom_row)
+    document = profile.to_document()
     joints = {joint: {k: round(v, 9) for k, v in bounds.items()}      # 119.99999999999999 -> 120
-              for joint, bounds in profile.to_document()["joints"].items()}
-    return {**rom_row, "joints": joints, "given_joints": list(rom_row["joints"])}
+              for joint, bounds in document["joints"].items()}
+    twist = {k: round(v, 9) for k, v in document["humerus_twist"].items()}
+    return {**rom_row, "joints": joints, "given_joints": list(rom_row["joints"]),
+            "humerus_twist": twist, "given_humerus_twist": rom_row.get("humerus_twist") is not None}
 
 
 def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], rom_row: dict,

@@ -55,7 +55,8 @@ class MeasuredAcceleration:
         f = dt / (self.time_constant_s + dt)
         if first:
             f[0] = 0.0
-        g = (v - v_before) / dt[:, None]
+        with np.errstate(invalid="ignore"):      # inf - inf: NaN, which fails every check
+            g = (v - v_before) / dt[:, None]
         step = f[:, None] * g
         log_decay = np.maximum(np.log1p(-f), _LOG_DECAY_FLOOR)
         a = np.empty_like(step)

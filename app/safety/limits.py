@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
+from app.envelope import MotionEnvelope
+from app.envelope.checker import anatomical_mapping
 from app.exceptions import InvalidInput
 
 
@@ -26,6 +29,9 @@ class SafetyLimits:
     frozen_after_s: an encoder that repeats the same value this long while commanded to move is
     frozen. heartbeat_timeout_s: the console must beat at least this often. stop_decel: the
     deceleration of a protective stop; emergency_decel its ceiling when a limit is near.
+    twist, twist_lo, twist_hi: the humerus twist ``twist(q)`` [rad] and its range (commanded;
+    measured widened by ``margin``). anatomical, anatomical_range: the joints' anatomical
+    mapping and range, for messages (see :class:`app.envelope.MotionEnvelope`).
     """
 
     q_lo: np.ndarray
@@ -42,6 +48,11 @@ class SafetyLimits:
     heartbeat_timeout_s: float = 0.2
     stop_decel: np.ndarray | None = None
     emergency_decel: float = math.radians(1000.0)
+    twist: Callable[[np.ndarray], np.ndarray] | None = None
+    twist_lo: float = -math.inf
+    twist_hi: float = math.inf
+    anatomical: tuple[np.ndarray, np.ndarray] | None = None
+    anatomical_range: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self):
         arrays = {}
@@ -77,6 +88,8 @@ class SafetyLimits:
             raise InvalidInput("measured_accel_max", self.measured_accel_max,
                                "a positive number or per-joint array [rad/s²]")
         arrays["measured_accel_max"] = accel
+        if not self.twist_lo <= self.twist_hi:              # NaN fails too
+            raise InvalidInput("twist_lo", self.twist_lo, f"<= twist_hi ({self.twist_hi})")
         for name, value in arrays.items():
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -85,16 +98,34 @@ class SafetyLimits:
     def dof(self) -> int:
         return len(self.q_lo)
 
+    def envelope(self, joint_names: tuple[str, ...], *, measured: bool = False
+                 ) -> MotionEnvelope:
+        """What the set-points may reach (angles, twist, caps), or with ``measured`` what the
+        measurements may (widened by the margin and the measured factor)."""
+        envelope = MotionEnvelope(tuple(joint_names), self.q_lo, self.q_hi, self.qd_max,
+                                  self.qdd_max, self.twist, self.twist_lo, self.twist_hi,
+                                  self.anatomical, self.anatomical_range,
+                                  label="ROM limits" if self.anatomical else "the limits")
+        if measured:
+            return envelope.widened(self.margin, speed_factor=self.measured_factor)
+        return envelope
+
 
 def limits_for(robot, rom, *, interaction_max_nm, **options) -> SafetyLimits:
     """Limits for ``robot`` under a ROM profile (anatomical ``lo``/``hi`` [rad],
-    ``max_velocity`` [rad/s], ``max_acceleration`` [rad/s²]), intersected with the device
-    limits; ``interaction_max_nm`` a number or per-joint; ``options`` override the defaults."""
+    ``max_velocity`` [rad/s], ``max_acceleration`` [rad/s²], the humerus twist range),
+    intersected with the device limits; ``interaction_max_nm`` a number or per-joint;
+    ``options`` override the defaults."""
     q = robot.q_from_anatomical(np.stack([np.asarray(rom.lo, float), np.asarray(rom.hi, float)]))
     q_lo = np.maximum(q.min(axis=0), robot.q_limits[0])
     q_hi = np.minimum(q.max(axis=0), robot.q_limits[1])
     dof = robot.dof
+    anatomical = anatomical_mapping(robot)
+    shown = anatomical[0] + anatomical[1] * np.stack([q_lo, q_hi])
     return SafetyLimits(q_lo=q_lo, q_hi=q_hi, qd_max=np.full(dof, float(rom.max_velocity)),
                         qdd_max=np.full(dof, float(rom.max_acceleration)),
                         interaction_max=np.broadcast_to(np.asarray(interaction_max_nm, float),
-                                                        (dof,)).copy(), **options)
+                                                        (dof,)).copy(),
+                        twist=robot.humerus_twist, twist_lo=float(rom.twist_lo),
+                        twist_hi=float(rom.twist_hi), anatomical=anatomical,
+                        anatomical_range=(shown.min(axis=0), shown.max(axis=0)), **options)

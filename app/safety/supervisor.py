@@ -25,10 +25,12 @@ from app.safety.acceleration import MeasuredAcceleration
 from app.safety.arm_weight import HeldArmWeight
 from app.safety.limits import SafetyLimits
 
-# The per-tick check packs these quantities, dof values each, into one vector.
-_CHANNELS = ("angle", "velocity", "tracking", "interaction_torque", "commanded_angle",
-             "commanded_velocity", "commanded_acceleration", "acceleration")
-_POWER_OFF = {"driver_fault", "stale_data", "frozen_encoder"}
+# Besides the envelope (app.envelope: angles, humerus twist, caps, NaN; measured and commanded),
+# the per-tick check packs these quantities, dof values each, into one vector.
+_CHANNELS = ("tracking", "interaction_torque", "acceleration")
+_POWER_OFF = {"driver_fault", "stale_data", "frozen_encoder", "non_finite"}
+_ENVELOPE_KINDS = {"angle": "rom", "twist": "humerus_twist", "velocity": "velocity",
+                   "acceleration": "acceleration", "finite": "non_finite"}
 _ACCEL_FILTER_S = 0.02        # low-pass time constant of the measured acceleration [s]
 
 
@@ -71,14 +73,11 @@ class Supervisor:
         self.limits, self.joint_names, self.period_s = limits, tuple(joint_names), period_s
         self._weight = None if arm_weight is None else HeldArmWeight(arm_weight, limits.dof)
         n = limits.dof
-        tol = 1e-9
-        lo = [limits.q_lo - limits.margin, -limits.qd_max * limits.measured_factor,
-              np.full(n, -limits.tracking_max), -limits.interaction_max, limits.q_lo - tol,
-              -limits.qd_max - tol, -limits.qdd_max - tol, -limits.measured_accel_max]
-        self._lo = np.concatenate(lo)
-        self._hi = -self._lo
-        self._hi[0:n] = limits.q_hi + limits.margin
-        self._hi[4 * n:5 * n] = limits.q_hi + tol
+        self._commanded = limits.envelope(self.joint_names)
+        self._measured = limits.envelope(self.joint_names, measured=True)
+        self._hi = np.concatenate([np.full(n, limits.tracking_max), limits.interaction_max,
+                                   limits.measured_accel_max])
+        self._lo = -self._hi
         self._n = n
         self._stale_ticks = max(1, math.ceil(limits.stale_after_s / period_s))
         self._frozen_ticks = max(2, math.ceil(limits.frozen_after_s / period_s))
@@ -140,15 +139,18 @@ class Supervisor:
         resistance = states.tau_interaction
         if self._weight is not None:
             resistance = resistance - self._weight.update(t, q)
-        x = np.concatenate((q, states.qd, q_cmd - q, resistance, q_cmd, qd_cmd,
-                            qdd_cmd, self._acceleration.update(t, states.qd)), axis=1)
+        x = np.concatenate((q_cmd - q, resistance, self._acceleration.update(t, states.qd)),
+                           axis=1)
         inside = x >= self._lo
         inside &= x <= self._hi
         beating = heartbeat_age_s <= self.limits.heartbeat_timeout_s
+        measured = self._measured.first_outside(t, q, states.qd)
+        commanded = self._commanded.first_outside(t, q_cmd, qd_cmd, qdd_cmd)
+        packed = n if inside.all() else _first(~inside.all(axis=1), n)
         firsts = (n - 1 if states.fault is not None else n, stale, frozen,
                   n if beating.all() else _first(~beating, n),
-                  n if inside.all() else _first(~inside.all(axis=1), n))
-        k = min(firsts)
+                  n if measured is None else measured[0])
+        k = min(min(firsts), packed, n if commanded is None else commanded[0])
         if k == n:
             return None
         tk = float(t[k])
@@ -166,16 +168,21 @@ class Supervisor:
             return k, SafetyEvent(tk, "heartbeat", f"console heartbeat missed for "
                                   f"{age * 1e3:.0f} ms (timeout {timeout * 1e3:.0f} ms)",
                                   value=age, limit=timeout)
+        if k == firsts[4]:
+            return k, _envelope_event("measured", measured[1])
+        if commanded is not None and k == commanded[0] and commanded[1].quantity == "finite":
+            return k, _envelope_event("commanded", commanded[1])
+        if k == packed and not inside[k, :2 * self._n].all():
+            return k, self._describe(tk, x[k], int(np.argmin(inside[k])))
+        if commanded is not None and k == commanded[0]:
+            return k, _envelope_event("commanded", commanded[1])
         return k, self._describe(tk, x[k], int(np.argmin(inside[k])))
 
     def _describe(self, t: float, x: np.ndarray, index: int) -> SafetyEvent:
         channel, j = _CHANNELS[index // self._n], index % self._n
         joint, value = self.joint_names[j], float(x[index])
         lo, hi = float(self._lo[index]), float(self._hi[index])
-        kind = {"angle": "rom", "commanded_angle": "rom", "velocity": "velocity",
-                "commanded_velocity": "velocity", "tracking": "tracking",
-                "interaction_torque": "interaction_torque", "acceleration": "acceleration",
-                "commanded_acceleration": "acceleration"}[channel]
+        kind = channel
         if channel == "interaction_torque":
             reading = f"{value:.3f} N·m; allowed {lo:.2f}..{hi:.2f} N·m"
             if self._weight is not None:
@@ -183,7 +190,7 @@ class Supervisor:
                 reading = reading.replace(" N·m;", " N·m (interaction torque minus the arm's "
                                           "weight);", 1)
         else:
-            unit = {"velocity": "°/s", "acceleration": "°/s²"}.get(kind, "°")
+            unit = "°/s²" if kind == "acceleration" else "°"
             reading = (f"{math.degrees(value):.2f}{unit}; allowed {math.degrees(lo):.2f}.."
                        f"{math.degrees(hi):.2f}{unit}")
         name = channel.replace("_", " ")
@@ -203,6 +210,15 @@ class Supervisor:
                                 f"{math.degrees(lim.q_hi[j]):.2f}°; move it back by hand first")
         self._event = None
         self.reset()
+
+
+def _envelope_event(which: str, violation) -> SafetyEvent:
+    """A supervisor event from the envelope's violation (values in SI units)."""
+    value, lo, hi = violation.si
+    limit = None if violation.quantity == "finite" else (hi if value > hi else lo)
+    joint = None if violation.field == "humerus_twist" else violation.field
+    return SafetyEvent(violation.t_s, _ENVELOPE_KINDS[violation.quantity],
+                       f"{which} {violation}", joint=joint, value=value, limit=limit)
 
 
 def _runs(condition: np.ndarray, carried: int, limit: int):

@@ -14,7 +14,7 @@ PATIENT_FIELDS = ("mrn", "name", "side", "birth_date", "height_m", "mass_kg", "u
 SEGMENT_FIELDS = {"upper_arm_m": "upper_arm", "forearm_m": "forearm", "hand_m": "hand"}
 _COLUMNS = "id, " + ", ".join(PATIENT_FIELDS) + ", created_at, updated_at"
 _ROM_COLUMNS = ("id, patient_id, robot, version, joints, max_velocity_deg_s, "
-                "max_acceleration_deg_s2, created_by, created_at")
+                "max_acceleration_deg_s2, humerus_twist, created_by, created_at")
 
 
 def _write_patient(db, action, fields: dict):
@@ -81,7 +81,8 @@ def segments_m(patient: dict) -> dict[str, float]:
 
 # -- ROM profiles ----------------------------------------------------------------------------------
 def add_rom_version(db, pid: int, *, robot: str, joints: dict, max_velocity_deg_s: float,
-                    max_acceleration_deg_s2: float, created_by: str) -> dict:
+                    max_acceleration_deg_s2: float, created_by: str,
+                    humerus_twist: dict | None = None) -> dict:
     """Insert the next version of the patient's ROM on ``robot`` (call inside ``db.atomic()``)."""
     require_patient(db, pid)
     version = db.execute("SELECT coalesce(max(version), 0) + 1 FROM rom_profiles "
@@ -90,20 +91,21 @@ def add_rom_version(db, pid: int, *, robot: str, joints: dict, max_velocity_deg_
         "patient_id": pid, "robot": robot, "version": version, "joints": encode_json(joints),
         "max_velocity_deg_s": float(max_velocity_deg_s),
         "max_acceleration_deg_s2": float(max_acceleration_deg_s2),
+        "humerus_twist": None if humerus_twist is None else encode_json(humerus_twist),
         "created_by": created_by, "created_at": utc_now()})
     return fetch_one(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE id = ?", (rid,),
-                     ("joints",))
+                     ("joints", "humerus_twist"))
 
 
 def current_rom(db, pid: int, robot: str | None = None) -> dict | None:
     """The latest version on ``robot`` (None: the latest saved on any robot)."""
     where, params = ("AND robot = ?", (pid, robot)) if robot else ("", (pid,))
     return fetch_one(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE patient_id = ? {where} "
-                         "ORDER BY id DESC LIMIT 1", params, ("joints",))
+                         "ORDER BY id DESC LIMIT 1", params, ("joints", "humerus_twist"))
 
 
 def rom_history(db, pid: int, robot: str | None = None) -> list[dict]:
     """Every version, newest first."""
     where, params = ("AND robot = ?", (pid, robot)) if robot else ("", (pid,))
     return fetch_all(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE patient_id = ? {where} "
-                         "ORDER BY id DESC", params, ("joints",))
+                         "ORDER BY id DESC", params, ("joints", "humerus_twist"))

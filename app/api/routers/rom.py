@@ -28,7 +28,9 @@ async def put_rom(pid: PatientId, body: RomIn, request: Request, db: Db,
     robot = robot_by_id(body.robot)
     given = {joint: r.model_dump() for joint, r in body.joints.items()}
     row = {"robot": robot.id, "joints": given, "max_velocity_deg_s": body.max_velocity_deg_s,
-           "max_acceleration_deg_s2": body.max_acceleration_deg_s2}
+           "max_acceleration_deg_s2": body.max_acceleration_deg_s2,
+           "humerus_twist": None if body.humerus_twist is None else
+           body.humerus_twist.model_dump()}
     rom_profile(robot, row)                      # within the device limits, min <= max
     with write_transaction(db):
         before = store.current_rom(db, pid, robot.id)

@@ -26,6 +26,10 @@ class RomIn(Input):
     joints: Annotated[dict[Text(40), JointRange], Field(max_length=7)] = {}
     max_velocity_deg_s: FiniteFloat = Field(20.0, ge=MIN_VELOCITY_DEG_S, le=180.0)
     max_acceleration_deg_s2: FiniteFloat = Field(40.0, ge=MIN_ACCELERATION_DEG_S2, le=1000.0)
+    humerus_twist: JointRange | None = Field(None, description=(
+        "the humerus twist range, internal positive (app/kinematics/twist.py): the upper arm's "
+        "axial rotation from the anatomical neutral; it narrows the anatomical default, "
+        "external 90 deg, internal 70 deg (min_deg -90, max_deg 70)"))
 
     model_config = {"json_schema_extra": {"examples": [
         {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 10, "max_deg": 95},
@@ -48,6 +52,9 @@ class RomOut(BaseModel):
     given_joints: list[str] = Field(description="the joints the clinician set")
     max_velocity_deg_s: float
     max_acceleration_deg_s2: float
+    humerus_twist: RangeOut = Field(description="the humerus twist range in force (internal "
+                                                "positive): the clinician's, else the default")
+    given_humerus_twist: bool = Field(description="whether the clinician set the twist range")
     created_by: str
     created_at: str
 
