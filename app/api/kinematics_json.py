@@ -19,8 +19,11 @@ def robot_document(robot: Robot) -> dict:
                "anatomical_sign": j.anatomical_sign, "limits_source": j.limits_source,
                "q_min_deg": float(lo), "q_max_deg": float(hi)}
               for j, lo, hi in zip(robot.model.joints, q_min, q_max)]
+    twist = robot.model.humerus_twist
     return {"id": robot.id, "name": robot.model.name, "dof": robot.dof, "side": robot.model.side,
-            "segments_m": dict(robot.model.segments_m), "joints": joints}
+            "segments_m": dict(robot.model.segments_m), "joints": joints,
+            "humerus_twist": {"min_deg": twist.min_deg, "max_deg": twist.max_deg,
+                              "limits_source": twist.limits_source}}
 
 
 def fk_document(robot_id: str, q_deg: list[float], segments: dict[str, float]) -> dict:

@@ -8,6 +8,7 @@ export const JOINTS = {
   forearm_rotation: "Forearm pronation",
   wrist_flexion: "Wrist flexion",
   wrist_deviation: "Wrist radial deviation",
+  humerus_twist: "Humerus twist (internal rotation from neutral, any elevation)",
 };
 
 export const jointLabel = (id) => JOINTS[id] || String(id).replaceAll("_", " ");

@@ -26,6 +26,12 @@ class JointOut(BaseModel):
     q_max_deg: float
 
 
+class TwistRangeOut(BaseModel):
+    min_deg: float = Field(description="the anatomical default, internal positive")
+    max_deg: float
+    limits_source: str
+
+
 class RobotOut(BaseModel):
     id: str
     name: str
@@ -33,6 +39,9 @@ class RobotOut(BaseModel):
     side: str
     segments_m: dict[str, float]
     joints: list[JointOut]
+    humerus_twist: TwistRangeOut = Field(description="the humerus twist (the upper arm's axial "
+                                         "rotation from neutral): its default range, which a "
+                                         "patient's ROM may narrow")
 
 
 class RobotList(BaseModel):

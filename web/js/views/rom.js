@@ -46,6 +46,9 @@ function romForm(pid, robot, rom, saved) {
   const message = h("div");
   const rows = robot.joints.map((joint) => jointRow(joint, rom?.joints?.[joint.id],
     rom?.given_joints?.includes(joint.id)));
+  // The coupled limit: the upper arm's own axial rotation, whatever the plane of elevation.
+  const twist = jointRow({ id: "humerus_twist", ...robot.humerus_twist }, rom?.humerus_twist,
+    rom?.given_humerus_twist);
   const form = h("form", { onsubmit: submit, "aria-describedby": "rom-version" },
     h("p", { id: "rom-version" }, rom ? `Current: version ${rom.version}, saved ${when(rom.created_at)} by ${rom.created_by}.`
       : "No range saved yet on this robot: the device's limits apply."),
@@ -53,6 +56,7 @@ function romForm(pid, robot, rom, saved) {
       h("strong", {}, "Joint (device limits)"), h("strong", {}, "Lowest (°)"), h("strong", {}, "Highest (°)"),
       h("strong", {}, "Patient range within the device's")),
     rows.map((r) => r.el),
+    twist.el,
     h("div", { class: "form-grid" },
       field("Speed limit (°/s)", h("input", { name: "max_velocity_deg_s", type: "number", min: 1, max: 180,
         step: 1, value: rom?.max_velocity_deg_s ?? 20 }), "Passive ROM training: 10 to 20 °/s"),
@@ -69,6 +73,7 @@ function romForm(pid, robot, rom, saved) {
     const body = { robot: robot.id, joints,
       max_velocity_deg_s: Number(form.elements.max_velocity_deg_s.value),
       max_acceleration_deg_s2: Number(form.elements.max_acceleration_deg_s2.value) };
+    if (twist.changed()) body.humerus_twist = twist.value();
     try {
       const result = await busy(form, () => api.put(`/patients/${pid}/rom`, body));
       clear(message, notice("ok", `Saved as version ${result.version}.`));
@@ -113,12 +118,17 @@ function jointRow(joint, current, given) {
 
 function historyTable(versions) {
   if (!versions.length) return notice("info", "No version saved yet.");
+  const ranges = (v) => {
+    const set = v.given_joints.map((j) =>
+      h("div", {}, `${jointLabel(j)}: ${deg(v.joints[j].min_deg, 0)} to ${deg(v.joints[j].max_deg, 0)}`));
+    if (v.given_humerus_twist) set.push(h("div", {}, `${jointLabel("humerus_twist")}: ` +
+      `${deg(v.humerus_twist.min_deg, 0)} to ${deg(v.humerus_twist.max_deg, 0)}`));
+    return set.length ? set : "device limits";
+  };
   return h("table", {},
     h("thead", {}, h("tr", {}, ["Version", "Saved", "By", "Ranges set", "Speed / acceleration"].map((t) => h("th", { scope: "col" }, t)))),
     h("tbody", {}, versions.map((v) => h("tr", {},
       h("td", { class: "num" }, v.version), h("td", {}, when(v.created_at)), h("td", {}, v.created_by),
-      h("td", {}, v.given_joints.length ? v.given_joints.map((j) =>
-        h("div", {}, `${jointLabel(j)}: ${deg(v.joints[j].min_deg, 0)} to ${deg(v.joints[j].max_deg, 0)}`))
-        : "device limits"),
+      h("td", {}, ranges(v)),
       h("td", {}, `${v.max_velocity_deg_s} °/s, ${v.max_acceleration_deg_s2} °/s²`)))));
 }
