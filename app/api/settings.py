@@ -37,6 +37,11 @@ class Settings(BaseModel):
     # a large JSON encode) can stall it for a few hundred ms under load. A dead server is seen at
     # once (the command pipe closes); the heartbeat covers a live but hung one.
     heartbeat_timeout_s: float = Field(1.0, gt=0, le=5)
+    # A controller process that dies is replaced up to this many times (it comes up stopped,
+    # needing the explicit resume); 0: never, stops answer 503 until the console restarts.
+    controller_restarts: int = Field(3, ge=0, le=100)
+    sample_exports_max: int = Field(4, ge=1, le=64, description=(
+        "sample downloads encoded at once, each in its own process; more wait their turn"))
     start_viewer: bool = True
     start_controller: bool = True
     secure_cookies: bool = False

@@ -91,8 +91,9 @@ class Controller:
         self._stop_requested_at = self._stop_seen_at = None
         self.running = False
 
-    def request_stop(self, reason: str = "stop requested") -> None:
-        """Ask for a protective stop at the next tick; idempotent, from any thread."""
+    def request_stop(self, reason: str = "stop requested", *, emergency: bool = False) -> None:
+        """Ask for a protective stop at the next tick; idempotent, from any thread.
+        ``emergency`` (the e-stop) is accepted here; the stop categories implement it."""
         if not self._stop.is_set():
             self._stop_reason = reason
             self._stop_requested_at = time.perf_counter()

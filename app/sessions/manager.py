@@ -3,8 +3,15 @@
 ``SessionManager`` starts the controller process (``app.sessions.worker``), beats the console
 heartbeat into it, turns what it reports into stored sessions, samples and safety events (small
 transactions, at most ~100 ms of samples in memory), and fans the latest sample out to live
-subscribers. Stop and e-stop go straight down the command pipe: they need no database and no
-lock that a request in flight could hold.
+subscribers. Stop and e-stop go down a pipe of their own: they need no database, no lock that a
+request in flight could hold, and never wait behind a run being sent.
+
+When the controller process dies, the recorder stores what it had sent, marks the running and
+pending sessions ``interrupted``, and stops and e-stops answer :class:`ControllerDown` (503) until
+a new controller is up. Up to ``settings.controller_restarts`` times the manager starts a new one,
+after ``RESTART_DELAY_S``; it comes up latched (stopped, naming the death) and moves nothing before
+the explicit resume. A real robot's drives remove power by themselves when the dead controller's
+bus heartbeat stops; the new controller opens the bus only for the next session.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import multiprocessing as mp
 import queue
 import threading
 import time
+from dataclasses import dataclass, field
 
 from app.sessions.runs import RunRequest
 from app.sessions.worker import controller_process_main
@@ -24,10 +32,30 @@ log = logging.getLogger(__name__)
 
 HEARTBEAT_PERIOD_S = 0.02
 COMMIT_EVERY_S = 0.1
+RESTART_DELAY_S = 1.0      # a controller that dies at start-up is not restarted in a tight loop
 
 
 class SessionBusy(Exception):
     """Another session is moving the arm."""
+
+
+class ControllerDown(Exception):
+    """The controller process is not running: a command (a stop too) could not be sent."""
+
+
+@dataclass
+class _ControllerProcess:
+    """One controller process and its channels (a new set per process: a killed process can
+    leave a queue's lock held or a message half-written)."""
+
+    process: object
+    commands: object           # runs, resume, shutdown
+    stops: object              # stops and e-stops only
+    events: object
+    beat: object
+    died: bool = False
+    send_lock: threading.Lock = field(default_factory=threading.Lock)
+    stop_lock: threading.Lock = field(default_factory=threading.Lock)
 
 
 class SessionManager:
@@ -38,12 +66,16 @@ class SessionManager:
         self._subscribers: dict[int, list[tuple[asyncio.AbstractEventLoop, asyncio.Queue]]] = {}
         self._listeners: list = []
         self._lock = threading.Lock()          # guards subscribers and the active session only
-        self._send_lock = threading.Lock()
+        self._spawn_lock = threading.Lock()    # a restart against shutdown
         self.active: int | None = None
         self.latched: str | None = None
+        self.down: str | None = None           # why no controller is up (None: one is)
+        self.restarts = 0
+        self.heartbeat_gap_max_s = 0.0
         self._resumed = threading.Event()
         self._resume_reply: dict = {}
-        self._running = False
+        self._running = self._stopping = False
+        self._controller: _ControllerProcess | None = None
         self.ready = threading.Event()
         self.pusher = None
         if settings.fhir_push_on_finish:           # the hospital gets each session as it ends
@@ -52,13 +84,7 @@ class SessionManager:
 
     # -- lifecycle ------------------------------------------------------------------------------
     def start(self) -> None:
-        ctx = mp.get_context("spawn")
-        self._commands, child = ctx.Pipe()
-        self._events = ctx.Queue()
-        self._beat = ctx.Value("d", time.monotonic(), lock=False)
-        self._process = ctx.Process(target=controller_process_main, name="rehab-controller",
-                                    args=(child, self._events, self._beat), daemon=True)
-        self._process.start()
+        self._controller = self._spawn(latched=None)
         self._running = True
         self._threads = [threading.Thread(target=self._heartbeat_loop, name="heartbeat",
                                           daemon=True),
@@ -67,15 +93,35 @@ class SessionManager:
         for thread in self._threads:
             thread.start()
 
+    def _spawn(self, *, latched: str | None) -> _ControllerProcess:
+        ctx = mp.get_context("spawn")
+        commands, commands_child = ctx.Pipe()
+        stops, stops_child = ctx.Pipe()
+        events = ctx.Queue()
+        beat = ctx.Value("d", time.monotonic(), lock=False)
+        process = ctx.Process(target=controller_process_main, name="rehab-controller",
+                              args=(commands_child, stops_child, events, beat, latched),
+                              daemon=True)
+        process.start()
+        commands_child.close()          # only the child holds its ends: its death is an EOF
+        stops_child.close()
+        return _ControllerProcess(process, commands, stops, events, beat)
+
     def shutdown(self) -> None:
         if not self._running:
             return
-        self._send(("shutdown",))
-        self._process.join(timeout=5)
-        if self._process.is_alive():
-            self._process.terminate()
+        with self._spawn_lock:
+            self._stopping = True
+            current = self._controller
+        try:
+            self._send(("shutdown",))
+        except ControllerDown:
+            pass
+        current.process.join(timeout=5)
+        if current.process.is_alive():
+            current.process.terminate()
         self._running = False
-        self._events.put(("closed", None, {}))
+        current.events.put(("closed", None, {}))
         for thread in self._threads:
             thread.join(timeout=2)
         if self.pusher is not None:
@@ -83,29 +129,65 @@ class SessionManager:
 
     @property
     def alive(self) -> bool:
-        return self._running and self._process.is_alive()
+        current = self._controller
+        return (self._running and self.down is None and current is not None
+                and not current.died and current.process.is_alive())
+
+    def unavailable(self) -> str:
+        """Why no command reaches a controller now, for the 503."""
+        if not self._running:
+            return "the controller is not running"
+        return self.down or "the controller process has just exited"
 
     def _send(self, command: tuple) -> None:
-        with self._send_lock:
-            self._commands.send(command)
+        """To the current controller: a stop on its stop pipe, anything else on the other."""
+        current = self._controller
+        if current is None or not self.alive:
+            raise ControllerDown(self.unavailable())
+        lock, connection = ((current.stop_lock, current.stops) if command[0] == "stop"
+                            else (current.send_lock, current.commands))
+        try:
+            with lock:
+                connection.send(command)
+        except (OSError, ValueError) as exc:       # the process died under us
+            raise ControllerDown(f"{self.unavailable()} ({exc})") from None
 
     def _heartbeat_loop(self) -> None:
+        last = time.monotonic()
         while self._running:
-            self._beat.value = time.monotonic()
+            now = time.monotonic()
+            gap = now - last
+            if gap > self.heartbeat_gap_max_s:     # the longest the controller went unbeaten
+                self.heartbeat_gap_max_s = gap
+            last = now
+            current = self._controller
+            if current is not None:
+                current.beat.value = now
             time.sleep(HEARTBEAT_PERIOD_S)
 
     # -- requests ------------------------------------------------------------------------------
     def run(self, request: RunRequest) -> None:
-        """Hand a prepared run to the controller (the session row exists, status pending)."""
+        """Hand a prepared run to the controller (the session row exists, status pending).
+        Blocking while a large run is written: call it from a worker thread."""
         with self._lock:
             if self.active is not None:
                 raise SessionBusy(f"session {self.active} is moving the arm")
             self.active = request.session_id
-        self._send(("run", request))
+        try:
+            self._send(("run", request))
+        except ControllerDown:
+            with self._lock:
+                if self.active == request.session_id:
+                    self.active = None
+            raise
 
     def stop(self, session_id: int | None, reason: str) -> None:
-        """Protective stop of one session (None: all motion). Idempotent, never blocks."""
+        """Protective stop of one session (None: the e-stop of all motion, latched until the
+        resume). Idempotent; never waits behind a run; :class:`ControllerDown` when there is no
+        controller to tell."""
         self._send(("stop", session_id, reason))
+        if session_id is None:
+            self.latched = reason
 
     def resume(self, timeout_s: float = 5.0) -> dict:
         """The explicit resume after a supervisor stop; returns the controller's answer."""
@@ -152,13 +234,26 @@ class SessionManager:
     def _event_loop(self) -> None:
         from app.storage import sessions as store
         db = self.storage.connect()
+        while True:
+            current = self._controller
+            if self._record(store, db, current) == "closed":
+                break
+            self._controller_died(store, db, current)
+            self._restart()
+
+    def _record(self, store, db, current: _ControllerProcess) -> str:
+        """What one controller process reports, until "closed" (shutdown) or "died"."""
         pending: dict[int, list] = {}
         last_commit = time.monotonic()
         while True:
             try:
-                kind, sid, payload = self._events.get(timeout=COMMIT_EVERY_S)
+                kind, sid, payload = current.events.get(timeout=COMMIT_EVERY_S)
             except queue.Empty:             # time to commit what we hold
                 kind = None
+                if (not current.died and not self._stopping
+                        and current.process.exitcode is not None):
+                    self._flush(store, db, pending)     # every sample it sent is kept
+                    return "died"
             if kind == "closed":
                 break
             try:
@@ -174,6 +269,35 @@ class SessionManager:
                 self._flush(store, db, pending)
                 last_commit = time.monotonic()
         self._flush(store, db, pending)
+        return "closed"
+
+    def _controller_died(self, store, db, current: _ControllerProcess) -> None:
+        current.died = True
+        self.ready.clear()
+        why = (f"the controller process died (exit code {current.process.exitcode}) at "
+               f"{_iso(time.time())}")
+        self.latched = why
+        will_restart = self.restarts < self.settings.controller_restarts
+        self.down = why + ("; a new controller is starting, stopped until the explicit resume"
+                           if will_restart else "; restart the console")
+        with self._lock:
+            self.active = None
+        interrupted = store.interrupt_running(db, reason=why)
+        log.error("%s; sessions %s interrupted", why, interrupted)
+        for sid in interrupted:
+            self._broadcast(sid, {"status": "interrupted", "stop_reason": why})
+
+    def _restart(self) -> None:
+        """A new controller, latched on the death, or none (stops stay 503; the recorder waits
+        on the dead one's queue for the shutdown)."""
+        if self.restarts >= self.settings.controller_restarts:
+            return
+        time.sleep(RESTART_DELAY_S)
+        with self._spawn_lock:
+            if self._stopping:
+                return
+            self.restarts += 1
+            self._controller = self._spawn(latched=self.latched)
 
     def _flush(self, store, db, pending: dict) -> None:
         for sid, rows in list(pending.items()):
@@ -210,6 +334,7 @@ class SessionManager:
                 self.latched = None
             self._resumed.set()
         elif kind == "ready":
+            self.down = None
             self.ready.set()
 
 

@@ -1,9 +1,18 @@
 """The controller process: owns the driver, runs one session at a time, never blocks on the API.
 
-The server talks to it over a pipe (commands) and a queue (what happened). A listener thread turns
-a stop command into ``Controller.request_stop`` at once, so a stop reaches the control loop at its
-next tick whatever the run is doing. The console's heartbeat is a shared double (monotonic time
-of the last beat) that the supervisor checks every tick.
+The server talks to it over two pipes and a queue (what happened): ``commands`` carries runs (which
+can be megabytes), resume and shutdown; ``stops`` carries only stops and e-stops, so a stop never
+waits behind a run being transferred. A listener thread per pipe turns a stop into
+``Controller.request_stop`` at once, so a stop reaches the control loop at its next tick whatever
+the run is doing. The console's heartbeat is a shared double (monotonic time of the last beat)
+that the supervisor checks every tick.
+
+No stop is lost. A stop names a session that may not have started yet (queued, rehearsing, or its
+run still in transit on the other pipe): it is remembered, and every run is checked against it,
+against the e-stop latch and against shutdown before the rehearsal, after it and at the hand-over
+to the controller (under one lock, so a stop either finds the controller or is found by the run).
+An e-stop latches until the explicit resume and cancels every queued run. The server gone (a pipe
+at EOF) latches for good and drains the queue: nothing starts after it.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from app.sessions.runs import DriverSpec, RunRequest
 from app.twin.pacing import realtime_priority
 
 SAMPLE_BLOCK = 2           # recorded samples per message: 20 ms at 100 Hz (live at 50 Hz)
+CANCELLED_KEPT = 256       # stops remembered for sessions not (yet) seen; the oldest go first
 
 
 class SharedHeartbeat(Heartbeat):
@@ -61,38 +71,96 @@ class _Publisher:
 class ControllerWorker:
     """The state of the controller process: its driver, the current run, a latched stop."""
 
-    def __init__(self, events, heartbeat_value):
+    def __init__(self, events, heartbeat_value, *, latched: str | None = None):
         self.events = events
         self.heartbeat = SharedHeartbeat(heartbeat_value)
         self.driver = None
         self.driver_spec: DriverSpec | None = None
         self.controller: Controller | None = None
         self.current: int | None = None
-        self.cancelled: str | None = None
-        self.latched: str | None = None
+        self.latched: str | None = latched    # a supervisor stop, an e-stop, a controller death
+        self.closing: str | None = None       # the server is gone: final, no resume
+        self.pending: set[int] = set()        # queued runs, not yet taken up
+        self.cancelled: dict[int, str] = {}   # session id -> the stop that cancels it
         self.runs: queue.Queue = queue.Queue()
+        self._lock = threading.Lock()         # the hand-over of a run against stops
 
-    # -- called from the listener thread ---------------------------------------------------------
+    # -- called from the listener threads --------------------------------------------------------
     def handle(self, command: tuple) -> bool:
         """One command; False once told to shut down."""
         kind = command[0]
         if kind == "run":
-            self.runs.put(command[1])
+            request = command[1]
+            with self._lock:
+                closing = self.closing
+                if closing is None:
+                    self.pending.add(request.session_id)
+            if closing is not None:
+                self._finish_unstarted(request.session_id, closing)
+            else:
+                self.runs.put(request)
         elif kind == "stop":
-            _, session_id, reason = command
-            if session_id is None or session_id == self.current:
-                self.cancelled = reason            # a stop before motion starts cancels it
-                controller = self.controller
-                if controller is not None:
-                    controller.request_stop(reason)
+            _, session_id, reason = command[:3]
+            if session_id is None:
+                self._estop(reason)
+            else:
+                self._stop(session_id, reason)
         elif kind == "resume":
             self._resume()
         elif kind == "shutdown":
-            if self.controller is not None:
-                self.controller.request_stop("console shutting down")
-            self.runs.put(None)
+            self._shutdown(command[1] if len(command) > 1 else "the console shut down")
             return False
         return True
+
+    def _stop(self, session_id: int, reason: str) -> None:
+        with self._lock:
+            self._remember_cancel(session_id, reason)
+            controller = self.controller if session_id == self.current else None
+        if controller is not None:
+            controller.request_stop(reason)
+
+    def _estop(self, reason: str) -> None:
+        """Stop all motion and latch until the explicit resume; queued runs never start."""
+        with self._lock:
+            self.latched = reason
+            for sid in self.pending:
+                self._remember_cancel(sid, reason)
+            controller = self.controller if self.current is not None else None
+        if controller is not None:
+            controller.request_stop(reason, emergency=True)
+
+    def _shutdown(self, reason: str) -> None:
+        with self._lock:
+            self.closing = self.latched = reason
+            controller = self.controller if self.current is not None else None
+        if controller is not None:
+            controller.request_stop(reason)
+        self.runs.put(None)
+
+    def _remember_cancel(self, session_id: int, reason: str) -> None:
+        """Call with the lock held. Bounded: stops for finished or unknown sessions pile up
+        otherwise; a queued or running session's stop is never the one dropped."""
+        self.cancelled.setdefault(session_id, reason)
+        for sid in list(self.cancelled):
+            if len(self.cancelled) <= CANCELLED_KEPT:
+                break
+            if sid not in self.pending and sid != self.current:
+                del self.cancelled[sid]
+
+    def _refusal(self, session_id: int) -> tuple[str, str] | None:
+        """Call with the lock held: (status, reason) when this run must not move, else None."""
+        if self.closing is not None:
+            return "interrupted", f"the console shut down before the session moved ({self.closing})"
+        if session_id in self.cancelled:
+            return "stopped", self.cancelled[session_id]
+        if self.latched is not None:
+            return "aborted", f"motion is stopped ({self.latched}); resume first"
+        return None
+
+    def _finish_unstarted(self, session_id: int, reason: str) -> None:
+        self.events.put(("done", session_id, {
+            "status": "interrupted",
+            "stop_reason": f"the console shut down before the session moved ({reason})"}))
 
     def _resume(self) -> None:
         try:
@@ -116,6 +184,17 @@ class ControllerWorker:
                 self.events.put(("done", request.session_id, {
                     "status": "aborted", "stop_reason": f"controller error: {exc}",
                     "trace": traceback.format_exc(limit=5)}))
+            finally:
+                with self._lock:
+                    self.current = self.controller = None
+                    self.cancelled.pop(request.session_id, None)
+        while True:                     # runs queued behind the end: reported, never started
+            try:
+                request = self.runs.get_nowait()
+            except queue.Empty:
+                break
+            if request is not None:
+                self._finish_unstarted(request.session_id, self.closing or "shutdown")
         if self.driver is not None:
             self.driver.hold()
             self.driver.close()
@@ -131,14 +210,26 @@ class ControllerWorker:
         self.driver.enable()
         return self.driver
 
+    def _take_up(self, sid: int, controller: Controller | None = None) -> bool:
+        """The checkpoint before each step towards motion: False (and the session reported) when
+        a stop, the e-stop latch or shutdown forbids it. With ``controller``, a pass also hands
+        the run to it, under the same lock as the stops, so none falls between."""
+        with self._lock:
+            refusal = self._refusal(sid)
+            if refusal is None and controller is not None:
+                self.controller = controller
+        if refusal is not None:
+            self.events.put(("done", sid, {"status": refusal[0], "stop_reason": refusal[1]}))
+        return refusal is None
+
     def _run(self, request: RunRequest) -> None:
         sid = request.session_id
-        if self.latched is not None:
-            self.events.put(("done", sid, {"status": "aborted", "stop_reason":
-                                           f"motion is stopped ({self.latched}); resume first"}))
+        with self._lock:
+            self.pending.discard(sid)
+            self.current, self.controller = sid, None
+        if not self._take_up(sid):
             return
         motion = Motion(request.q, request.qd, request.qdd)
-        self.current, self.cancelled, self.controller = sid, None, None
         self.robot = request.driver.robot()
         self.arm_weight = request.driver.arm_weight()
         names = self.robot.joint_names
@@ -151,25 +242,24 @@ class ControllerWorker:
                                                "refused by the twin dry run: "
                                                f"{rehearsal['stop_reason']}"}))
                 return
+            if not self._take_up(sid):
+                return
         driver.enable()                 # holds the pose and restarts real-time pacing
         supervisor = Supervisor(request.limits, names, driver.period_s,
                                 arm_weight=self.arm_weight)
         publisher = _Publisher(self.events, sid)
-        self.controller = Controller(driver, supervisor, heartbeat=self.heartbeat,
-                                     publish=publisher, publish_every=request.record_every)
-        if self.cancelled is not None:
-            self.current = None
-            self.events.put(("done", sid, {"status": "stopped", "stop_reason": self.cancelled}))
+        controller = Controller(driver, supervisor, heartbeat=self.heartbeat,
+                                publish=publisher, publish_every=request.record_every)
+        if not self._take_up(sid, controller):
             return
         self.events.put(("status", sid, {"status": "running", "started_at": time.time()}))
         try:
             with realtime_priority() if driver.realtime else contextlib.nullcontext():
-                result = self.controller.run(motion)
+                result = controller.run(motion)
         except MotionRefused as exc:
             self.events.put(("done", sid, {"status": "aborted", "stop_reason": str(exc)}))
             return
         finally:
-            self.current = None
             publisher.flush()
         summary = run_summary(result, self.robot)
         pacing = getattr(driver, "pacing_stats", lambda: None)()
@@ -179,7 +269,8 @@ class ControllerWorker:
                                  "period_error_p99_ms": pacing.period_error_p99_s * 1e3,
                                  "period_error_max_ms": pacing.period_error_max_s * 1e3}
         if result.event is not None:
-            self.latched = result.event.message
+            with self._lock:
+                self.latched = self.latched or result.event.message
             self.events.put(("event", sid, summary["event"]))
         self.events.put(("done", sid, summary))
 
@@ -196,24 +287,29 @@ class ControllerWorker:
         return summary
 
 
-def controller_process_main(commands, events, heartbeat_value) -> None:
-    """Entry point of the controller process (spawned)."""
+def listen(connection, worker: ControllerWorker) -> None:
+    """Hand each command on ``connection`` to ``worker``; EOF (the server gone) is a shutdown."""
+    while True:
+        try:
+            command = connection.recv()
+        except (EOFError, OSError):
+            command = ("shutdown", "the console's command pipe closed")
+        if not worker.handle(command):
+            return
+
+
+def controller_process_main(commands, stops, events, heartbeat_value,
+                            latched: str | None = None) -> None:
+    """Entry point of the controller process (spawned); ``latched``: come up stopped with this
+    reason (a restart after a controller death), until the explicit resume."""
     try:
         import os
         os.nice(-5)                         # ahead of the web server where permitted
     except (OSError, AttributeError):
         pass
-    worker = ControllerWorker(events, heartbeat_value)
+    worker = ControllerWorker(events, heartbeat_value, latched=latched)
     events.put(("ready", None, {}))
-
-    def listen() -> None:
-        while True:
-            try:
-                command = commands.recv()
-            except (EOFError, OSError):
-                command = ("shutdown",)
-            if not worker.handle(command):
-                return
-
-    threading.Thread(target=listen, name="controller-commands", daemon=True).start()
+    for connection, name in ((stops, "controller-stops"), (commands, "controller-commands")):
+        threading.Thread(target=listen, args=(connection, worker), name=name,
+                         daemon=True).start()
     worker.serve()

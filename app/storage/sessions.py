@@ -79,16 +79,17 @@ def list_sessions(db, *, patient_id: int | None = None) -> list[dict]:
                                                "ORDER BY id DESC", params, _JSON)]
 
 
-def interrupt_running(db) -> list[int]:
-    """At start-up: sessions left ``running`` or ``pending`` by a crash become ``interrupted``."""
+def interrupt_running(db, *, reason: str = "the console stopped while the session was "
+                                          "running") -> list[int]:
+    """Sessions left ``running`` or ``pending`` (at start-up: by a crash; or by a controller
+    process that died) become ``interrupted`` with ``reason``; returns their ids."""
     with db.atomic():
         ids = [r[0] for r in db.execute("SELECT id FROM sessions WHERE status IN "
                                         "('running', 'pending') ORDER BY id").fetchall()]
         if ids:
             db.execute("UPDATE sessions SET status = 'interrupted', ended_at = coalesce("
-                       "ended_at, ?), stop_reason = coalesce(stop_reason, 'the console stopped "
-                       "while the session was running') WHERE status IN ('running', 'pending')",
-                       (utc_now(),))
+                       "ended_at, ?), stop_reason = coalesce(stop_reason, ?) "
+                       "WHERE status IN ('running', 'pending')", (utc_now(), reason))
     return ids
 
 

@@ -3,21 +3,22 @@
 A start re-plans the prescription against the patient's CURRENT ROM and the device limits (422
 naming joint, time and angle when it no longer fits), then hands it to the controller process,
 which rehearses it on the twin in fast mode and only then runs it (real-time twin by default).
-Stop and e-stop go straight to the controller, before anything is written.
+Stop and e-stop go straight to the controller, before anything is written, and what they write
+is done in a worker thread: nothing on the event loop waits for the database on their path. Sample
+downloads are encoded in processes of their own (:mod:`app.api.sample_export`), so no download
+holds up the loop, the GIL or the heartbeat.
 """
 
 from __future__ import annotations
 
 import asyncio
-import csv
-import io
-import math
 
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import StreamingResponse
 
 from app.api.context import Db, audit, in_thread
 from app.api.responses import json_response
+from app.api.sample_export import ExportFailed, open_export
 from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
 from app.api.security import ClinicianWriter, Principal, Reader, authenticate_connection
@@ -27,7 +28,7 @@ from app.prescribing.plans import rom_profile
 from app.prescribing.robots import fitted_robot
 from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
-from app.sessions.manager import SessionBusy
+from app.sessions.manager import ControllerDown, SessionBusy
 from app.sessions.runs import DriverSpec, RunRequest
 from app.storage import write_transaction
 from app.storage import patients as patient_store
@@ -43,8 +44,23 @@ LIVE_IDLE_S = 1.0
 def _manager(request_or_ws):
     manager = getattr(request_or_ws.app.state, "sessions", None)
     if manager is None or not manager.alive:
-        raise HTTPException(503, "motion is not available: the controller is not running")
+        why = manager.unavailable() if manager is not None else "the controller is not running"
+        raise HTTPException(503, f"motion is not available: {why}")
     return manager
+
+
+def _send_stop(request: Request, session_id: int | None, reason: str) -> None:
+    """The stop to the controller, or a 503 that says it was NOT delivered and why."""
+    manager = getattr(request.app.state, "sessions", None)
+    try:
+        if manager is None:
+            raise ControllerDown("this console runs without a controller")
+        manager.stop(session_id, reason)
+    except ControllerDown as exc:
+        raise HTTPException(503, f"the stop was not delivered: {exc}. A controller that is "
+                                 "not running commands nothing: the drives hold or remove "
+                                 "power by themselves once its heartbeat stops. Check the "
+                                 "patient and the arm.") from None
 
 
 def session_document(db, session: dict) -> dict:
@@ -93,11 +109,12 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
                      record_every=max(1, round(settings.control_rate_hz
                                                / settings.record_rate_hz)))
     try:
-        manager.run(run)
-    except SessionBusy as exc:
+        await in_thread(manager.run, run)             # a long session's run is megabytes
+    except (SessionBusy, ControllerDown) as exc:
         with write_transaction(db):
             store.update_session(db, session["id"], status="aborted", stop_reason=str(exc))
-        raise HTTPException(409, str(exc)) from None
+        status = 409 if isinstance(exc, SessionBusy) else 503
+        raise HTTPException(status, str(exc)) from None
     return json_response(session_document(db, store.require_session(db, session["id"])), 202)
 
 
@@ -112,14 +129,16 @@ async def get_session(sid: SessionId, db: Db, principal: Reader):
 async def stop_session(sid: SessionId, request: Request, db: Db, principal: ClinicianWriter,
                        body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or f"stopped by {principal.label}"
-    manager = getattr(request.app.state, "sessions", None)
-    if manager is not None and manager.alive:
-        manager.stop(sid, reason)                  # first: before any database work
-    session = store.require_session(db, sid)
-    with write_transaction(db):
-        audit(request, db, principal, "session.stop", patient_id=session["patient_id"],
-              before={"status": session["status"]}, after={"reason": reason})
-    return json_response(session_document(db, session))
+    _send_stop(request, sid, reason)               # first: before any database work
+
+    def record() -> dict:
+        own = request.app.state.storage.thread_db()
+        session = store.require_session(own, sid)
+        with write_transaction(own):
+            audit(request, own, principal, "session.stop", patient_id=session["patient_id"],
+                  before={"status": session["status"]}, after={"reason": reason})
+        return session_document(own, session)
+    return json_response(await in_thread(record))
 
 
 @router.post("/estop", response_model=ControllerOut,
@@ -128,11 +147,13 @@ async def estop(request: Request, db: Db, principal: ClinicianWriter,
                 body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or \
         f"e-stop by {principal.label}"
-    manager = getattr(request.app.state, "sessions", None)
-    if manager is not None and manager.alive:
-        manager.stop(None, reason)
-    with write_transaction(db):
-        audit(request, db, principal, "estop", after={"reason": reason})
+    _send_stop(request, None, reason)              # first: before any database work
+
+    def record() -> None:
+        own = request.app.state.storage.thread_db()
+        with write_transaction(own):
+            audit(request, own, principal, "estop", after={"reason": reason})
+    await in_thread(record)
     return json_response(_controller(request))
 
 
@@ -155,9 +176,12 @@ async def resume(request: Request, db: Db, principal: ClinicianWriter):
 def _controller(request: Request) -> dict:
     manager = getattr(request.app.state, "sessions", None)
     if manager is None:
-        return {"alive": False, "active_session": None, "stopped_by": None}
-    return {"alive": manager.alive, "active_session": manager.active,
-            "stopped_by": manager.latched}
+        return {"alive": False, "active_session": None, "stopped_by": None,
+                "down": "this console runs without a controller"}
+    alive = manager.alive
+    return {"alive": alive, "active_session": manager.active, "stopped_by": manager.latched,
+            "down": None if alive else manager.unavailable(), "restarts": manager.restarts,
+            "heartbeat_gap_max_ms": round(manager.heartbeat_gap_max_s * 1e3, 1)}
 
 
 def _websocket_principal(websocket: WebSocket) -> Principal | None:
@@ -168,62 +192,28 @@ def _websocket_principal(websocket: WebSocket) -> Principal | None:
         return None
 
 
-_SAMPLE_CHANNELS = (("q", "q_deg", True), ("q_cmd", "q_cmd_deg", True),
-                    ("qd", "qd_deg_s", True), ("qd_cmd", "qd_cmd_deg_s", True),
-                    ("tau_motor", "tau_motor_nm", False),
-                    ("tau_interaction", "tau_interaction_nm", False))
-
-
 @router.get("/sessions/{sid}/samples", summary="The recorded time series (JSON, or CSV with "
             "?format=csv or Accept: text/csv)")
 async def samples(sid: SessionId, request: Request, db: Db, principal: Reader,
                   format: str | None = None):
-    session = store.require_session(db, sid)
+    store.require_session(db, sid)
     if format not in (None, "json", "csv"):
         raise InvalidInput("format", format, "json or csv")
-    robot = fitted_robot(*_robot_of(db, session))
     wants_csv = format == "csv" or (format is None and "text/csv" in
                                     request.headers.get("accept", ""))
-    rows = await in_thread(lambda: list(store.iter_samples(request.app.state.storage.connect(),
-                                                           sid)))
+    state = request.app.state
+    if getattr(state, "sample_exports", None) is None:   # made on the loop that uses it
+        state.sample_exports = asyncio.Semaphore(state.settings.sample_exports_max)
+    try:
+        body = await open_export(state.storage.path, sid, "csv" if wants_csv else "json",
+                                 state.sample_exports)
+    except ExportFailed as exc:
+        raise HTTPException(500, str(exc)) from None
     if wants_csv:
-        return StreamingResponse(_csv(rows, robot.joint_names), media_type="text/csv",
+        return StreamingResponse(body, media_type="text/csv",
                                  headers={"Content-Disposition":
                                           f'attachment; filename="session-{sid}.csv"'})
-    doc = {"session_id": sid, "joints": list(robot.joint_names),
-           "t_s": [r["t_s"] for r in rows], "phase": [r["phase"] for r in rows]}
-    for column, name, angle in _SAMPLE_CHANNELS:
-        doc[name] = [[_deg(v) if angle else v for v in r[column]] for r in rows]
-    doc["anatomical_deg"] = [[_deg(v) for v in robot.anatomical_from_q(r["q"])] for r in rows]
-    return json_response(doc)
-
-
-def _robot_of(db, session: dict) -> tuple[str, dict]:
-    prescription = prescription_store.require_prescription(db, session["prescription_id"])
-    return prescription["robot"], prescription["segments_m"]
-
-
-def _deg(v):
-    return None if v is None else math.degrees(v)
-
-
-def _csv(rows: list[dict], joints):
-    out = io.StringIO()
-    writer = csv.writer(out)
-    header = ["k", "t_s", "phase"]
-    for _, name, _ in _SAMPLE_CHANNELS:
-        header += [f"{name}[{j}]" for j in joints]
-    writer.writerow(header)
-    for r in rows:
-        line = [r["k"], r["t_s"], r["phase"]]
-        for column, _, angle in _SAMPLE_CHANNELS:
-            line += [_deg(v) if angle else v for v in r[column]]
-        writer.writerow(line)
-        if out.tell() > 1 << 16:
-            yield out.getvalue()
-            out.seek(0)
-            out.truncate()
-    yield out.getvalue()
+    return StreamingResponse(body, media_type="application/json")
 
 
 @router.websocket("/sessions/{sid}/live")

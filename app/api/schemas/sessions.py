@@ -49,6 +49,13 @@ class SessionOut(SessionSummary):
 class ControllerOut(BaseModel):
     alive: bool
     active_session: int | None
-    stopped_by: str | None = Field(None, description="the supervisor stop that latched, if any")
+    stopped_by: str | None = Field(None, description="the stop that latched (supervisor, "
+                                   "e-stop, controller death), if any: resume explicitly")
+    down: str | None = Field(None, description="why no controller process is up (it died, "
+                             "is starting again, or the console runs without one); stops "
+                             "answer 503 meanwhile")
+    restarts: int = Field(0, description="controller processes started after one died")
+    heartbeat_gap_max_ms: float | None = Field(None, description="the longest the console's "
+                                               "heartbeat to the controller went unbeaten")
     resumed: bool | None = None
     reason: str | None = None
