@@ -185,9 +185,11 @@ class SessionManager:
         """Protective stop of one session (None: the e-stop of all motion, latched until the
         resume). Idempotent; never waits behind a run; :class:`ControllerDown` when there is no
         controller to tell."""
-        self._send(("stop", session_id, reason))
-        if session_id is None:
+        if session_id is None:              # the run sent last may still be in transit
+            self._send(("stop", None, reason, self.active))
             self.latched = reason
+        else:
+            self._send(("stop", session_id, reason))
 
     def resume(self, timeout_s: float = 5.0) -> dict:
         """The explicit resume after a supervisor stop; returns the controller's answer."""

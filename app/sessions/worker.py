@@ -100,9 +100,9 @@ class ControllerWorker:
             else:
                 self.runs.put(request)
         elif kind == "stop":
-            _, session_id, reason = command[:3]
-            if session_id is None:
-                self._estop(reason)
+            _, session_id, reason, *sent = command
+            if session_id is None:          # sent: the run the server last sent, maybe in transit
+                self._estop(reason, sent[0] if sent else None)
             else:
                 self._stop(session_id, reason)
         elif kind == "resume":
@@ -119,12 +119,13 @@ class ControllerWorker:
         if controller is not None:
             controller.request_stop(reason)
 
-    def _estop(self, reason: str) -> None:
+    def _estop(self, reason: str, sent: int | None = None) -> None:
         """Stop all motion and latch until the explicit resume; queued runs never start."""
         with self._lock:
             self.latched = reason
-            for sid in self.pending:
-                self._remember_cancel(sid, reason)
+            for sid in (*self.pending, self.current, sent):
+                if sid is not None:
+                    self._remember_cancel(sid, reason)
             controller = self.controller if self.current is not None else None
         if controller is not None:
             controller.request_stop(reason, emergency=True)
