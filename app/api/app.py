@@ -63,7 +63,8 @@ async def _lifespan(app: FastAPI):
         if not _has_module("app.sessions.manager"):
             raise RuntimeError("start_controller is set but app.sessions.manager is missing; "
                                "start with start_controller=False to serve without motion")
-        from app.sessions.manager import SessionManager
+        from app.sessions.manager import SessionManager, ahead_of_ordinary_work
+        ahead_of_ordinary_work()           # this is the event loop's thread: stops are served here
         app.state.sessions = SessionManager(settings=settings, storage=storage)
         app.state.sessions.start()
     app.state.viewer = None

@@ -20,6 +20,7 @@ import asyncio
 import json
 import logging
 import multiprocessing as mp
+import os
 import queue
 import threading
 import time
@@ -31,8 +32,20 @@ from app.sessions.worker import controller_process_main
 log = logging.getLogger(__name__)
 
 HEARTBEAT_PERIOD_S = 0.02
+STOP_PATH_NICE = -5        # the loop, heartbeat and recorder threads: with the controller's -5
 COMMIT_EVERY_S = 0.1
 RESTART_DELAY_S = 1.0      # a controller that dies at start-up is not restarted in a tight loop
+
+
+def ahead_of_ordinary_work() -> bool:
+    """Run the calling thread at STOP_PATH_NICE where permitted (Linux nice is per thread);
+    whether it did. For the threads a stop passes through: the event loop that answers it, the
+    heartbeat, the recorder (a thread descheduled while holding the GIL holds up the others)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), STOP_PATH_NICE)
+        return True
+    except (AttributeError, OSError):        # not Linux, or not permitted: ordinary priority
+        return False
 
 
 class SessionBusy(Exception):
@@ -153,6 +166,7 @@ class SessionManager:
             raise ControllerDown(f"{self.unavailable()} ({exc})") from None
 
     def _heartbeat_loop(self) -> None:
+        ahead_of_ordinary_work()
         last = time.monotonic()
         while self._running:
             now = time.monotonic()
@@ -173,6 +187,7 @@ class SessionManager:
             if self.active is not None:
                 raise SessionBusy(f"session {self.active} is moving the arm")
             self.active = request.session_id
+        self.heartbeat_gap_max_s = 0.0          # from now on: this session's
         try:
             self._send(("run", request))
         except ControllerDown:
@@ -235,6 +250,7 @@ class SessionManager:
     # -- what the controller reports --------------------------------------------------------------
     def _event_loop(self) -> None:
         from app.storage import sessions as store
+        ahead_of_ordinary_work()
         db = self.storage.connect()
         while True:
             current = self._controller

@@ -3,8 +3,8 @@
 A start re-plans the prescription against the patient's CURRENT ROM and the device limits (422
 naming joint, time and angle when it no longer fits), then hands it to the controller process,
 which rehearses it on the twin in fast mode and only then runs it (real-time twin by default).
-Stop and e-stop go straight to the controller, before anything is written, and what they write
-is done in a worker thread: nothing on the event loop waits for the database on their path. Sample
+Stop and e-stop go straight to the controller, before anything is written; their audit row is
+written in a worker thread after the answer, so no stop waits for the disk or a write lock. Sample
 downloads are encoded in processes of their own (:mod:`app.api.sample_export`), so no download
 holds up the loop, the GIL or the heartbeat.
 """
@@ -15,6 +15,7 @@ import asyncio
 
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import StreamingResponse
+from starlette.background import BackgroundTask
 
 from app.api.context import Db, audit, in_thread
 from app.api.responses import json_response
@@ -130,15 +131,15 @@ async def stop_session(sid: SessionId, request: Request, db: Db, principal: Clin
                        body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or f"stopped by {principal.label}"
     _send_stop(request, sid, reason)               # first: before any database work
-
-    def record() -> dict:
-        own = request.app.state.storage.thread_db()
-        session = store.require_session(own, sid)
-        with write_transaction(own):
-            audit(request, own, principal, "session.stop", patient_id=session["patient_id"],
-                  before={"status": session["status"]}, after={"reason": reason})
-        return session_document(own, session)
-    return json_response(await in_thread(record))
+    session = store.require_session(db, sid)
+    document = await in_thread(lambda: session_document(
+        request.app.state.storage.thread_db(), session))     # a count over many samples
+    response = json_response(document)
+    response.background = BackgroundTask(_record_stop, request, principal, "session.stop",
+                                         patient_id=session["patient_id"],
+                                         before={"status": session["status"]},
+                                         after={"reason": reason})
+    return response
 
 
 @router.post("/estop", response_model=ControllerOut,
@@ -148,13 +149,19 @@ async def estop(request: Request, db: Db, principal: ClinicianWriter,
     reason = (body.reason if body and body.reason else None) or \
         f"e-stop by {principal.label}"
     _send_stop(request, None, reason)              # first: before any database work
+    response = json_response(_controller(request))
+    response.background = BackgroundTask(_record_stop, request, principal, "estop",
+                                         after={"reason": reason})
+    return response
 
-    def record() -> None:
-        own = request.app.state.storage.thread_db()
-        with write_transaction(own):
-            audit(request, own, principal, "estop", after={"reason": reason})
-    await in_thread(record)
-    return json_response(_controller(request))
+
+def _record_stop(request: Request, principal, action: str, **details) -> None:
+    """The stop's audit row, written in a worker thread just after the answer: the stop is
+    already with the controller, and its answer does not wait for the disk or for the
+    recorder's write lock."""
+    own = request.app.state.storage.thread_db()
+    with write_transaction(own):
+        audit(request, own, principal, action, **details)
 
 
 @router.get("/controller", response_model=ControllerOut, summary="The controller's state")

@@ -56,6 +56,7 @@ class ControllerOut(BaseModel):
                              "answer 503 meanwhile")
     restarts: int = Field(0, description="controller processes started after one died")
     heartbeat_gap_max_ms: float | None = Field(None, description="the longest the console's "
-                                               "heartbeat to the controller went unbeaten")
+                                               "heartbeat to the controller went unbeaten since "
+                                               "the last session was started")
     resumed: bool | None = None
     reason: str | None = None

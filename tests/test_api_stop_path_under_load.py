@@ -1,0 +1,150 @@
+"""The stop path does not wait behind other requests: while four clients (each in its own
+process) download a 30-minute session's samples (180 001 rows at 100 Hz) and a real-time twin
+session runs, GET /controller and POST /estop answer within 100 ms every time, and the live
+session is not aborted by a missed heartbeat. The real server, its controller process and the
+MuJoCo twin; the samples are seeded with the storage functions."""
+
+import json
+import statistics
+import subprocess
+import sys
+import time
+import uuid
+
+import pytest
+
+from app.api.settings import Settings
+from app.sessions.manager import ahead_of_ordinary_work
+from app.storage import Storage
+from app.storage import sessions as store
+from tests.api_server import client_for, seed_accounts, start_server
+
+ROWS = 180_001                      # 30 minutes at 100 Hz, both ends included
+BLOCK = 6_000                       # one minute stored through append_samples, then repeated
+CLIENTS = 4
+PHASE_LIVE_S = 8.0                  # GET /controller polled while the session moves
+ESTOPS = 10                         # then timed e-stops, 100 ms apart
+BOUND_S = 0.100
+ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 100}},
+       "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    settings = Settings(db_path=tmp_path_factory.mktemp("load") / "console.db",
+                        start_controller=True, start_viewer=False)
+    tokens = seed_accounts(Storage(settings.db_path))
+    live = start_server(settings)
+    live.tokens = tokens
+    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
+    yield live
+    live.stop()
+
+
+def _prescription(client, **params) -> tuple[int, int]:
+    pid = client.post("/api/v1/patients", json={
+        "mrn": f"L-{uuid.uuid4().hex[:10]}", "name": "Load Patient", "side": "right"}).json()["id"]
+    assert client.put(f"/api/v1/patients/{pid}/rom", json=ROM).status_code == 200
+    reply = client.post(f"/api/v1/patients/{pid}/prescriptions",
+                        json={"robot": "exo6", "exercise": "elbow_flexion", **params})
+    assert reply.status_code == 201, reply.text
+    return pid, reply.json()["id"]
+
+
+def _seed_long_session(storage: Storage, *, patient_id: int, prescription_id: int) -> int:
+    """A finished 30-minute session: one minute of rows through ``append_samples``, repeated
+    (k and t_s shifted) to ROWS rows in one transaction."""
+    import numpy as np
+    db = storage.connect()
+    try:
+        sid = store.create_session(db, prescription_id=prescription_id, patient_id=patient_id,
+                                   driver="twin", realtime=True, created_by="test")["id"]
+        t = np.arange(BLOCK) * 0.01
+        q = (np.radians(50) + 0.6 * np.sin(0.3 * t[:, None] + np.arange(6))).tolist()
+        tau = (0.5 * np.cos(0.3 * t[:, None] + np.arange(6))).tolist()
+        store.append_samples(db, sid, [(k, t[k], "run", q[k], q[k], q[k], q[k], tau[k], tau[k])
+                                       for k in range(BLOCK)])
+        with db.atomic():
+            for start in range(BLOCK, ROWS, BLOCK):
+                db.execute("INSERT INTO samples SELECT session_id, k + ?, t_s + ?, phase, q, "
+                           "q_cmd, qd, qd_cmd, tau_motor, tau_interaction FROM samples "
+                           "WHERE session_id = ? AND k < ?",
+                           (start, start * 0.01, sid, min(BLOCK, ROWS - start)))
+            store.update_session(db, sid, status="completed")
+        assert store.count_samples(db, sid) == ROWS
+    finally:
+        db.close()
+    return sid
+
+
+def _timed(call):
+    start = time.perf_counter()
+    reply = call()
+    return time.perf_counter() - start, reply
+
+
+def _stats(name: str, seconds: list[float]) -> str:
+    ms = sorted(s * 1e3 for s in seconds)
+    return (f"{name}: n={len(ms)} median {statistics.median(ms):.1f} ms, "
+            f"p99 {ms[int(0.99 * (len(ms) - 1))]:.1f} ms, max {ms[-1]:.1f} ms")
+
+
+def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_download_30_minutes(
+        server):
+    # This thread stands for the clinician's browser, on another machine in a clinic: on this
+    # shared one it runs at the server's own priority, so what it times is the server.
+    ahead_of_ordinary_work()
+    clinician = client_for(server, "clinician")
+    patient, rx = _prescription(clinician, repetitions=4, duration_s=6)
+    big = _seed_long_session(server.storage, patient_id=patient, prescription_id=rx)
+    clients = [subprocess.Popen([sys.executable, "-m", "tests.download_load", server.url,
+                                 server.tokens["read_token"], str(big), "60",
+                                 "json" if i % 2 == 0 else "csv"],
+                                stdout=subprocess.PIPE, text=True) for i in range(CLIENTS)]
+    try:
+        sid = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
+                             json={"driver": "twin", "realtime": True}).json()["id"]
+        deadline = time.monotonic() + 30
+        while clinician.get("/api/v1/controller").json()["active_session"] != sid or \
+                clinician.get(f"/api/v1/sessions/{sid}").json()["status"] != "running":
+            assert time.monotonic() < deadline, "the live session did not start"
+            time.sleep(0.05)
+
+        state_s, estop_s = [], []
+        end = time.monotonic() + PHASE_LIVE_S            # phase 1: the session moves
+        while time.monotonic() < end:
+            seconds, reply = _timed(lambda: clinician.get("/api/v1/controller"))
+            state_s.append(seconds)
+            assert reply.status_code == 200
+            assert reply.json()["active_session"] == sid, (
+                reply.json()["stopped_by"],
+                clinician.get(f"/api/v1/sessions/{sid}").json()["metrics"].get("pacing"))
+            time.sleep(0.05)
+        for i in range(ESTOPS):                          # phase 2: the e-stops
+            seconds, reply = _timed(lambda: clinician.post(
+                "/api/v1/estop", json={"reason": f"timed e-stop {i}"}))
+            estop_s.append(seconds)
+            assert reply.status_code == 200, reply.text
+            seconds, reply = _timed(lambda: clinician.get("/api/v1/controller"))
+            state_s.append(seconds)
+            time.sleep(0.1)
+        session = clinician.get(f"/api/v1/sessions/{sid}").json()
+        controller = clinician.get("/api/v1/controller").json()
+        still_loading = [c.poll() is None for c in clients]
+    finally:
+        for c in clients:
+            c.terminate()
+    loads = [json.loads(c.communicate(timeout=30)[0] or "{}") for c in clients]
+    print("\n" + _stats("GET /controller", state_s) + "\n" + _stats("POST /estop", estop_s)
+          + f"\nheartbeat gap max {controller['heartbeat_gap_max_ms']} ms; session "
+          f"{session['samples']} samples, pacing {session['metrics'].get('pacing')}; downloads "
+          + ", ".join(f"{d.get('downloads', '?')} done, {d.get('bytes', 0) / 1e6:.0f} MB"
+                      for d in loads))
+    assert all(still_loading), "a download client ended before the measurements did"
+    assert session["status"] == "stopped" and session["stop_reason"] == "timed e-stop 0", \
+        session["stop_reason"]                         # stopped by the e-stop, not a heartbeat
+    assert session["samples"] > PHASE_LIVE_S * 100 * 0.9
+    assert max(state_s) < BOUND_S and max(estop_s) < BOUND_S
+    assert controller["heartbeat_gap_max_ms"] < 1000 * server.settings.heartbeat_timeout_s / 2
+    clinician.post("/api/v1/controller/resume")
+    clinician.close()
