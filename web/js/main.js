@@ -96,7 +96,8 @@ async function refreshController() {
   if (!ctx.me) return;
   try {
     const state = await api.get("/controller");
-    let text = state.alive ? "Controller ready" : "Controller off: no motion";
+    let text = state.alive ? "Controller ready"
+      : state.down ? `Controller down: ${state.down}` : "Controller off: no motion";
     box.className = "controller " + (state.alive ? "ok" : "off");
     if (state.active_session) {
       text = `Session ${state.active_session} moving`;
