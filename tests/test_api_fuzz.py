@@ -19,7 +19,8 @@ from schemathesis.specs.openapi.checks import (content_type_conformance,
 from tests.api_server import seeded_server
 
 CHECKS = [status_code_conformance, content_type_conformance, response_schema_conformance]
-MOTION = ("/api/v1/prescriptions/{pid}/sessions", "/api/v1/controller/resume")
+MOTION = ("/api/v1/prescriptions/{pid}/sessions", "/api/v1/controller/resume",
+          "/api/v1/sessions/{sid}/stop", "/api/v1/estop")     # stops: 503, not delivered
 EXAMPLES = settings(max_examples=5, deadline=None, derandomize=True, database=None,
                     suppress_health_check=list(HealthCheck))
 

@@ -126,7 +126,8 @@ async def get_session(sid: SessionId, db: Db, principal: Reader):
 
 
 @router.post("/sessions/{sid}/stop", response_model=SessionOut,
-             summary="Protective stop of this session (idempotent)")
+             summary="Protective stop of this session (idempotent)",
+             responses={503: {"description": "the stop was not delivered: no controller is up"}})
 async def stop_session(sid: SessionId, request: Request, db: Db, principal: ClinicianWriter,
                        body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or f"stopped by {principal.label}"
@@ -143,7 +144,8 @@ async def stop_session(sid: SessionId, request: Request, db: Db, principal: Clin
 
 
 @router.post("/estop", response_model=ControllerOut,
-             summary="Protective stop of all motion (idempotent)")
+             summary="Protective stop of all motion (idempotent)",
+             responses={503: {"description": "the stop was not delivered: no controller is up"}})
 async def estop(request: Request, db: Db, principal: ClinicianWriter,
                 body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or \
