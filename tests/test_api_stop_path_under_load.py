@@ -10,14 +10,17 @@ import subprocess
 import sys
 import time
 import uuid
+from dataclasses import dataclass
+from pathlib import Path
 
+import httpx
 import pytest
 
-from app.api.settings import Settings
+from app.api.embedded import free_port
 from app.sessions.manager import ahead_of_ordinary_work
 from app.storage import Storage
 from app.storage import sessions as store
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import client_for, seed_accounts
 
 ROWS = 180_001                      # 30 minutes at 100 Hz, both ends included
 BLOCK = 6_000                       # one minute stored through append_samples, then repeated
@@ -29,16 +32,55 @@ ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 10
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
 
 
+@dataclass
+class _Served:
+    url: str
+    db_path: Path
+    tokens: dict
+
+    @property
+    def storage(self) -> Storage:
+        return Storage(self.db_path)
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("load") / "console.db",
-                        start_controller=True, start_viewer=False)
-    tokens = seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    live.tokens = tokens
-    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
-    yield live
-    live.stop()
+    """``rehab serve`` in a process of its own, as in a clinic (an embedded server would share
+    the test process's GIL and its garbage collector, which has the whole suite's heap)."""
+    db_path = tmp_path_factory.mktemp("load") / "console.db"
+    tokens = seed_accounts(Storage(db_path))
+    port = free_port()
+    process = subprocess.Popen([sys.executable, "-m", "app", "serve", "--db", str(db_path),
+                                "--port", str(port), "--viewer-port", str(free_port())],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    served = _Served(f"http://127.0.0.1:{port}", db_path, tokens)
+    try:
+        _up(served.url)
+        probe = client_for(served, "clinician")
+        _controller_ready(probe)
+        probe.close()
+        yield served
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+
+
+def _up(url: str) -> None:
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            httpx.get(url + "/api/v1/controller", timeout=1)
+            return
+        except httpx.TransportError:
+            assert time.monotonic() < deadline, "rehab serve did not start"
+            time.sleep(0.1)
+
+
+def _controller_ready(client) -> None:
+    deadline = time.monotonic() + 30
+    while not client.get("/api/v1/controller").json()["alive"]:
+        assert time.monotonic() < deadline, "no controller process"
+        time.sleep(0.1)
 
 
 def _prescription(client, **params) -> tuple[int, int]:
@@ -145,6 +187,6 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
         session["stop_reason"]                         # stopped by the e-stop, not a heartbeat
     assert session["samples"] > PHASE_LIVE_S * 100 * 0.9
     assert max(state_s) < BOUND_S and max(estop_s) < BOUND_S
-    assert controller["heartbeat_gap_max_ms"] < 1000 * server.settings.heartbeat_timeout_s / 2
+    assert controller["heartbeat_gap_max_ms"] < 500           # the console's timeout: 1 s
     clinician.post("/api/v1/controller/resume")
     clinician.close()
