@@ -2,7 +2,8 @@
 
 Routes are read from the running app, so a route added without an entry in ``ACCESS`` fails
 here. Levels: ``public`` (no credentials), ``any`` (any principal), ``read``, ``write``,
-``admin``, ``fhir``. Allowed means neither 401 nor 403 (nor a 500; motion routes answer 503 here, where the
+``admin``, ``fhir``, and ``motion`` (a clinician or admin signed in at the console: no token moves
+the arm, whatever its scopes), while stopping motion is ``any``. Allowed means neither 401 nor 403 (nor a 500; motion routes answer 503 here, where the
 server runs without its controller); not allowed means exactly 401
 for the anonymous caller and 403 for the others. Path ids point at nothing (999999) and bodies
 are empty, so allowed writes fail validation and change nothing. A WebSocket handshake cannot
@@ -27,6 +28,7 @@ ALLOWED = {
     "write": {"admin", "clinician", "write_token"},
     "admin": {"admin"},
     "fhir": USERS | {"fhir_token"},
+    "motion": {"admin", "clinician"},
 }
 ACCESS = {
     ("POST", "/api/v1/auth/login"): "public",
@@ -60,14 +62,14 @@ ACCESS = {
     ("GET", "/openapi.json"): "read",
     ("GET", "/docs"): "read",
     # The session runtime (app/api/routers/sessions.py), CONTRACT.md.
-    ("POST", "/api/v1/prescriptions/{}/sessions"): "write",
+    ("POST", "/api/v1/prescriptions/{}/sessions"): "motion",
     ("GET", "/api/v1/sessions/{}"): "read",
-    ("POST", "/api/v1/sessions/{}/stop"): "write",
-    ("POST", "/api/v1/estop"): "write",
+    ("POST", "/api/v1/sessions/{}/stop"): "any",
+    ("POST", "/api/v1/estop"): "any",
     ("GET", "/api/v1/sessions/{}/samples"): "read",
     ("GET", "/api/v1/sessions/{}/report.pdf"): "read",
     ("GET", "/api/v1/controller"): "read",
-    ("POST", "/api/v1/controller/resume"): "write",
+    ("POST", "/api/v1/controller/resume"): "motion",
     ("WS", "/api/v1/sessions/{}/live"): "read",
     # Reports, exports and the FHIR push (app/api/routers/reports.py); the FHIR facade.
     ("GET", "/api/v1/sessions/{}/metrics"): "read",

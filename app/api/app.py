@@ -122,8 +122,8 @@ def _openapi(app: FastAPI) -> dict:
         document.setdefault("components", {})["securitySchemes"] = SECURITY_SCHEMES
         for path, operations in document["paths"].items():
             for method, operation in operations.items():
-                if path != f"{API_PREFIX}/auth/login":
-                    operation["security"] = security_requirement(method)
+                if path != f"{API_PREFIX}/auth/login":     # motion routes declare their own
+                    operation.setdefault("security", security_requirement(method))
         app.openapi_schema = document
     return app.openapi_schema
 

@@ -102,8 +102,9 @@ def _status(request: Request, exc: ConsoleError) -> int:
 
 
 def _console_body(exc: ConsoleError) -> dict:
+    from app.safety.supervisor import ResumeRefused
     body: dict = {"detail": str(exc)}
-    if isinstance(exc, InvalidInput):
+    if isinstance(exc, (InvalidInput, ResumeRefused)):
         body.update(field=exc.field, value=_safe_value(exc.field, exc.value),
                     allowed=exc.allowed)
     elif isinstance(exc, JointLimitViolation):

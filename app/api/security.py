@@ -6,6 +6,8 @@ POST, PUT, PATCH or DELETE must carry the session's CSRF token in ``X-CSRF-Token
 ``Authorization: Bearer TOKEN``; a token's scopes are ``read`` (default), ``write`` (implies
 read) and ``fhir``. A user's role gives its scopes: viewer read and fhir; clinician also write;
 admin also admin. Routes declare what they need with the ``Annotated`` aliases below.
+Motion has its own rule: only a signed-in clinician or admin starts or resumes it
+(:data:`MotionOperator`, never a token), and any authenticated caller may stop it.
 """
 
 from __future__ import annotations
@@ -41,6 +43,10 @@ SECURITY_SCHEMES = {
              "description": "The csrf_token from log-in; needed with the session cookie on "
                             "POST, PUT, PATCH and DELETE."},
 }
+
+# Starting and resuming motion: the cookie session alone (a route's ``openapi_extra``).
+MOTION_SECURITY = {"security": [{"session": [], "csrf": []}]}
+
 
 def security_requirement(method: str) -> list[dict]:
     """Bearer, or the cookie (with the CSRF header on unsafe methods)."""
@@ -149,7 +155,22 @@ def _requires(scope: str, who: str):
     return dependency
 
 
+async def _requires_clinician_at_console(
+        principal: Annotated[Principal, Depends(authenticate)]) -> Principal:
+    """Only a person signed in at the console moves the arm: a clinician or admin with a cookie
+    session (whose writes carry the CSRF token). A bearer token is a system with nobody at the
+    robot, so no scope lets it start or resume motion."""
+    if principal.kind != "user" or "write" not in principal.scopes:
+        have = f"the {principal.role} role" if principal.kind == "user" else \
+            "a bearer token (no token may move the arm, whatever its scopes)"
+        raise HTTPException(403, "starting or resuming motion needs a clinician or admin signed "
+                                 f"in at the console (cookie session with its CSRF token); "
+                                 f"{principal.label} has {have}")
+    return principal
+
+
 Authenticated = Annotated[Principal, Depends(authenticate)]
+MotionOperator = Annotated[Principal, Depends(_requires_clinician_at_console)]
 Reader = Annotated[Principal, Depends(_requires("read", "read access (any user, or a token "
                                                         "with scope read or write)"))]
 ClinicianWriter = Annotated[Principal, Depends(_requires(

@@ -38,7 +38,8 @@ def register(commands) -> None:
                       help="spasm protection: the largest resistance (interaction torque "
                       "minus the arm's weight), every joint [N·m] "
                       "(default per joint: " + ", ".join(
-                          f"{k} {v:g}" for k, v in DEFAULT_INTERACTION_MAX_NM.items()) + ")")
+                          f"{k} {v:g}" for k, v in DEFAULT_INTERACTION_MAX_NM.items()) +
+                      "; at most each joint's ceiling, twice its default)")
     twin.add_argument("--fault", choices=FAULT_KINDS, default=None,
                       help="inject a fault (fault injection) at --fault-at-s")
     twin.add_argument("--fault-at-s", type=finite_float, default=1.0, metavar="T",

@@ -10,8 +10,18 @@ at the shoulder and 1.7 N·m at the elbow at either mass (all templates, both ro
 These defaults (our choice) leave room above that for a 20 % error in the anthropometric masses
 of a 150 kg patient (about 5.5 N·m at the shoulder, 1.6 N·m at the elbow) and sit well below the
 resistance of the twin's default spastic elbow in the elbow lift (about 10 N·m); a prescription
-may set its own.
+may set its own, up to a per-joint ceiling.
+
+The ceilings (our choice: twice each default) bound what a prescription, the CLI or a Python
+caller may set: a threshold is the torque the robot keeps pushing against a resisting joint
+before it stops, so one number meant for the shoulder must not become the wrist's threshold.
+A value above a joint's ceiling is refused naming the joint, never clamped.
 """
+
+import math
+from collections.abc import Mapping, Sequence
+
+from app.exceptions import InvalidInput
 
 DEFAULT_INTERACTION_MAX_NM = {
     "shoulder_abduction": 10.0,
@@ -24,10 +34,36 @@ DEFAULT_INTERACTION_MAX_NM = {
 }
 
 
-def interaction_limits_nm(joint_names, given: float | dict | None = None) -> list[float]:
-    """Per-joint thresholds [N·m]: ``given`` (one number, or a per-joint mapping) over the
-    defaults."""
-    if isinstance(given, (int, float)):
-        return [float(given)] * len(joint_names)
-    given = given or {}
-    return [float(given.get(j, DEFAULT_INTERACTION_MAX_NM[j])) for j in joint_names]
+INTERACTION_CEILING_NM = {joint: 2.0 * nm for joint, nm in DEFAULT_INTERACTION_MAX_NM.items()}
+
+
+def interaction_limits_nm(joint_names, given: float | Mapping | Sequence | None = None
+                          ) -> list[float]:
+    """Per-joint thresholds [N·m] for ``joint_names``: ``given`` (one number for every joint, a
+    mapping joint id -> N·m over the defaults, or one number per joint) or the defaults.
+    Each must be finite, > 0 and at most the joint's ceiling (``INTERACTION_CEILING_NM``), else
+    :class:`InvalidInput` naming the joint (``interaction_max_nm.<joint>``)."""
+    names = tuple(joint_names)
+    if given is None:
+        given = {}
+    if isinstance(given, Mapping):
+        unknown = sorted(set(given) - set(names))
+        if unknown:
+            raise InvalidInput(f"interaction_max_nm.{unknown[0]}", given[unknown[0]],
+                               "a joint of this robot: " + ", ".join(names))
+        values = [given.get(j, DEFAULT_INTERACTION_MAX_NM[j]) for j in names]
+    elif isinstance(given, (int, float)) and not isinstance(given, bool):
+        values = [given] * len(names)
+    elif isinstance(given, Sequence) and not isinstance(given, str) and len(given) == len(names):
+        values = list(given)
+    else:
+        raise InvalidInput("interaction_max_nm", given, "a number [N·m], a mapping joint id -> "
+                           f"N·m, or {len(names)} numbers")
+    for joint, value in zip(names, values):
+        ceiling = INTERACTION_CEILING_NM[joint]
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (number and math.isfinite(value) and 0 < value <= ceiling):
+            raise InvalidInput(f"interaction_max_nm.{joint}", value,
+                               f"a resistance threshold > 0 and <= {ceiling:g} N·m, the "
+                               f"{joint} ceiling (default {DEFAULT_INTERACTION_MAX_NM[joint]:g})")
+    return [float(v) for v in values]

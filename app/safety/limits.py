@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.exceptions import InvalidInput
+from app.safety.interaction import interaction_limits_nm
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,12 @@ class SafetyLimits:
 def limits_for(robot, rom, *, interaction_max_nm, **options) -> SafetyLimits:
     """Limits for ``robot`` under a ROM profile (anatomical ``lo``/``hi`` [rad],
     ``max_velocity`` [rad/s], ``max_acceleration`` [rad/s²]), intersected with the device
-    limits; ``interaction_max_nm`` a number or per-joint; ``options`` override the defaults."""
+    limits; ``interaction_max_nm`` a number, a mapping or per-joint, each within its joint's
+    ceiling (:func:`app.safety.interaction.interaction_limits_nm`); ``options`` override the
+    defaults."""
+    if isinstance(interaction_max_nm, np.ndarray):
+        interaction_max_nm = interaction_max_nm.tolist()
+    interaction_max_nm = interaction_limits_nm(robot.joint_names, interaction_max_nm)
     q = robot.q_from_anatomical(np.stack([np.asarray(rom.lo, float), np.asarray(rom.hi, float)]))
     q_lo = np.maximum(q.min(axis=0), robot.q_limits[0])
     q_hi = np.minimum(q.max(axis=0), robot.q_limits[1])

@@ -51,7 +51,36 @@ class SafetyEvent:
 
 
 class ResumeRefused(ConsoleError):
-    """Motion cannot resume: the arm is not back inside its limits, or the driver is faulted."""
+    """Motion cannot resume: the arm is not back inside its limits (or its pose is not finite),
+    or the driver is faulted. ``field`` (a joint id, or ``driver``), ``value`` (the measured
+    angle [deg], or the fault) and ``allowed`` reach the 409 body."""
+
+    def __init__(self, message: str, *, field: str, value: object, allowed: str):
+        self.field, self.value, self.allowed = field, value, allowed
+        super().__init__(message)
+
+
+def check_resume(state: JointState, limits: SafetyLimits, joint_names) -> None:
+    """The resume rules: no driver fault, every measured angle finite and inside the limits
+    with the supervisor's margin (written so that NaN fails); else :class:`ResumeRefused`."""
+    if state.fault is not None:
+        raise ResumeRefused(f"driver is faulted: {state.fault}; reset the driver first",
+                            field="driver", value=str(state.fault), allowed="no drive fault")
+    lo, hi = limits.q_lo - limits.margin, limits.q_hi + limits.margin
+    inside = (state.q >= lo) & (state.q <= hi)
+    if not inside.all():
+        j = int(np.argmin(inside))
+        angle = float(state.q[j])
+        allowed = f"{math.degrees(lo[j]):.2f}..{math.degrees(hi[j]):.2f} deg"
+        if not math.isfinite(angle):
+            raise ResumeRefused(f"{joint_names[j]} measures {angle}: the arm's pose is unknown; "
+                                "check the encoders", field=joint_names[j], value=str(angle),
+                                allowed=f"a finite angle in {allowed}")
+        raise ResumeRefused(f"{joint_names[j]} is at {math.degrees(angle):.2f}°, outside "
+                            f"{math.degrees(lo[j]):.2f}°..{math.degrees(hi[j]):.2f}° (the "
+                            "limits with the supervisor's margin); move it back by hand first",
+                            field=joint_names[j], value=round(math.degrees(angle), 3),
+                            allowed=allowed)
 
 
 class Supervisor:
@@ -192,15 +221,7 @@ class Supervisor:
 
     def resume(self, state: JointState) -> None:
         """Clear the latched event: explicit only, and only with the arm inside its limits."""
-        if state.fault is not None:
-            raise ResumeRefused(f"driver is faulted: {state.fault}; reset the driver first")
-        lim = self.limits
-        outside = (state.q < lim.q_lo - lim.margin) | (state.q > lim.q_hi + lim.margin)
-        if outside.any():
-            j = int(np.argmax(outside))
-            raise ResumeRefused(f"{self.joint_names[j]} is at {math.degrees(state.q[j]):.2f}°, "
-                                f"outside {math.degrees(lim.q_lo[j]):.2f}°.."
-                                f"{math.degrees(lim.q_hi[j]):.2f}°; move it back by hand first")
+        check_resume(state, self.limits, self.joint_names)
         self._event = None
         self.reset()
 

@@ -43,6 +43,7 @@ class SessionManager:
         self.latched: str | None = None
         self._resumed = threading.Event()
         self._resume_reply: dict = {}
+        self._resume_lock = threading.Lock()
         self._running = False
         self.ready = threading.Event()
         self.pusher = None
@@ -108,12 +109,23 @@ class SessionManager:
         self._send(("stop", session_id, reason))
 
     def resume(self, timeout_s: float = 5.0) -> dict:
-        """The explicit resume after a supervisor stop; returns the controller's answer."""
-        self._resumed.clear()
-        self._send(("resume",))
-        if not self._resumed.wait(timeout_s):
-            return {"resumed": False, "reason": "the controller did not answer"}
-        return dict(self._resume_reply)
+        """The explicit resume after a supervisor stop: the controller process applies the
+        resume rules to the measured arm. Returns its answer, ``{"resumed": bool}`` and, when
+        refused, ``reason``, ``field``, ``value``, ``allowed``. One resume at a time."""
+        with self._resume_lock:
+            with self._lock:
+                active = self.active
+            if active is not None:
+                return {"resumed": False, "reason": f"session {active} is moving the arm; stop "
+                        "it first", "field": "session", "value": active,
+                        "allowed": "no session running"}
+            self._resumed.clear()
+            self._send(("resume",))
+            if not self._resumed.wait(timeout_s):
+                return {"resumed": False, "reason": "the controller did not answer in "
+                        f"{timeout_s:g} s", "field": "controller", "value": None,
+                        "allowed": "a controller that answers"}
+            return dict(self._resume_reply)
 
     # -- live subscribers ------------------------------------------------------------------------
     def add_listener(self, listener) -> None:
@@ -192,6 +204,8 @@ class SessionManager:
             store.add_safety_event(db, sid, payload)
         elif kind == "done":
             metrics = {k: v for k, v in payload.items() if k not in ("status", "stop_reason")}
+            known = (store.get_session(db, sid) or {}).get("metrics") or {}
+            metrics = {**known, **metrics}          # what the start recorded (the arm) stays
             store.update_session(db, sid, status=payload["status"],
                                  stop_reason=payload.get("stop_reason"), ended_at=_iso(time.time()),
                                  metrics=json.dumps(metrics))

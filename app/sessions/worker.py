@@ -19,6 +19,7 @@ from app.control.recording import PHASES
 from app.control.rehearsal import rehearse
 from app.control.summary import run_summary
 from app.safety import Supervisor
+from app.safety.supervisor import ResumeRefused, check_resume
 from app.sessions.runs import DriverSpec, RunRequest
 from app.twin.pacing import realtime_priority
 
@@ -70,7 +71,11 @@ class ControllerWorker:
         self.current: int | None = None
         self.cancelled: str | None = None
         self.latched: str | None = None
+        self.limits = None                 # the last run's limits: what a resume checks against
+        self.robot = None
         self.runs: queue.Queue = queue.Queue()
+        # Held for a whole run (dry run included), so a resume never touches a driver in use.
+        self._moving = threading.Lock()
 
     # -- called from the listener thread ---------------------------------------------------------
     def handle(self, command: tuple) -> bool:
@@ -95,14 +100,31 @@ class ControllerWorker:
         return True
 
     def _resume(self) -> None:
+        """The explicit resume, as the supervisor rules it: refused while a session holds the
+        arm; else reset the drive's fault, check the measured pose (finite, inside the last
+        run's limits with the margin: :func:`check_resume`), and only then power and hold."""
+        if not self._moving.acquire(blocking=False):
+            self.events.put(("resume_refused", None, {
+                "reason": f"session {self.current} is moving the arm; stop it first",
+                "field": "session", "value": self.current, "allowed": "no session running"}))
+            return
         try:
             if self.driver is not None:
                 self.driver.reset_fault()
+                check_resume(self.driver.read(), self.limits, self.robot.joint_names)
                 self.driver.enable()
             self.latched = None
             self.events.put(("resumed", None, {}))
+        except ResumeRefused as exc:
+            self.events.put(("resume_refused", None, {"reason": str(exc), "field": exc.field,
+                                                      "value": exc.value,
+                                                      "allowed": exc.allowed}))
         except Exception as exc:        # report, never die: the arm must stay held
-            self.events.put(("resume_refused", None, {"reason": str(exc)}))
+            self.events.put(("resume_refused", None, {
+                "reason": f"the driver did not resume: {exc}", "field": "driver",
+                "value": type(exc).__name__, "allowed": "a driver that resets and enables"}))
+        finally:
+            self._moving.release()
 
     # -- the main thread --------------------------------------------------------------------------
     def serve(self) -> None:
@@ -111,7 +133,8 @@ class ControllerWorker:
             if request is None:
                 break
             try:
-                self._run(request)
+                with self._moving:
+                    self._run(request)
             except Exception as exc:
                 self.events.put(("done", request.session_id, {
                     "status": "aborted", "stop_reason": f"controller error: {exc}",
@@ -139,7 +162,7 @@ class ControllerWorker:
             return
         motion = Motion(request.q, request.qd, request.qdd)
         self.current, self.cancelled, self.controller = sid, None, None
-        self.robot = request.driver.robot()
+        self.robot, self.limits = request.driver.robot(), request.limits
         self.arm_weight = request.driver.arm_weight()
         names = self.robot.joint_names
         driver = self._driver_for(request)

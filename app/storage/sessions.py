@@ -33,12 +33,14 @@ def _session(row: dict | None) -> dict | None:
 
 
 def create_session(db, *, prescription_id: int, patient_id: int, driver: str, realtime: bool,
-                   created_by: str) -> dict:
-    """A new session, status ``pending``."""
+                   created_by: str, metrics: dict | None = None) -> dict:
+    """A new session, status ``pending``; ``metrics``: what is known before it runs (the arm
+    model it is sized with), kept when the run's metrics arrive."""
     sid = insert(db, "sessions", {"prescription_id": prescription_id, "patient_id": patient_id,
                                   "driver": driver, "realtime": int(bool(realtime)),
                                   "status": "pending", "created_by": created_by,
-                                  "created_at": utc_now()})
+                                  "created_at": utc_now(),
+                                  "metrics": encode_json(metrics)})
     return get_session(db, sid)
 
 

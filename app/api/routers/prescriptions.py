@@ -15,7 +15,7 @@ from app.api.schemas.prescriptions import (PrescriptionCreate, PrescriptionList,
 from app.api.security import ClinicianWriter, Reader
 from app.exceptions import InvalidInput
 from app.prescribing import plan_record, trajectory_json
-from app.prescribing.robots import robot_by_id
+from app.prescribing.robots import check_side, robot_by_id
 from app.storage import write_transaction
 from app.storage import patients as patient_store
 from app.storage import prescriptions as store
@@ -43,12 +43,15 @@ def prescription_document(record: dict) -> dict:
 
 @router.post("/patients/{pid}/prescriptions", status_code=201, response_model=PrescriptionOut,
              summary="Prescribe an exercise: planned within the patient's current ROM",
-             responses={422: {"description": "bad input, or the planned motion leaves the ROM "
-                                             "or the device limits (names joint, time, angle)"}})
+             responses={422: {"description": "bad input, a robot built for the patient's other "
+                                             "arm (names side), or the planned motion leaves "
+                                             "the ROM or the device limits (names joint, time, "
+                                             "angle)"}})
 async def create_prescription(pid: PatientId, body: PrescriptionCreate, request: Request,
                               db: Db, principal: ClinicianWriter):
     patient = patient_store.require_patient(db, pid)
     robot = robot_by_id(body.robot)
+    check_side(robot, patient)
     rom_row = patient_store.current_rom(db, pid, robot.id)
     if rom_row is None:
         raise InvalidInput("robot", robot.id, f"a robot on which patient {pid} has a ROM profile; "

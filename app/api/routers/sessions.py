@@ -20,13 +20,15 @@ from app.api.context import Db, audit, in_thread
 from app.api.responses import json_response
 from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
-from app.api.security import ClinicianWriter, Principal, Reader, authenticate_connection
+from app.api.security import (MOTION_SECURITY, Authenticated, MotionOperator, Principal,
+                              Reader, authenticate_connection)
 from app.exceptions import InvalidInput
 from app.prescribing import plan_from_record
 from app.prescribing.plans import rom_profile
-from app.prescribing.robots import fitted_robot
+from app.prescribing.robots import check_side, fitted_robot, patient_body_mass
 from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
+from app.safety.supervisor import ResumeRefused
 from app.sessions.manager import SessionBusy
 from app.sessions.runs import DriverSpec, RunRequest
 from app.storage import write_transaction
@@ -56,10 +58,13 @@ def session_document(db, session: dict) -> dict:
              summary="Start a session: re-checked against the current ROM, rehearsed on the "
                      "twin, then run; answers at once with status pending",
              responses={409: {"description": "another session is moving the arm"},
-                        422: {"description": "the prescription no longer fits the ROM"},
-                        503: {"description": "the controller is not running"}})
+                        422: {"description": "the prescription no longer fits the ROM, or the "
+                                             "robot is built for the patient's other arm "
+                                             "(names side)"},
+                        503: {"description": "the controller is not running"}},
+             openapi_extra=MOTION_SECURITY)
 async def start_session(pid: PrescriptionId, body: SessionStart, request: Request, db: Db,
-                        principal: ClinicianWriter):
+                        principal: MotionOperator):
     manager = _manager(request)
     settings = request.app.state.settings
     if body.driver == "canopen" and settings.driver != "canopen":
@@ -67,15 +72,17 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
                            "`rehab serve --driver canopen`)")
     prescription = prescription_store.require_prescription(db, pid)
     patient = patient_store.require_patient(db, prescription["patient_id"])
+    robot = fitted_robot(prescription["robot"], prescription["segments_m"])
+    check_side(robot, patient)
     rom_row = patient_store.current_rom(db, patient["id"], prescription["robot"])
     plan = await in_thread(plan_from_record, prescription, rom_row=rom_row)
     samples = await in_thread(plan.sample, settings.control_rate_hz)
-    robot = fitted_robot(prescription["robot"], prescription["segments_m"])
     rom = rom_profile(robot, rom_row or prescription["rom"])
     limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(
         robot.joint_names, body.interaction_max_nm),
         heartbeat_timeout_s=settings.heartbeat_timeout_s)
-    mass = patient.get("mass_kg") or 75.0
+    mass, mass_source = patient_body_mass(patient)
+    arm = {"body_mass_kg": mass, "body_mass_source": mass_source}
     twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
                 patient_model=body.patient_model, body_mass_kg=mass,
                 control_period_s=1.0 / settings.control_rate_hz)
@@ -84,9 +91,10 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     with write_transaction(db):
         session = store.create_session(db, prescription_id=pid, patient_id=patient["id"],
                                        driver=body.driver, realtime=body.realtime,
-                                       created_by=principal.label)
+                                       created_by=principal.label, metrics={"arm": arm})
         audit(request, db, principal, "session.start", patient_id=patient["id"],
-              after={"session": session["id"], "prescription": pid, **body.model_dump()})
+              after={"session": session["id"], "prescription": pid, **body.model_dump(),
+                     "arm": arm})
     run = RunRequest(session_id=session["id"], q=samples.q, qd=samples.qd, qdd=samples.qdd,
                      limits=limits, driver=driver,
                      dry_run=DriverSpec(kind="twin", realtime=False, **twin),
@@ -108,8 +116,8 @@ async def get_session(sid: SessionId, db: Db, principal: Reader):
 
 
 @router.post("/sessions/{sid}/stop", response_model=SessionOut,
-             summary="Protective stop of this session (idempotent)")
-async def stop_session(sid: SessionId, request: Request, db: Db, principal: ClinicianWriter,
+             summary="Protective stop of this session (idempotent; any authenticated caller)")
+async def stop_session(sid: SessionId, request: Request, db: Db, principal: Authenticated,
                        body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or f"stopped by {principal.label}"
     manager = getattr(request.app.state, "sessions", None)
@@ -123,8 +131,8 @@ async def stop_session(sid: SessionId, request: Request, db: Db, principal: Clin
 
 
 @router.post("/estop", response_model=ControllerOut,
-             summary="Protective stop of all motion (idempotent)")
-async def estop(request: Request, db: Db, principal: ClinicianWriter,
+             summary="Protective stop of all motion (idempotent; any authenticated caller)")
+async def estop(request: Request, db: Db, principal: Authenticated,
                 body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or \
         f"e-stop by {principal.label}"
@@ -142,13 +150,20 @@ async def controller_state(request: Request, principal: Reader):
 
 
 @router.post("/controller/resume", response_model=ControllerOut,
-             summary="The explicit resume after a supervisor stop (refused while the arm is "
-                     "outside its limits)")
-async def resume(request: Request, db: Db, principal: ClinicianWriter):
+             summary="The explicit resume after a supervisor stop, ruled in the controller "
+                     "process on the measured arm (409 naming the joint, angle and range when "
+                     "refused); a signed-in clinician or admin only; audited either way",
+             responses={409: {"description": "refused: a joint outside its limits or not "
+                                             "finite, a drive fault, a session moving"}},
+             openapi_extra=MOTION_SECURITY)
+async def resume(request: Request, db: Db, principal: MotionOperator):
     manager = _manager(request)
     reply = await in_thread(manager.resume)
     with write_transaction(db):
         audit(request, db, principal, "controller.resume", after=reply)
+    if not reply.get("resumed"):
+        raise ResumeRefused(reply.get("reason", "refused"), field=reply.get("field", "resume"),
+                            value=reply.get("value"), allowed=reply.get("allowed", ""))
     return json_response({**_controller(request), **reply})
 
 

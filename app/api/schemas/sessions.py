@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from app.api.schemas.common import FiniteFloat, Input, Text
+from app.api.schemas.common import Input, Text
 from app.api.schemas.patients import SessionSummary
+from app.safety.interaction import INTERACTION_CEILING_NM
+
+Threshold = Annotated[float, Field(gt=0, le=max(INTERACTION_CEILING_NM.values()),
+                                   allow_inf_nan=False)]
 
 
 class SessionStart(Input):
@@ -17,9 +21,11 @@ class SessionStart(Input):
     realtime: bool = Field(True, description="pace the twin to the wall clock (live sessions)")
     patient_model: Literal["relaxed", "spastic", "stiff"] = Field(
         "relaxed", description="the twin's arm (twin driver and the dry run)")
-    interaction_max_nm: FiniteFloat | None = Field(
-        None, gt=0, le=100, description="spasm protection: the largest resistance (interaction "
-        "torque minus the arm's weight) at every joint [N·m]; default per joint")
+    interaction_max_nm: Threshold | dict[Text(40), Threshold] | None = Field(
+        None, description="spasm protection: the largest resistance (interaction torque minus "
+        "the arm's weight) [N·m], one number for every joint or per joint id over the "
+        "defaults; each at most its joint's ceiling (" + ", ".join(
+            f"{j} {c:g}" for j, c in INTERACTION_CEILING_NM.items()) + "); default per joint")
 
     model_config = {"json_schema_extra": {"examples": [{"driver": "twin", "realtime": True}]}}
 
