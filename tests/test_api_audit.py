@@ -25,7 +25,7 @@ def test_each_write_writes_one_row_naming_who_what_and_which_patient(api, audit_
     clinician, admin = api["clinician"], api["admin"]
     n = _count(audit_db)
     patient = clinician.post("/api/v1/patients", json={"mrn": "AUD-1", "name": "Audit",
-                                                       "side": "left"}).json()
+                                                       "side": "right"}).json()
     row = _one_row(audit_db, n)
     assert (row["principal_kind"], row["principal_name"], row["role"], row["action"],
             row["method"], row["path"], row["patient_id"], row["before"]) == (

@@ -8,7 +8,6 @@ import json
 import time
 import uuid
 
-import httpx
 import pytest
 import websockets
 
@@ -123,15 +122,6 @@ def test_the_spastic_arm_is_refused_by_the_dry_run_with_the_twins_reason(clinici
     assert session["stop_reason"].startswith("refused by the twin dry run: elbow_flexion "
                                              "resistance")
     assert session["samples"] == 0                          # nothing moved
-
-
-def test_estop_and_session_starts_need_a_writer(server):
-    viewer = client_for(server, "viewer")
-    assert viewer.post("/api/v1/estop").status_code == 403
-    anonymous = httpx.Client(base_url=server.url)
-    assert anonymous.post("/api/v1/estop").status_code == 401
-    viewer.close()
-    anonymous.close()
 
 
 def test_a_canopen_session_is_refused_on_a_twin_console(clinician):

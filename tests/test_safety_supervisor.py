@@ -109,6 +109,14 @@ def test_resume_is_refused_outside_the_limits_or_with_a_driver_fault(sup):
     assert sup.tripped is not None
 
 
+def test_resume_is_refused_for_a_measured_angle_that_is_not_a_number(sup):
+    check(sup, state(q=[0, 1.5, 0]))
+    with pytest.raises(ResumeRefused, match="pose is unknown") as refused:
+        sup.resume(state(q=[0, math.nan, 0]))
+    assert (refused.value.field, refused.value.value) == ("b", "nan")
+    assert sup.tripped is not None
+
+
 def test_limits_are_validated(sup):
     with pytest.raises(InvalidInput, match=r"q_lo\[1\]"):
         limits(q_lo=np.array([0, 2.0, 0]))

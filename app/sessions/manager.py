@@ -127,6 +127,12 @@ class SessionManager:
                         "allowed": "a controller that answers"}
             return dict(self._resume_reply)
 
+    def move_twin_arm_by_hand(self, q_rad) -> None:
+        """Move the idle twin's arm to ``q_rad`` with its power removed, as a therapist would by
+        hand (tests and demonstrations; refused, and logged, on a real robot or while moving).
+        Commands run in order: a resume sent after it sees the arm where it was put."""
+        self._send(("move_by_hand", [float(v) for v in q_rad]))
+
     # -- live subscribers ------------------------------------------------------------------------
     def add_listener(self, listener) -> None:
         """``listener(session_id, message)`` for every live message of every session, called on
@@ -223,6 +229,8 @@ class SessionManager:
             if kind == "resumed":
                 self.latched = None
             self._resumed.set()
+        elif kind == "move_refused":
+            log.warning("the twin's arm was not moved: %s", payload.get("reason"))
         elif kind == "ready":
             self.ready.set()
 

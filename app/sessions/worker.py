@@ -92,6 +92,8 @@ class ControllerWorker:
                     controller.request_stop(reason)
         elif kind == "resume":
             self._resume()
+        elif kind == "move_by_hand":
+            self._move_by_hand(command[1])
         elif kind == "shutdown":
             if self.controller is not None:
                 self.controller.request_stop("console shutting down")
@@ -123,6 +125,19 @@ class ControllerWorker:
             self.events.put(("resume_refused", None, {
                 "reason": f"the driver did not resume: {exc}", "field": "driver",
                 "value": type(exc).__name__, "allowed": "a driver that resets and enables"}))
+        finally:
+            self._moving.release()
+
+    def _move_by_hand(self, q) -> None:
+        """The twin's arm moved by hand, power off (tests and demonstrations; no real robot)."""
+        move = getattr(self.driver, "move_by_hand", None)
+        if move is None or not self._moving.acquire(blocking=False):
+            self.events.put(("move_refused", None, {"reason": "no idle twin to move"}))
+            return
+        try:
+            move(q)
+        except Exception as exc:        # report, never die
+            self.events.put(("move_refused", None, {"reason": str(exc)}))
         finally:
             self._moving.release()
 

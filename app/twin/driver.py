@@ -178,6 +178,23 @@ class TwinDriver:
         self._fault = str(reason)
         self._state = None
 
+    def move_by_hand(self, q) -> JointState:
+        """The therapist moves the arm with the power removed (for tests and demonstrations):
+        the drive is disabled and the joints come to rest at ``q`` (dof,) [rad]. A hand can
+        take an arm where no set-point would, outside the patient's ROM included."""
+        self._check_open()
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.dof,) or not np.all(np.isfinite(q)):
+            raise InvalidInput("q", np.asarray(q).tolist(), f"{self.dof} finite joint angles "
+                               "[rad]")
+        self.disable()
+        self._qpos[:], self._qvel[:] = q, 0.0
+        self._patient_torque()
+        mujoco.mj_forward(self.model, self.data)
+        self._seq += 1
+        self._state = None
+        return self.read()
+
     @property
     def fault(self) -> str | None:
         return self._fault

@@ -10,8 +10,8 @@ from app.api.schemas.common import Input, Text
 from app.api.schemas.patients import SessionSummary
 from app.safety.interaction import INTERACTION_CEILING_NM
 
-Threshold = Annotated[float, Field(gt=0, le=max(INTERACTION_CEILING_NM.values()),
-                                   allow_inf_nan=False)]
+# Bounds are checked per joint (app.safety.interaction), so the refusal names the joint.
+Threshold = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class SessionStart(Input):
