@@ -20,6 +20,7 @@ from pathlib import Path
 import httpx
 
 from app.bench import Timing
+from app.bench.clinician import seed_clinician, signed_in
 
 PATIENTS = 50
 TARGET_RPS = 1500.0
@@ -33,17 +34,17 @@ def run(*, quick: bool) -> list[Timing]:
     seconds = 2 if quick else 8
     with tempfile.TemporaryDirectory(prefix="rehab-bench-") as folder:
         db_path = Path(folder) / "console.db"
-        read_token, write_token = _seed(db_path)
+        read_token, password = _seed(db_path)
         port = _free_port()
         server = _start(db_path, port)
         try:
             url = f"http://127.0.0.1:{port}"
             _wait(url, read_token, server)
             timings = _load(wrk, url, read_token, seconds, "")
-            session = _start_session(url, write_token)
+            session = _start_session(url, password)
             if session is not None:
                 timings += _load(wrk, url, read_token, seconds, ", rt session")
-                _check_session(url, write_token, session)
+                _check_session(url, password, session)
         finally:
             server.terminate()
             server.wait(timeout=30)
@@ -51,6 +52,8 @@ def run(*, quick: bool) -> list[Timing]:
 
 
 def _seed(db_path: Path) -> tuple[str, str]:
+    """50 patients, a read token for the load and a clinician for the session: (token,
+    the clinician's password)."""
     from app.api.passwords import new_bearer_token, secret_hash
     from app.storage import Storage
     from app.storage import patients, users
@@ -59,17 +62,17 @@ def _seed(db_path: Path) -> tuple[str, str]:
     db = storage.connect()
     with db.atomic():
         for i in range(PATIENTS):
+            # patient 1 (right, as exo6 is built) runs the session
             patients.create_patient(db, {"mrn": f"BENCH-{i:03d}", "name": f"Bench Patient {i}",
-                                         "side": "right" if i % 2 else "left",
+                                         "side": "left" if i % 2 else "right",
                                          "height_m": 1.6 + i / 250, "mass_kg": 60 + i % 30,
                                          "forearm_m": 0.25})
-    tokens = []
-    for name, scopes in (("bench-read", ["read"]), ("bench-write", ["write"])):
-        tokens.append(new_bearer_token())
-        users.create_token(db, name=name, token_hash=secret_hash(tokens[-1]), scopes=scopes,
-                           created_by="bench")
+    token = new_bearer_token()
+    users.create_token(db, name="bench-read", token_hash=secret_hash(token), scopes=["read"],
+                       created_by="bench")
+    password = seed_clinician(db)
     db.close()
-    return tokens[0], tokens[1]
+    return token, password
 
 
 def _free_port() -> int:
@@ -129,9 +132,9 @@ def _wrk(wrk: str, url: str, token: str, connections: int, seconds: int):
     return rps, float(value) * _UNITS[unit], requests
 
 
-def _start_session(url: str, token: str) -> int | None:
+def _start_session(url: str, password: str) -> int | None:
     """A real-time twin session of the elbow lift for patient 1 (None: no session runtime)."""
-    client = httpx.Client(base_url=url, headers=_auth(token), timeout=60)
+    client = signed_in(url, password)
     client.put("/api/v1/patients/1/rom", json={"robot": "exo6"}).raise_for_status()
     prescription = client.post("/api/v1/patients/1/prescriptions",
                                json={"robot": "exo6", "exercise": "elbow_lift",
@@ -149,10 +152,10 @@ def _start_session(url: str, token: str) -> int | None:
     return sid
 
 
-def _check_session(url: str, token: str, sid: int) -> None:
+def _check_session(url: str, password: str, sid: int) -> None:
     """The session ran on under load: still running (or completed), never aborted by a missed
     heartbeat or an overrun; then it is stopped."""
-    client = httpx.Client(base_url=url, headers=_auth(token), timeout=60)
+    client = signed_in(url, password)
     session = client.get(f"/api/v1/sessions/{sid}").json()
     client.post(f"/api/v1/sessions/{sid}/stop", json={"reason": "bench over"})
     if session["status"] not in ("running", "completed"):

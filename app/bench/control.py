@@ -4,12 +4,14 @@ controller process's real-time period error while the web server is under load."
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import tempfile
 import time
 import uuid
 from pathlib import Path
 
 from app.bench import Timing
+from app.bench.clinician import seed_clinician, signed_in
 from app.control.controller import Motion
 from app.control.rehearsal import rehearse
 from app.kinematics import load_robot
@@ -50,8 +52,6 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
     clients in another process hammer the REST API of the same console; the twin's period error
     p50/p99. A request on a connection the server closed (keep-alive races under this load) is
     counted, not fatal."""
-    import httpx
-
     from app.api.embedded import serve_in_thread
     from app.api.passwords import new_bearer_token, secret_hash
     from app.api.settings import Settings
@@ -67,12 +67,13 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
         db = storage.connect()
         user_store.create_token(db, name="bench", token_hash=secret_hash(token),
                                 scopes=["write"], created_by="bench")
+        password = seed_clinician(db)          # no token may start motion
         db.close()
         server = serve_in_thread(settings)
         try:
             assert server.app.state.sessions.ready.wait(30)
             headers = {"Authorization": f"Bearer {token}"}
-            with httpx.Client(base_url=server.url, headers=headers, timeout=30) as client:
+            with contextlib.closing(signed_in(server.url, password, timeout_s=30)) as client:
                 sid = _start_session(client)
                 served, errors, stop_http_s = _stop_under_load(client, server.url, headers,
                                                                seconds, concurrency, sid)
