@@ -44,6 +44,7 @@ class SessionManager:
         self._resumed = threading.Event()
         self._resume_reply: dict = {}
         self._resume_lock = threading.Lock()
+        self._resume_ticket = 0
         self._running = False
         self.ready = threading.Event()
         self.pusher = None
@@ -119,8 +120,9 @@ class SessionManager:
                 return {"resumed": False, "reason": f"session {active} is moving the arm; stop "
                         "it first", "field": "session", "value": active,
                         "allowed": "no session running"}
+            self._resume_ticket += 1
             self._resumed.clear()
-            self._send(("resume",))
+            self._send(("resume", self._resume_ticket))
             if not self._resumed.wait(timeout_s):
                 return {"resumed": False, "reason": "the controller did not answer in "
                         f"{timeout_s:g} s", "field": "controller", "value": None,
@@ -225,10 +227,11 @@ class SessionManager:
             if self.pusher is not None:
                 self.pusher.submit(sid)
         elif kind in ("resumed", "resume_refused"):
-            self._resume_reply = {"resumed": kind == "resumed", **payload}
             if kind == "resumed":
                 self.latched = None
-            self._resumed.set()
+            if payload.pop("ticket", None) == self._resume_ticket:   # not a late answer
+                self._resume_reply = {"resumed": kind == "resumed", **payload}
+                self._resumed.set()
         elif kind == "move_refused":
             log.warning("the twin's arm was not moved: %s", payload.get("reason"))
         elif kind == "ready":

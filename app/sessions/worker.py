@@ -91,7 +91,7 @@ class ControllerWorker:
                 if controller is not None:
                     controller.request_stop(reason)
         elif kind == "resume":
-            self._resume()
+            self._resume(command[1] if len(command) > 1 else None)
         elif kind == "move_by_hand":
             self._move_by_hand(command[1])
         elif kind == "shutdown":
@@ -101,14 +101,16 @@ class ControllerWorker:
             return False
         return True
 
-    def _resume(self) -> None:
+    def _resume(self, ticket=None) -> None:
         """The explicit resume, as the supervisor rules it: refused while a session holds the
         arm; else reset the drive's fault, check the measured pose (finite, inside the last
-        run's limits with the margin: :func:`check_resume`), and only then power and hold."""
+        run's limits with the margin: :func:`check_resume`), and only then power and hold.
+        The answer carries ``ticket``, so the server never takes it for a later request's."""
         if not self._moving.acquire(blocking=False):
             self.events.put(("resume_refused", None, {
                 "reason": f"session {self.current} is moving the arm; stop it first",
-                "field": "session", "value": self.current, "allowed": "no session running"}))
+                "field": "session", "value": self.current, "allowed": "no session running",
+                "ticket": ticket}))
             return
         try:
             if self.driver is not None:
@@ -116,15 +118,16 @@ class ControllerWorker:
                 check_resume(self.driver.read(), self.limits, self.robot.joint_names)
                 self.driver.enable()
             self.latched = None
-            self.events.put(("resumed", None, {}))
+            self.events.put(("resumed", None, {"ticket": ticket}))
         except ResumeRefused as exc:
             self.events.put(("resume_refused", None, {"reason": str(exc), "field": exc.field,
-                                                      "value": exc.value,
-                                                      "allowed": exc.allowed}))
+                                                      "value": exc.value, "allowed": exc.allowed,
+                                                      "ticket": ticket}))
         except Exception as exc:        # report, never die: the arm must stay held
             self.events.put(("resume_refused", None, {
                 "reason": f"the driver did not resume: {exc}", "field": "driver",
-                "value": type(exc).__name__, "allowed": "a driver that resets and enables"}))
+                "value": type(exc).__name__, "allowed": "a driver that resets and enables",
+                "ticket": ticket}))
         finally:
             self._moving.release()
 

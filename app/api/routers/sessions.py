@@ -27,7 +27,6 @@ from app.prescribing import plan_from_record
 from app.prescribing.plans import rom_profile
 from app.prescribing.robots import check_side, fitted_robot, patient_body_mass
 from app.safety import limits_for
-from app.safety.interaction import interaction_limits_nm
 from app.safety.supervisor import ResumeRefused
 from app.sessions.manager import SessionBusy
 from app.sessions.runs import DriverSpec, RunRequest
@@ -78,9 +77,8 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     plan = await in_thread(plan_from_record, prescription, rom_row=rom_row)
     samples = await in_thread(plan.sample, settings.control_rate_hz)
     rom = rom_profile(robot, rom_row or prescription["rom"])
-    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(
-        robot.joint_names, body.interaction_max_nm),
-        heartbeat_timeout_s=settings.heartbeat_timeout_s)
+    limits = limits_for(robot, rom, interaction_max_nm=body.interaction_max_nm,   # ceilings
+                        heartbeat_timeout_s=settings.heartbeat_timeout_s)
     mass, mass_source = patient_body_mass(patient)
     arm = {"body_mass_kg": mass, "body_mass_source": mass_source}
     twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
