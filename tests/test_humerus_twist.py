@@ -180,7 +180,7 @@ def test_no_validated_plan_leaves_the_twist_range_at_10_khz(case):
 
 
 def _supervisor_at(robot, rom):
-    limits = limits_for(robot, rom, interaction_max_nm=10.0)
+    limits = limits_for(robot, rom, interaction_max_nm=None)
     return Supervisor(limits, robot.joint_names, 0.001)
 
 

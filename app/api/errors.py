@@ -101,11 +101,12 @@ def _status(request: Request, exc: ConsoleError) -> int:
 
 
 def _console_body(exc: ConsoleError) -> dict:
+    from app.safety.supervisor import ResumeRefused
     body: dict = {"detail": str(exc)}
     if isinstance(exc, LimitViolation):
         body.update(field=exc.field, value=exc.value, allowed=exc.allowed, t_s=exc.t_s,
                     quantity=exc.quantity)
-    elif isinstance(exc, InvalidInput):
+    elif isinstance(exc, (InvalidInput, ResumeRefused)):
         body.update(field=exc.field, value=_safe_value(exc.field, exc.value),
                     allowed=exc.allowed)
     elif isinstance(exc, JointLimitViolation):

@@ -14,7 +14,7 @@ trips is named.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -53,7 +53,36 @@ class SafetyEvent:
 
 
 class ResumeRefused(ConsoleError):
-    """Motion cannot resume: the arm is not back inside its limits, or the driver is faulted."""
+    """Motion cannot resume: the arm is not back inside its limits (or its pose is not finite),
+    or the driver is faulted. ``field`` (a joint id, or ``driver``), ``value`` (the measured
+    angle [deg], or the fault) and ``allowed`` reach the 409 body."""
+
+    def __init__(self, message: str, *, field: str, value: object, allowed: str):
+        self.field, self.value, self.allowed = field, value, allowed
+        super().__init__(message)
+
+
+def check_resume(state: JointState, limits: SafetyLimits, joint_names) -> None:
+    """The resume rules: no driver fault, the measured pose finite and inside the limits with
+    the supervisor's margin, angles and humerus twist (the measured envelope, the same check the
+    supervisor makes every tick); else :class:`ResumeRefused` naming the joint or the twist."""
+    if state.fault is not None:
+        raise ResumeRefused(f"driver is faulted: {state.fault}; reset the driver first",
+                            field="driver", value=str(state.fault), allowed="no drive fault")
+    envelope = replace(limits.envelope(tuple(joint_names), measured=True),
+                       label="the limits with the supervisor's margin")
+    violation = envelope.first_violation(None, state.q)
+    if violation is None:
+        return
+    if violation.quantity == "finite":
+        raise ResumeRefused(f"{violation.field} measures {violation.value}: the arm's pose is "
+                            "unknown; check the encoders", field=violation.field,
+                            value=violation.value, allowed="a finite angle")
+    what = violation.field if violation.quantity == "angle" else "the humerus twist"
+    raise ResumeRefused(f"{what} is at {violation.value:.2f}°, outside "
+                        f"{violation.lo:.2f}°..{violation.hi:.2f}° ({envelope.label}); move it "
+                        "back by hand first", field=violation.field,
+                        value=round(violation.value, 3), allowed=violation.allowed)
 
 
 class Supervisor:
@@ -199,15 +228,7 @@ class Supervisor:
 
     def resume(self, state: JointState) -> None:
         """Clear the latched event: explicit only, and only with the arm inside its limits."""
-        if state.fault is not None:
-            raise ResumeRefused(f"driver is faulted: {state.fault}; reset the driver first")
-        lim = self.limits
-        outside = (state.q < lim.q_lo - lim.margin) | (state.q > lim.q_hi + lim.margin)
-        if outside.any():
-            j = int(np.argmax(outside))
-            raise ResumeRefused(f"{self.joint_names[j]} is at {math.degrees(state.q[j]):.2f}°, "
-                                f"outside {math.degrees(lim.q_lo[j]):.2f}°.."
-                                f"{math.degrees(lim.q_hi[j]):.2f}°; move it back by hand first")
+        check_resume(state, self.limits, self.joint_names)
         self._event = None
         self.reset()
 

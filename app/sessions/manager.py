@@ -87,6 +87,8 @@ class SessionManager:
         self.heartbeat_gap_max_s = 0.0
         self._resumed = threading.Event()
         self._resume_reply: dict = {}
+        self._resume_lock = threading.Lock()
+        self._resume_ticket = 0
         self._running = self._stopping = False
         self._controller: _ControllerProcess | None = None
         self.ready = threading.Event()
@@ -207,12 +209,30 @@ class SessionManager:
             self._send(("stop", session_id, reason))
 
     def resume(self, timeout_s: float = 5.0) -> dict:
-        """The explicit resume after a supervisor stop; returns the controller's answer."""
-        self._resumed.clear()
-        self._send(("resume",))
-        if not self._resumed.wait(timeout_s):
-            return {"resumed": False, "reason": "the controller did not answer"}
-        return dict(self._resume_reply)
+        """The explicit resume after a supervisor stop: the controller process applies the
+        resume rules to the measured arm. Returns its answer, ``{"resumed": bool}`` and, when
+        refused, ``reason``, ``field``, ``value``, ``allowed``. One resume at a time."""
+        with self._resume_lock:
+            with self._lock:
+                active = self.active
+            if active is not None:
+                return {"resumed": False, "reason": f"session {active} is moving the arm; stop "
+                        "it first", "field": "session", "value": active,
+                        "allowed": "no session running"}
+            self._resume_ticket += 1
+            self._resumed.clear()
+            self._send(("resume", self._resume_ticket))
+            if not self._resumed.wait(timeout_s):
+                return {"resumed": False, "reason": "the controller did not answer in "
+                        f"{timeout_s:g} s", "field": "controller", "value": None,
+                        "allowed": "a controller that answers"}
+            return dict(self._resume_reply)
+
+    def move_twin_arm_by_hand(self, q_rad) -> None:
+        """Move the idle twin's arm to ``q_rad`` with its power removed, as a therapist would by
+        hand (tests and demonstrations; refused, and logged, on a real robot or while moving).
+        Commands run in order: a resume sent after it sees the arm where it was put."""
+        self._send(("move_by_hand", [float(v) for v in q_rad]))
 
     # -- live subscribers ------------------------------------------------------------------------
     def add_listener(self, listener) -> None:
@@ -334,6 +354,8 @@ class SessionManager:
             store.add_safety_event(db, sid, payload)
         elif kind == "done":
             metrics = {k: v for k, v in payload.items() if k not in ("status", "stop_reason")}
+            known = (store.get_session(db, sid) or {}).get("metrics") or {}
+            metrics = {**known, **metrics}          # what the start recorded (the arm) stays
             store.update_session(db, sid, status=payload["status"],
                                  stop_reason=payload.get("stop_reason"), ended_at=_iso(time.time()),
                                  metrics=json.dumps(metrics))
@@ -347,10 +369,13 @@ class SessionManager:
             if self.pusher is not None:
                 self.pusher.submit(sid)
         elif kind in ("resumed", "resume_refused"):
-            self._resume_reply = {"resumed": kind == "resumed", **payload}
             if kind == "resumed":
                 self.latched = None
-            self._resumed.set()
+            if payload.pop("ticket", None) == self._resume_ticket:   # not a late answer
+                self._resume_reply = {"resumed": kind == "resumed", **payload}
+                self._resumed.set()
+        elif kind == "move_refused":
+            log.warning("the twin's arm was not moved: %s", payload.get("reason"))
         elif kind == "ready":
             self.down = None
             self.ready.set()

@@ -24,10 +24,12 @@ import time
 import traceback
 
 from app.control.controller import Controller, Heartbeat, Motion, MotionRefused
+from app.control.driver import DriverFault
 from app.control.recording import PHASES
 from app.control.rehearsal import rehearse
 from app.control.summary import run_summary
 from app.safety import Supervisor
+from app.safety.supervisor import ResumeRefused, check_resume
 from app.sessions.runs import DriverSpec, RunRequest
 from app.twin.pacing import realtime_priority
 
@@ -82,8 +84,12 @@ class ControllerWorker:
         self.closing: str | None = None       # the server is gone: final, no resume
         self.pending: set[int] = set()        # queued runs, not yet taken up
         self.cancelled: dict[int, str] = {}   # session id -> the stop that cancels it
+        self.limits = None                    # the last run's limits: what a resume checks
+        self.robot = None
         self.runs: queue.Queue = queue.Queue()
         self._lock = threading.Lock()         # the hand-over of a run against stops
+        # Held for a whole run (dry run included), so a resume never touches a driver in use.
+        self._moving = threading.Lock()
 
     # -- called from the listener threads --------------------------------------------------------
     def handle(self, command: tuple) -> bool:
@@ -106,7 +112,9 @@ class ControllerWorker:
             else:
                 self._stop(session_id, reason)
         elif kind == "resume":
-            self._resume()
+            self._resume(command[1] if len(command) > 1 else None)
+        elif kind == "move_by_hand":
+            self._move_by_hand(command[1])
         elif kind == "shutdown":
             self._shutdown(command[1] if len(command) > 1 else "the console shut down")
             return False
@@ -163,15 +171,53 @@ class ControllerWorker:
             "status": "interrupted",
             "stop_reason": f"the console shut down before the session moved ({reason})"}))
 
-    def _resume(self) -> None:
+    def _resume(self, ticket=None) -> None:
+        """The explicit resume, as the supervisor rules it: refused while a session holds the
+        arm; else reset the drive's fault, check the measured pose (finite, inside the last
+        run's limits with the margin: :func:`check_resume`), and only then power and hold.
+        The answer carries ``ticket``, so the server never takes it for a later request's."""
+        if self.closing is not None:
+            self.events.put(("resume_refused", None, {
+                "reason": f"the console is shutting down ({self.closing})", "field": "console",
+                "value": "closing", "allowed": "a running console", "ticket": ticket}))
+            return
+        if not self._moving.acquire(blocking=False):
+            self.events.put(("resume_refused", None, {
+                "reason": f"session {self.current} is moving the arm; stop it first",
+                "field": "session", "value": self.current, "allowed": "no session running",
+                "ticket": ticket}))
+            return
         try:
             if self.driver is not None:
                 self.driver.reset_fault()
+                check_resume(self.driver.read(), self.limits, self.robot.joint_names)
                 self.driver.enable()
             self.latched = None
-            self.events.put(("resumed", None, {}))
+            self.events.put(("resumed", None, {"ticket": ticket}))
+        except ResumeRefused as exc:
+            self.events.put(("resume_refused", None, {"reason": str(exc), "field": exc.field,
+                                                      "value": exc.value, "allowed": exc.allowed,
+                                                      "ticket": ticket}))
         except Exception as exc:        # report, never die: the arm must stay held
-            self.events.put(("resume_refused", None, {"reason": str(exc)}))
+            self.events.put(("resume_refused", None, {
+                "reason": f"the driver did not resume: {exc}", "field": "driver",
+                "value": type(exc).__name__, "allowed": "a driver that resets and enables",
+                "ticket": ticket}))
+        finally:
+            self._moving.release()
+
+    def _move_by_hand(self, q) -> None:
+        """The twin's arm moved by hand, power off (tests and demonstrations; no real robot)."""
+        move = getattr(self.driver, "move_by_hand", None)
+        if move is None or not self._moving.acquire(blocking=False):
+            self.events.put(("move_refused", None, {"reason": "no idle twin to move"}))
+            return
+        try:
+            move(q)
+        except Exception as exc:        # report, never die
+            self.events.put(("move_refused", None, {"reason": str(exc)}))
+        finally:
+            self._moving.release()
 
     # -- the main thread --------------------------------------------------------------------------
     def serve(self) -> None:
@@ -180,7 +226,8 @@ class ControllerWorker:
             if request is None:
                 break
             try:
-                self._run(request)
+                with self._moving:
+                    self._run(request)
             except Exception as exc:
                 self.events.put(("done", request.session_id, {
                     "status": "aborted", "stop_reason": f"controller error: {exc}",
@@ -197,7 +244,10 @@ class ControllerWorker:
             if request is not None:
                 self._finish_unstarted(request.session_id, self.closing or "shutdown")
         if self.driver is not None:
-            self.driver.hold()
+            try:
+                self.driver.hold()          # an unpowered drive refuses: it stays unpowered
+            except DriverFault:
+                pass
             self.driver.close()
 
     def _driver_for(self, request: RunRequest):
@@ -231,7 +281,7 @@ class ControllerWorker:
         if not self._take_up(sid):
             return
         motion = Motion(request.q, request.qd, request.qdd)
-        self.robot = request.driver.robot()
+        self.robot, self.limits = request.driver.robot(), request.limits
         self.arm_weight = request.driver.arm_weight()
         names = self.robot.joint_names
         driver = self._driver_for(request)
