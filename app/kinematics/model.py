@@ -1,8 +1,9 @@
 """Robot models as frozen data, read from ``models/<id>.toml``.
 
 A model file holds the standard D-H table, the joint ids in order, the device limits in anatomical
-degrees, the per-joint mapping between joint and anatomical angles, the default segment lengths and
-which D-H lengths follow them. Changing a robot never means changing code. Every field is checked
+degrees, the per-joint mapping between joint and anatomical angles, the default segment lengths,
+which D-H lengths follow them, and how the device stops (per joint stop and emergency
+decelerations, the emergency stop's category, their source). Changing a robot never means changing code. Every field is checked
 at load; a bad file is refused with a message naming the file and the field.
 """
 
@@ -20,6 +21,7 @@ MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 JOINT_ORDER = ("shoulder_abduction", "shoulder_flexion", "shoulder_rotation", "elbow_flexion",
                "forearm_rotation", "wrist_flexion", "wrist_deviation")
 SEGMENTS = ("upper_arm", "forearm", "hand")
+_DECELERATIONS = ("stop_decel_deg_s2", "emergency_decel_deg_s2")
 
 
 @dataclass(frozen=True)
@@ -38,7 +40,8 @@ class DHLink:
 
 @dataclass(frozen=True)
 class JointSpec:
-    """A joint's id, device limits [anatomical deg] and its anatomical mapping.
+    """A joint's id, device limits [anatomical deg], its anatomical mapping and the device's
+    stop decelerations at this joint [deg/s²] (protective stop; emergency stop).
 
     anatomical_deg = anatomical_offset_deg + anatomical_sign * q_deg.
     """
@@ -49,6 +52,18 @@ class JointSpec:
     anatomical_offset_deg: float
     anatomical_sign: int
     limits_source: str
+    stop_decel_deg_s2: float
+    emergency_decel_deg_s2: float
+
+
+@dataclass(frozen=True)
+class StopSpec:
+    """How the device stops (IEC 60204-1): the emergency stop's category (1: brake at the
+    joints' ``emergency_decel_deg_s2``, then remove power; 0: remove power at once, for a drive
+    that cannot brake) and where the joints' stop decelerations come from."""
+
+    emergency_category: int
+    source: str
 
 
 @dataclass(frozen=True)
@@ -63,6 +78,7 @@ class RobotModel:
     segments_m: dict[str, float]
     default_segments_m: dict[str, float]
     source: str
+    stops: StopSpec
 
     def with_segments(self, **lengths_m: float) -> RobotModel:
         """The same robot with patient segment lengths [m] (upper_arm, forearm, hand)."""
@@ -133,17 +149,30 @@ def parse_model(path: Path) -> RobotModel:
         sign = field.get(row, "anatomical_sign", int, where)
         if sign not in (1, -1):
             raise ModelFileError(source, f"{where}.anatomical_sign", f"got {sign}; must be 1 or -1")
+        stop, emergency = (field.number(row, name, where) for name in _DECELERATIONS)
+        if not 0 < stop <= emergency:
+            raise ModelFileError(source, f"{where}.stop_decel_deg_s2",
+                                 f"got {stop} (emergency_decel_deg_s2 {emergency}); must be > 0 "
+                                 "and at most the emergency deceleration")
         joints.append(JointSpec(id=joint_id, min_deg=lo, max_deg=hi,
                                 anatomical_offset_deg=field.number(row, "anatomical_offset_deg",
                                                                    where),
                                 anatomical_sign=sign,
-                                limits_source=field.get(row, "limits_source", str, where)))
+                                limits_source=field.get(row, "limits_source", str, where),
+                                stop_decel_deg_s2=stop, emergency_decel_deg_s2=emergency))
     side = field.get(data, "side", str)
     if side not in ("left", "right"):
         raise ModelFileError(source, "side", f"got {side!r}; must be 'left' or 'right'")
+    stops = field.get(data, "stops", dict)
+    category = field.get(stops, "emergency_category", int, "stops")
+    if category not in (0, 1):
+        raise ModelFileError(source, "stops.emergency_category",
+                             f"got {category}; must be 0 (power off at once) or 1 (brake, "
+                             "then power off)")
     return RobotModel(id=field.get(data, "id", str), name=field.get(data, "name", str), side=side,
                       links=tuple(links), joints=tuple(joints), segments_m=segments,
-                      default_segments_m=dict(segments), source=source)
+                      default_segments_m=dict(segments), source=source,
+                      stops=StopSpec(category, field.get(stops, "source", str, "stops")))
 
 
 class _FieldReader:

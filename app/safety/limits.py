@@ -9,6 +9,11 @@ import numpy as np
 
 from app.exceptions import InvalidInput
 
+# The device stop of a robot without its own figures (the model files give each robot's, with
+# the reasons): from a 20°/s cap, at rest in 83 ms and 0.83° (protective), 56 ms (emergency).
+DEFAULT_STOP_DECEL = math.radians(240.0)         # rad/s²
+DEFAULT_EMERGENCY_DECEL = math.radians(360.0)    # rad/s²
+
 
 @dataclass(frozen=True)
 class SafetyLimits:
@@ -24,8 +29,16 @@ class SafetyLimits:
     |interaction torque - the arm's weight| (spasm protection; the raw interaction torque for a
     supervisor without the arm's weight). stale_after_s: the newest sample may be this old.
     frozen_after_s: an encoder that repeats the same value this long while commanded to move is
-    frozen. heartbeat_timeout_s: the console must beat at least this often. stop_decel: the
-    deceleration of a protective stop; emergency_decel its ceiling when a limit is near.
+    frozen. heartbeat_timeout_s: the console must beat at least this often.
+
+    Stops (IEC 60204-1; the device's figures, from the robot's model file through
+    :func:`limits_for`, never the patient's comfort cap ``qdd_max``): stop_decel, per joint, the
+    deceleration of a protective stop (default ``DEFAULT_STOP_DECEL``); emergency_decel, per
+    joint, that of an emergency stop and the ceiling of a protective stop near a limit (default
+    ``DEFAULT_EMERGENCY_DECEL``); emergency_category 1 (brake, then remove power) or 0 (remove
+    power at once). While braking the supervisor removes power when the measured angle leaves
+    the range by more than ``braking_margin`` (default 2 x margin) or the resistance exceeds
+    ``interaction_emergency`` (per joint, default 2 x interaction_max).
     """
 
     q_lo: np.ndarray
@@ -41,7 +54,10 @@ class SafetyLimits:
     frozen_after_s: float = 0.05
     heartbeat_timeout_s: float = 0.2
     stop_decel: np.ndarray | None = None
-    emergency_decel: float = math.radians(1000.0)
+    emergency_decel: np.ndarray | float | None = None
+    emergency_category: int = 1
+    interaction_emergency: np.ndarray | None = None
+    braking_margin: float | None = None
 
     def __post_init__(self):
         arrays = {}
@@ -61,16 +77,34 @@ class SafetyLimits:
             if np.any(arrays[name] <= 0):
                 raise InvalidInput(name, arrays[name].tolist(), "> 0 for every joint")
         for name in ("margin", "tracking_max", "stale_after_s", "frozen_after_s",
-                     "heartbeat_timeout_s", "emergency_decel"):
+                     "heartbeat_timeout_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidInput(name, value, "a finite number > 0")
         if self.measured_factor < 1:
             raise InvalidInput("measured_factor", self.measured_factor, ">= 1")
-        decel = arrays["qdd_max"] if self.stop_decel is None else np.array(self.stop_decel, float)
-        if decel.shape != (dof,) or np.any(~np.isfinite(decel) | (decel <= 0)):
-            raise InvalidInput("stop_decel", self.stop_decel, "a positive per-joint array")
-        arrays["stop_decel"] = decel
+        for name, default in (("stop_decel", DEFAULT_STOP_DECEL),
+                              ("emergency_decel", DEFAULT_EMERGENCY_DECEL),
+                              ("interaction_emergency", 2.0 * arrays["interaction_max"])):
+            given = getattr(self, name)
+            value = np.array(default if given is None else given, float)
+            if value.ndim == 0:
+                value = np.full(dof, float(value))
+            if value.shape != (dof,) or not np.all(np.isfinite(value) & (value > 0)):
+                raise InvalidInput(name, given, f"a positive number or {dof} per-joint values")
+            arrays[name] = value
+        if np.any(~(arrays["emergency_decel"] >= arrays["stop_decel"])):
+            raise InvalidInput("emergency_decel", arrays["emergency_decel"].tolist(),
+                               f">= stop_decel {arrays['stop_decel'].tolist()} at every joint")
+        if np.any(~(arrays["interaction_emergency"] >= arrays["interaction_max"])):
+            raise InvalidInput("interaction_emergency", arrays["interaction_emergency"].tolist(),
+                               f">= interaction_max {arrays['interaction_max'].tolist()}")
+        if self.emergency_category not in (0, 1):
+            raise InvalidInput("emergency_category", self.emergency_category, "0 or 1")
+        braking_margin = 2.0 * self.margin if self.braking_margin is None else self.braking_margin
+        if not (math.isfinite(braking_margin) and braking_margin >= self.margin):
+            raise InvalidInput("braking_margin", self.braking_margin, f">= margin {self.margin}")
+        object.__setattr__(self, "braking_margin", float(braking_margin))
         accel = (np.maximum(3.0 * arrays["qdd_max"], 5.0) if self.measured_accel_max is None
                  else np.broadcast_to(np.array(self.measured_accel_max, float), (dof,)).copy())
         if np.any(~np.isfinite(accel) | (accel <= 0)):
@@ -89,11 +123,17 @@ class SafetyLimits:
 def limits_for(robot, rom, *, interaction_max_nm, **options) -> SafetyLimits:
     """Limits for ``robot`` under a ROM profile (anatomical ``lo``/``hi`` [rad],
     ``max_velocity`` [rad/s], ``max_acceleration`` [rad/s²]), intersected with the device
-    limits; ``interaction_max_nm`` a number or per-joint; ``options`` override the defaults."""
+    limits; ``interaction_max_nm`` a number or per-joint; the stop decelerations and category
+    are the robot model's; ``options`` override the defaults."""
     q = robot.q_from_anatomical(np.stack([np.asarray(rom.lo, float), np.asarray(rom.hi, float)]))
     q_lo = np.maximum(q.min(axis=0), robot.q_limits[0])
     q_hi = np.minimum(q.max(axis=0), robot.q_limits[1])
     dof = robot.dof
+    stops = {"stop_decel": np.radians([j.stop_decel_deg_s2 for j in robot.model.joints]),
+             "emergency_decel": np.radians([j.emergency_decel_deg_s2
+                                            for j in robot.model.joints]),
+             "emergency_category": robot.model.stops.emergency_category}
+    options = {**stops, **options}
     return SafetyLimits(q_lo=q_lo, q_hi=q_hi, qd_max=np.full(dof, float(rom.max_velocity)),
                         qdd_max=np.full(dof, float(rom.max_acceleration)),
                         interaction_max=np.broadcast_to(np.asarray(interaction_max_nm, float),
