@@ -97,7 +97,7 @@ def test_a_stop_request_from_another_thread_brakes_to_a_hold_within_limits():
 @pytest.mark.parametrize("fault,kind,within_s,power_off", [
     (Fault("frozen_encoder", at_s=1.0), "frozen_encoder", 0.05 + 0.002, True),
     (Fault("stale_data", at_s=1.0), "stale_data", 0.005 + 0.002, True),
-    (Fault("torque_spike", at_s=1.0, joint=1, torque_nm=12.0), "interaction_torque", 0.002,
+    (Fault("torque_spike", at_s=1.0, joint=1, torque_nm=8.0), "interaction_torque", 0.002,
      False),
     (Fault("driver_fault", at_s=1.0, reason="EMCY 0x7500"), "driver_fault", 0.002, True),
 ])

@@ -9,11 +9,14 @@ import uuid
 import numpy as np
 
 from app.cli import Result, add_command
-from app.cli.arguments import finite_float, positive_float
+from app.cli.arguments import finite_float, non_negative_float, positive_float
+from app.control.braking import MAX_BACK_OFF_DEG, BackOff
 from app.cli.planning import add_plan_options, plan_from_args
 from app.control.controller import Motion
 from app.control.fault_injection import Fault, FaultInjection
+from app.control.recording import recording_csv
 from app.control.rehearsal import rehearse
+from app.exceptions import InvalidInput
 from app.safety import limits_for
 from app.safety.interaction import DEFAULT_INTERACTION_MAX_NM, interaction_limits_nm
 from app.sessions.runs import DriverSpec
@@ -43,9 +46,30 @@ def register(commands) -> None:
                       help="inject a fault (fault injection) at --fault-at-s")
     twin.add_argument("--fault-at-s", type=finite_float, default=1.0, metavar="T",
                       help="when the injected fault starts [s] (default 1)")
+    stops = sim.add_argument_group("stops and output")
+    stops.add_argument("--stop-at-s", type=non_negative_float, default=None, metavar="T",
+                       help="a clinician Stop at driver time T [s] (a protective stop at the "
+                       "robot model's stop deceleration); JSON stop_time_s, stop_distance_deg")
+    stops.add_argument("--back-off-deg", type=positive_float, default=None, metavar="D",
+                       help="spasm response: after a resistance stop, back off D degrees "
+                       f"(0 < D <= {MAX_BACK_OFF_DEG:g}; default off)")
+    stops.add_argument("--back-off-speed-fraction", type=positive_float, default=0.25,
+                       metavar="F", help="the back-off's peak speed, a fraction of the "
+                       "velocity cap (default 0.25)")
+    stops.add_argument("--out-csv", default=None, metavar="FILE",
+                       help="write the recorded samples (one row per control tick): t_s, "
+                       "phase, q_deg.J, q_cmd_deg.J, anatomical_deg.J, tau_interaction_nm.J")
 
 
 def _simulate(args: argparse.Namespace) -> Result:
+    back_off = None
+    if args.back_off_deg is not None:
+        try:
+            back_off = BackOff(args.back_off_deg, args.back_off_speed_fraction)
+        except InvalidInput as exc:
+            raise InvalidInput("--back-off-deg/--back-off-speed-fraction",
+                               (args.back_off_deg, args.back_off_speed_fraction),
+                               exc.allowed) from None
     robot, rom, plan = plan_from_args(args)
     thresholds = interaction_limits_nm(robot.joint_names, args.interaction_max_nm)
     limits = limits_for(robot, rom, interaction_max_nm=thresholds)
@@ -68,15 +92,28 @@ def _simulate(args: argparse.Namespace) -> Result:
     try:
         summary = rehearse(driver, robot, limits, Motion(samples.q, samples.qd, samples.qdd),
                            console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,
-                           arm_weight=spec.arm_weight())
+                           arm_weight=spec.arm_weight(), stop_at_s=args.stop_at_s,
+                           back_off=back_off)
     finally:
         driver.close()
-    summary.pop("recording", None)
+    recording = summary.pop("recording", None)
+    if args.out_csv is not None:
+        _write_csv(args.out_csv, recording, robot)
     data = {"exercise": plan.exercise, "robot": robot.id, "driver": args.driver,
             "patient_model": args.patient_model, "realtime": args.realtime, **summary}
     if torque_limits is not None:
         data["torque_limits_nm"] = dict(zip(robot.joint_names, map(float, torque_limits)))
     return Result(_text(data), data)
+
+
+def _write_csv(path: str, recording, robot) -> None:
+    text = recording_csv(recording, robot) if recording is not None else ""
+    try:
+        with open(path, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+    except OSError as exc:
+        raise InvalidInput("--out-csv", path, f"a file that can be written ({exc.strerror})"
+                           ) from None
 
 
 def _text(d: dict) -> str:
@@ -86,6 +123,11 @@ def _text(d: dict) -> str:
              f"{d['status'].upper()}"]
     if d["stop_reason"]:
         lines.append(f"  stop reason: {d['stop_reason']}")
+    if d.get("stop_distance_deg") is not None:
+        rest = ("never at rest" if d["stop_time_s"] is None
+                else f"at rest in {d['stop_time_s'] * 1e3:.0f} ms")
+        lines.append(f"  stop: {rest}, largest joint travel {d['stop_distance_deg']:.2f}°"
+                     + ("; power removed" if d.get("power_off_t_s") is not None else ""))
     if d.get("samples"):
         lines += [f"  samples {d['samples']}, {d['duration_s']:.2f} s, "
                   f"{d['realtime_factor']:.1f}x real time",

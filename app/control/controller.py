@@ -5,8 +5,10 @@ next set-points, record, and every ``publish_every`` ticks hand a snapshot to th
 (recorder, live view). Motion starts from the measured pose: when the arm is elsewhere an
 approach move (rest-to-rest quintic within the caps) is generated and checked first. A stop
 request (from any thread) is read at the next tick. On a supervisor event or a stop request the
-controller performs a protective stop: decelerate to a hold within the limits, or hold and remove
-power when the sensors or drive cannot be trusted. It never restarts by itself.
+controller performs a supervised stop (:mod:`app.control.braking`): a protective stop brakes at
+the device's stop deceleration to a hold within the limits, an emergency stop (asked for, or a
+second request during a stop) brakes harder and removes power, and power goes at once when the
+sensors or drive cannot be trusted. It never restarts by itself.
 
 On a fast-mode :class:`BlockDriver` (the twin's dry run) the loop runs ``block_ticks`` ticks a
 call and lets the supervisor check them together; when one trips, the driver is rewound to that
@@ -23,10 +25,11 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from app.control.braking import BackOff, SupervisedStop
 from app.control.driver import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
 from app.exceptions import ConsoleError, JointLimitViolation
-from app.safety import SafetyEvent, Supervisor, decelerate_to_hold
+from app.safety import SafetyEvent, Supervisor
 from app.trajectory.quintic import Quintic
 
 APPROACH_TOLERANCE_RAD = math.radians(0.25)
@@ -47,7 +50,10 @@ class Motion(NamedTuple):
 
 class RunResult(NamedTuple):
     """How a run ended: status 'completed' | 'stopped' (by request) | 'aborted' (by the
-    supervisor); the stop reason and supervisor event, if any; the recording."""
+    supervisor, or power removed by a fault while braking); the stop reason and supervisor
+    event (the braking fault when a requested stop ended in one), if any; the recording;
+    ``escalation``: the fault while braking that removed power; ``emergency``: the stop was an
+    emergency stop (power removed)."""
 
     status: str
     stop_reason: str | None
@@ -55,6 +61,8 @@ class RunResult(NamedTuple):
     recording: Recording
     wall_s: float
     stop_latency_s: float | None = None     # stop request -> the loop starting the stop
+    escalation: SafetyEvent | None = None
+    emergency: bool = False
 
 
 class Heartbeat:
@@ -80,23 +88,35 @@ class Controller:
 
     def __init__(self, driver: Driver, supervisor: Supervisor, *, heartbeat: Heartbeat,
                  publish: Callable[[dict], None] | None = None, publish_every: int = 10,
-                 block_ticks: int = BLOCK_TICKS):
+                 block_ticks: int = BLOCK_TICKS, back_off: BackOff | None = None):
         if supervisor.limits.dof != driver.dof:
             raise ValueError("the supervisor's limits and the driver have different joints")
         self.driver, self.supervisor, self.heartbeat = driver, supervisor, heartbeat
         self.publish, self.publish_every = publish, max(1, publish_every)
         self.block_ticks = max(1, int(block_ticks))
-        self._stop = threading.Event()
-        self._stop_reason = "stop requested"
+        self.back_off = back_off            # the spasm response; None: off
+        self._stop, self._emergency = threading.Event(), threading.Event()
+        self._stop_reason, self._emergency_reason = "stop requested", None
         self._stop_requested_at = self._stop_seen_at = None
+        self._stopping = False
         self.running = False
 
-    def request_stop(self, reason: str = "stop requested") -> None:
-        """Ask for a protective stop at the next tick; idempotent, from any thread."""
+    def request_stop(self, reason: str = "stop requested", *, emergency: bool = False) -> None:
+        """Ask for a stop at the next tick, from any thread: a protective stop, or with
+        ``emergency`` an emergency stop (brake at the emergency deceleration, then remove
+        power; at once for category 0). A request while a stop is under way (asked for, or the
+        supervisor's) escalates it to an emergency stop."""
+        if emergency or self._stop.is_set() or self._stopping:
+            if not self._emergency.is_set():
+                self._emergency_reason = reason
+                self._emergency.set()
         if not self._stop.is_set():
             self._stop_reason = reason
             self._stop_requested_at = time.perf_counter()
             self._stop.set()
+
+    def emergency_requested(self) -> bool:
+        return self._emergency.is_set()
 
     # -- before any motion ----------------------------------------------------------------------
     def check_motion(self, motion: Motion, *, start_s: float = 0.0) -> None:
@@ -132,9 +152,11 @@ class Controller:
         return Motion(*Quintic(q_from, q_to, duration).at(np.minimum(t, duration)))
 
     # -- the run ----------------------------------------------------------------------------------
-    def run(self, motion: Motion, *, on_tick: Callable[[int, float], None] | None = None
-            ) -> RunResult:
-        """Run ``motion`` from the measured pose; returns when done or stopped and held."""
+    def run(self, motion: Motion, *, on_tick: Callable[[int, float], None] | None = None,
+            stop_at_s: float | None = None) -> RunResult:
+        """Run ``motion`` from the measured pose; returns when done or stopped and held.
+        ``stop_at_s``: a scripted clinician Stop at that driver time (the dry run's
+        ``--stop-at-s``), at the same tick in blocks as tick by tick."""
         start_wall = time.perf_counter()
         self.check_motion(motion)
         if self.supervisor.tripped is not None:
@@ -161,16 +183,21 @@ class Controller:
         recording = Recording(sum(len(m.q) for _, m in phases) + 2048, self.driver.dof)
         self.running = True
         self._stop_seen_at = None
+        self._stop_tick = _ticks_until(stop_at_s, state.t_s, self.driver.period_s)
+        self._on_tick, self._outcome = on_tick, None
         try:
             status, reason, event = self._loop(phases, recording, on_tick)
         finally:
-            self.running = False
+            self.running = self._stopping = False
             latency = None
             if self._stop.is_set() and self._stop_seen_at is not None:
                 latency = self._stop_seen_at - self._stop_requested_at
             self._stop.clear()       # a request made before or during this run applied to it
+            self._emergency.clear()
+        outcome = self._outcome
         return RunResult(status, reason, event, recording, time.perf_counter() - start_wall,
-                         latency)
+                         latency, None if outcome is None else outcome.escalation,
+                         outcome is not None and outcome.emergency)
 
     def _loop(self, phases, recording: Recording, on_tick):
         driver = self.driver
@@ -181,13 +208,15 @@ class Controller:
         publish, every = self.publish, self.publish_every
         read, command, sync = driver.read, driver.command, driver.sync
         check, age, append = self.supervisor.check, self.heartbeat.age_s, recording.append
-        stopped = self._stop.is_set
+        stopped, stop_tick = self._stop.is_set, self._stop_tick
         tick = 0
         for phase, motion in phases:
             for q_cmd, qd_cmd, qdd_cmd in zip(*motion):
                 state = read()
                 if on_tick is not None:
                     on_tick(tick, state.t_s)
+                if tick >= stop_tick:
+                    self._scripted_stop(state.t_s)
                 event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
                 if event is not None or stopped():
                     return self._protective_stop(event, *self._last_command(recording),
@@ -204,8 +233,14 @@ class Controller:
         driver, size, tick = self.driver, self.block_ticks, 0
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
         for phase, motion in phases:
-            for start in range(0, len(motion.q), size):
-                q_cmd, qd_cmd, qdd_cmd = (a[start:start + size] for a in motion)
+            start, end = 0, len(motion.q)
+            while start < end:
+                # a block ends before a scripted stop's tick, so the stop starts exactly there
+                take = min(size, end - start, max(1, self._stop_tick - tick))
+                q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in motion)
+                start += take
+                if tick >= self._stop_tick:
+                    self._scripted_stop(driver.read().t_s)
                 if stopped():
                     return self._protective_stop(None, *self._last_command(recording),
                                                  recording, tick)
@@ -237,30 +272,30 @@ class Controller:
         last = recording.last_command()
         return last if last is not None else (self.driver.read().q, np.zeros(self.driver.dof))
 
+    def _scripted_stop(self, t_s: float) -> None:
+        if not self._stop.is_set():
+            self.request_stop(f"clinician Stop at t={t_s:.3f} s (scripted)")
+        self._stop_tick = 1 << 62
+
     def _protective_stop(self, event: SafetyEvent | None, q_last, qd_last,
                          recording: Recording, tick: int):
+        """The supervised stop (:class:`SupervisedStop`) from the last set-point; the run's
+        (status, reason, event)."""
         self._stop_seen_at = time.perf_counter()
+        self._stopping = True
         driver = self.driver
+        stop = SupervisedStop(self, recording, tick, self._on_tick)
+        self._outcome = outcome = stop.run(event, q_last, qd_last)
         reason = event.message if event is not None else self._stop_reason
         status = "aborted" if event is not None else "stopped"
-        if event is not None and event.power_off:
-            driver.disable()
-            state = driver.read()
-            recording.append(state.t_s, 2, state, state.q, np.zeros(driver.dof))
-        else:
-            lim = self.supervisor.limits
-            stop = decelerate_to_hold(q_last, qd_last, q_lo=lim.q_lo, q_hi=lim.q_hi,
-                                      decel=lim.stop_decel, emergency_decel=lim.emergency_decel,
-                                      period_s=driver.period_s)
-            for q_cmd, qd_cmd in zip(stop.q, stop.qd):
-                state = driver.read()
-                if state.fault is not None:       # the drive failed during the stop
-                    driver.disable()
-                    break
-                driver.command(q_cmd, qd_cmd)
-                recording.append(state.t_s, 2, state, q_cmd, qd_cmd)
-                driver.sync()
-            driver.hold()
+        if outcome.emergency and outcome.escalation is None:
+            why = self._emergency_reason or reason
+            reason += "" if why == reason else f"; emergency stop: {why}"
+            reason += "; power removed (emergency stop)"
+        if outcome.escalation is not None:
+            status, reason = "aborted", f"{reason}; power removed: {outcome.escalation.message}"
+            event = event or outcome.escalation
+        tick = stop.tick
         if self.publish is not None:
             state = driver.read()
             last = recording.last_command()
@@ -268,11 +303,25 @@ class Controller:
             self.publish(_snapshot(tick, 2, state, q_cmd, np.zeros(driver.dof), status, reason))
         return status, reason, event
 
+    @staticmethod
+    def snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
+                 reason: str | None = None) -> dict:
+        """What subscribers get: one sample and the run's status (the stop publishes too)."""
+        return _snapshot(tick, phase, state, q_cmd, qd_cmd, status, reason)
+
     def resume(self) -> None:
         """The explicit resume after a stop: reset a driver fault, then the supervisor latch
         (refused while the arm is outside its limits)."""
         self.driver.reset_fault()
         self.supervisor.resume(self.driver.read())
+
+
+def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:
+    """The tick of a run starting at driver time ``now_s`` whose sample is the first at or after
+    ``t_s`` (None: never)."""
+    if t_s is None:
+        return 1 << 62
+    return max(0, math.ceil((t_s - now_s) / period_s - 1e-9))
 
 
 def _snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,

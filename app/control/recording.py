@@ -7,19 +7,25 @@ so recording costs well under a microsecond a tick and a long session stays comp
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 
-PHASES = ("approach", "motion", "stop")
+# "stop": every tick of a stop (braking, the settling to rest, the power-off's sample);
+# "back_off": the spasm response's move after a resistance stop (app.control.braking).
+PHASES = ("approach", "motion", "stop", "back_off")
 _BLOCK = 1000
 _FIELDS = ("q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction")
 
 
 class Recording:
     """Per tick: t_s, phase (index into PHASES), q, qd, q_cmd, qd_cmd, tau_motor,
-    tau_interaction (n, dof)."""
+    tau_interaction (n, dof). ``power_off_t_s``: when a stop removed power (driver time; the
+    sample recorded then is the last), None while power stayed on."""
 
     def __init__(self, capacity: int, dof: int):
         self.dof = dof
+        self.power_off_t_s: float | None = None
         self._pending: list[tuple] = []
         self._blocks: list[dict[str, np.ndarray]] = []
         self._cache: dict[str, np.ndarray] | None = None
@@ -96,3 +102,23 @@ class Recording:
     def tracking_error(self) -> np.ndarray:
         """q_cmd - q (n, dof) [rad]."""
         return self.q_cmd - self.q
+
+
+def recording_csv(recording: Recording, robot) -> str:
+    """One row per recorded sample: ``t_s``, ``phase``, then per joint ``q_deg.<joint>``,
+    ``q_cmd_deg.<joint>``, ``anatomical_deg.<joint>`` (of the measured q) and
+    ``tau_interaction_nm.<joint>`` (CONTRACT.md)."""
+    blocks = {"q_deg": np.degrees(recording.q), "q_cmd_deg": np.degrees(recording.q_cmd),
+              "anatomical_deg": np.degrees(robot.anatomical_from_q(recording.q)),
+              "tau_interaction_nm": recording.tau_interaction}
+    header = ["t_s", "phase"] + [f"{name}.{joint}" for name in blocks
+                                 for joint in robot.joint_names]
+    out = io.StringIO()
+    out.write(",".join(header) + "\n")
+    if recording.n:
+        body = io.StringIO()
+        np.savetxt(body, np.column_stack(list(blocks.values())), delimiter=",", fmt="%.10g")
+        phases = np.array(PHASES)[recording.phase]
+        for t, phase, line in zip(recording.t_s, phases, body.getvalue().splitlines()):
+            out.write(f"{t:.6f},{phase},{line}\n")
+    return out.getvalue()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.control.braking import BackOff
 from app.control.controller import BLOCK_TICKS, Controller, Heartbeat, Motion, MotionRefused
 from app.control.summary import run_summary
 from app.safety import SafetyLimits, Supervisor
@@ -16,17 +17,20 @@ from app.safety import SafetyLimits, Supervisor
 
 def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
              console_lost_at_s: float = np.inf, torque_limits_nm=None, arm_weight=None,
-             block_ticks: int = BLOCK_TICKS) -> dict:
+             block_ticks: int = BLOCK_TICKS, stop_at_s: float | None = None,
+             back_off: BackOff | None = None) -> dict:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
     ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
     ``arm_weight``: the supervisor's model of the arm's weight (its limit is then on the
     resistance); ``block_ticks``: ticks checked together on a fast block driver (1: tick by
-    tick)."""
+    tick); ``stop_at_s``: a clinician Stop at that driver time; ``back_off``: the spasm
+    response after a resistance stop (None: off)."""
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
     supervisor = Supervisor(limits, robot.joint_names, driver.period_s, arm_weight=arm_weight)
-    controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks)
+    controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks,
+                            back_off=back_off)
     try:
-        result = controller.run(motion)
+        result = controller.run(motion, stop_at_s=stop_at_s)
     except MotionRefused as exc:
         return {"status": "refused", "stop_reason": str(exc), "samples": 0,
                 "realtime_factor": 0.0, "tracking_rms_deg": None, "tracking_max_deg": None,

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from app.control.braking import REST_SPEED
 from app.control.controller import RunResult
 from app.control.recording import PHASES
 
@@ -42,6 +43,7 @@ def run_summary(result: RunResult, robot, *, torque_limits_nm: np.ndarray | None
         "max_interaction_by_joint_nm": _by_joint(robot, np.abs(rec.tau_interaction).max(axis=0)
                                                  if rec.n else None),
     }
+    summary.update(stop_summary(result))
     if torque_limits_nm is not None and rec.n:
         use = np.abs(rec.tau_motor).max(axis=0) / np.asarray(torque_limits_nm, float)
         summary["torque_use_by_joint"] = _by_joint(robot, use)
@@ -53,3 +55,28 @@ def _by_joint(robot, values) -> dict:
         return {}
     return {name: (None if not math.isfinite(v) else float(v))
             for name, v in zip(robot.joint_names, values)}
+
+
+def stop_summary(result: RunResult) -> dict:
+    """The stop, measured on the recorded samples: ``stop_time_s`` from the tick that saw the
+    request (or the trip) to the first sample from which every joint's measured speed stays at
+    most REST_SPEED (None: the arm never came to rest, e.g. power removed while moving);
+    ``stop_distance_deg``, the largest measured joint travel after that tick; whether it was an
+    emergency stop, the fault that removed power while braking, and when power went."""
+    rec = result.recording
+    stopping = np.flatnonzero(rec.phase == PHASES.index("stop")) if rec.n else np.zeros(0, int)
+    out = {"stop_time_s": None, "stop_distance_deg": None, "emergency_stop": result.emergency,
+           "power_off_t_s": rec.power_off_t_s,
+           "escalation": None if result.escalation is None else {
+               "kind": result.escalation.kind, "t_s": result.escalation.t_s,
+               "message": result.escalation.message}}
+    if not len(stopping):
+        return out
+    first = int(stopping[0])
+    q, t = rec.q[first:stopping[-1] + 1], rec.t_s[first:stopping[-1] + 1]
+    out["stop_distance_deg"] = float(np.degrees(np.abs(q - q[0]).max()))
+    moving = ~np.all(np.abs(rec.qd[first:stopping[-1] + 1]) <= REST_SPEED, axis=1)
+    if not moving[-1]:
+        rest = int(np.flatnonzero(moving)[-1]) + 1 if moving.any() else 0
+        out["stop_time_s"] = float(t[rest] - t[0])
+    return out

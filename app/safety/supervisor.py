@@ -23,6 +23,7 @@ from app.control.driver import JointState, JointStates
 from app.exceptions import ConsoleError
 from app.safety.acceleration import MeasuredAcceleration
 from app.safety.arm_weight import HeldArmWeight
+from app.safety.braking_check import BrakingCheck
 from app.safety.limits import SafetyLimits
 
 # The per-tick check packs these quantities, dof values each, into one vector.
@@ -84,6 +85,7 @@ class Supervisor:
         self._frozen_ticks = max(2, math.ceil(limits.frozen_after_s / period_s))
         self._acceleration = MeasuredAcceleration(n, _ACCEL_FILTER_S)
         self._event: SafetyEvent | None = None
+        self._braking = BrakingCheck(limits, period_s, self._stale_ticks, self._frozen_ticks)
         self.reset()
 
     def reset(self) -> None:
@@ -190,6 +192,26 @@ class Supervisor:
         return SafetyEvent(t, kind, f"{joint} {name} {reading} at t={t:.3f} s", joint=joint,
                            value=value, limit=hi if value > hi else lo)
 
+    # -- while a stop brakes ----------------------------------------------------------------------
+    def start_braking(self, cause: SafetyEvent | None) -> None:
+        """A stop begins (``cause``: the event that started it, None for a request): the braking
+        check starts its own history, the same in blocks and tick by tick."""
+        self._braking.start(None if cause is None else cause.kind)
+        if self._weight is not None:
+            self._weight.reset()
+
+    def check_braking(self, state: JointState, q_cmd: np.ndarray, qd_cmd: np.ndarray,
+                      heartbeat_age_s: float) -> SafetyEvent | None:
+        """Check one tick of a stop: the faults that make braking itself unsafe (driver fault,
+        stale or frozen data, non-finite values, the measured angle beyond the range by more
+        than ``braking_margin``, resistance beyond ``interaction_emergency``, a lost console
+        unless that started the stop). Returns the event (power must be removed) or None. It
+        does not latch: the stop that calls it ends the run."""
+        weight = None if self._weight is None else self._weight.update(
+            np.array((state.t_s,)), state.q[None])[0]
+        trip = self._braking.check(state, qd_cmd, heartbeat_age_s, weight, self.joint_names)
+        return None if trip is None else SafetyEvent(float(state.t_s), *trip)
+
     def resume(self, state: JointState) -> None:
         """Clear the latched event: explicit only, and only with the arm inside its limits."""
         if state.fault is not None:
@@ -222,3 +244,4 @@ def _first(mask: np.ndarray, none: int) -> int:
     """The index of the first True in ``mask``, or ``none``."""
     k = int(mask.argmax())
     return k if mask[k] else none
+
