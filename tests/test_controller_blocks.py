@@ -1,12 +1,14 @@
 """On a fast twin the controller runs blocks of ticks and checks them together; when a check
 trips, the twin is rewound to that tick. The run is the tick-by-tick run, sample for sample:
-completed, stopped by the supervisor on each kind of fault, or with the console lost."""
+completed, stopped by the supervisor on each kind of fault, or with the console lost, stopped at a
+scripted time, a fault while braking, a spasm's back-off."""
 
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from app.control.braking import BackOff
 from app.control.controller import Controller, Heartbeat, Motion
 from app.control.driver import BlockDriver, DriverFault
 from app.control.fault_injection import Fault, FaultInjection
@@ -25,7 +27,7 @@ FIELDS = ("t_s", "phase", "q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_intera
 
 
 def _run(block_ticks, *, patient="relaxed", fault=None, seconds=4.0, lost_at_s=np.inf,
-         approach=False, **limit_overrides):
+         approach=False, stop_at_s=None, back_off=None, **limit_overrides):
     n = int(seconds * 1000)
     motion = Motion(LIFT.q[:n], LIFT.qd[:n], LIFT.qdd[:n])
     q0 = motion.q[0] - (np.radians(3.0) if approach else 0.0)
@@ -37,7 +39,8 @@ def _run(block_ticks, *, patient="relaxed", fault=None, seconds=4.0, lost_at_s=n
     if limit_overrides:
         limits = replace(limits, **limit_overrides)
     return rehearse(driver, ROBOT, limits, motion, console_lost_at_s=lost_at_s,
-                    arm_weight=ARM_WEIGHT, block_ticks=block_ticks)
+                    arm_weight=ARM_WEIGHT, block_ticks=block_ticks, stop_at_s=stop_at_s,
+                    back_off=back_off)
 
 
 def _same_run(a, b):
@@ -59,6 +62,12 @@ def _same_run(a, b):
     ("drive fault", {"fault": Fault("driver_fault", at_s=2.0)}, "aborted", "driver_fault"),
     ("console lost", {"lost_at_s": 1.1}, "aborted", "heartbeat"),
     ("tracking", {"tracking_max": np.radians(0.02)}, "aborted", "tracking"),
+    ("scripted Stop", {"stop_at_s": 2.2345}, "stopped", None),
+    ("frozen after braking", {"stop_at_s": 2.2345,
+                              "fault": Fault("frozen_encoder", at_s=2.24)}, "aborted",
+     "not_at_rest"),
+    ("spasm, back-off", {"patient": "spastic", "seconds": 12.0,
+                         "back_off": BackOff(4.0, 0.3)}, "aborted", "interaction_torque"),
 ])
 def test_a_block_run_is_the_tick_by_tick_run_sample_for_sample(case, kw, status, kind):
     by_tick = _run(1, **kw)

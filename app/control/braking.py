@@ -135,7 +135,8 @@ class SupervisedStop:
             if not self._supervised(state, q_cmd, qd_cmd):
                 return False
             still = still + 1 if bool(np.all(np.abs(state.qd) <= REST_SPEED)) else 0
-            if braked and still >= self.rest_ticks:
+            # an emergency stop removes power at standstill; a protective stop confirms it
+            if braked and still >= (1 if self.emergency else self.rest_ticks):
                 self._record(state, q_cmd, qd_cmd, phase)
                 return True
             if i >= len(plan.q) - 1 + self.settle_ticks:
