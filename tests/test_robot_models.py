@@ -68,6 +68,13 @@ def _broken(tmp_path: Path, old: str, new: str) -> Path:
     ('d = "upper_arm"', 'd = "thigh"', "joints[2].d: got 'thigh'"),
     ('upper_arm = 0.30', 'upper_arm = -0.30', "segments.upper_arm"),
     ('side = "right"', 'side = "up"', "side"),
+    ('stop_decel_deg_s2 = 240.0', '', "joints[0].stop_decel_deg_s2: missing"),
+    ('stop_decel_deg_s2 = 240.0', 'stop_decel_deg_s2 = 400.0', "joints[0].stop_decel_deg_s2"),
+    ('stop_decel_deg_s2 = 240.0', 'stop_decel_deg_s2 = 0.0', "joints[0].stop_decel_deg_s2"),
+    ('emergency_decel_deg_s2 = 360.0', 'emergency_decel_deg_s2 = nan',
+     "joints[0].emergency_decel_deg_s2: got nan"),
+    ('emergency_category = 1', 'emergency_category = 2', "stops.emergency_category"),
+    ('emergency_category = 1', '', "stops.emergency_category: missing"),
 ])
 def test_a_malformed_model_file_is_refused_naming_file_and_field(tmp_path, old, new, field):
     path = _broken(tmp_path, old, new)
