@@ -18,3 +18,14 @@ def test_the_quick_bench_reports_the_dry_run_paths_with_their_targets(capsys):
         assert f"exo7 fast tick one at a time, {patient}" in rows
     assert all(math.isfinite(row["per_item_us"]) for row in report["timings"])
     assert report["quick"] is True and report["machine"]["cores"] >= 1
+
+
+def test_the_control_bench_reports_the_stop_latency_and_the_stop_at_each_cap():
+    from app.bench import control
+
+    latency = control._stop_latency(runs=1)
+    assert latency.target_s == 1e-3 and 0 < latency.per_item_s < 0.5
+    for cap in (40.0, 1.0):
+        stop = control._stop_at_cap(cap)
+        assert stop.target_s == 0.15 and math.isfinite(stop.per_item_s)
+        assert f"at the {cap:g}°/s² cap" in stop.name and "(target 1.5°)" in stop.name

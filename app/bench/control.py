@@ -1,26 +1,32 @@
-"""Control timings: the dry run's speed (controller + supervisor + recording on the twin) and the
-controller process's real-time period error while the web server is under load."""
+"""Control timings: the dry run's speed (controller + supervisor + recording on the twin), the
+stop (latency to the first braking tick on a real-time twin; time and travel to a measured rest
+at the acceleration caps) and the controller process's real-time period error while the web
+server is under load."""
 
 from __future__ import annotations
 
 import asyncio
 import tempfile
+import threading
 import time
 import uuid
 from pathlib import Path
 
+import numpy as np
+
 from app.bench import Timing
-from app.control.controller import Motion
+from app.control.controller import Controller, Heartbeat, Motion
 from app.control.rehearsal import rehearse
 from app.kinematics import load_robot
-from app.safety import limits_for
+from app.safety import Supervisor, limits_for
 from app.safety.interaction import interaction_limits_nm
 from app.trajectory import RomProfile, plan_exercise
 from app.twin import ArmWeight, TwinDriver
 
 
 def run(*, quick: bool) -> list[Timing]:
-    timings = [_dry_run(quick)]
+    timings = [_dry_run(quick), _stop_latency(runs=2 if quick else 5)]
+    timings += [_stop_at_cap(cap) for cap in (40.0, 1.0)]
     timings += _realtime_under_api_load(seconds=3.0 if quick else 8.0,
                                         concurrency=50 if quick else 200)
     return timings
@@ -43,6 +49,62 @@ def _dry_run(quick: bool) -> Timing:
         best = min(best, (time.perf_counter() - start) / result["samples"])
         twin.close()
     return Timing("control", "exo7 dry-run tick (50x = 20 µs)", n, "tick", best, 20e-6)
+
+
+def _stop_at_cap(cap_deg_s2: float) -> Timing:
+    """A clinician Stop at the fastest point of exo7's full shoulder flexion (20°/s cap): time
+    from the request to every joint measured at rest, and the travel (targets 0.15 s, 1.5°)."""
+    robot = load_robot("exo7")
+    rom = RomProfile.for_robot(robot, max_acceleration_deg_s2=cap_deg_s2)
+    samples = plan_exercise(robot, "shoulder_flexion", rom=rom, fraction=1.0).sample(1000)
+    speed = np.abs(samples.qd).max(axis=1)
+    k = int(np.argmax(speed[: len(speed) // 2]))            # the first stroke's top speed
+    motion = Motion(samples.q[:k + 1000], samples.qd[:k + 1000], samples.qdd[:k + 1000])
+    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names))
+    twin = TwinDriver(robot, q0=motion.q[0])
+    twin.enable()
+    result = rehearse(twin, robot, limits, motion, arm_weight=ArmWeight(robot),
+                      stop_at_s=float(samples.t_s[k]))
+    twin.close()
+    rest_s = result["stop_time_s"]
+    return Timing("control", f"stop from {np.degrees(speed[k]):.1f}°/s at the {cap_deg_s2:g}°/s² "
+                  f"cap: to measured rest, {result['stop_distance_deg']:.2f}° travel (target "
+                  "1.5°)", 1, "stop", float("inf") if rest_s is None else rest_s, 0.15)
+
+
+def _stop_latency(runs: int) -> Timing:
+    """Stop requested from another thread while an exo7 motion runs on the real-time twin: the
+    wall time to the loop's first braking tick, worst of ``runs`` (target: one 1 ms tick)."""
+    robot = load_robot("exo7")
+    rom = RomProfile.for_robot(robot)
+    samples = plan_exercise(robot, "elbow_flexion", rom=rom).sample(1000)
+    motion = Motion(samples.q[:3000], samples.qd[:3000], samples.qdd[:3000])
+    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names))
+    worst = 0.0
+    for i in range(runs):
+        twin = TwinDriver(robot, q0=motion.q[0], realtime=True)
+        twin.enable()
+        heartbeat = Heartbeat()
+        controller = Controller(twin, Supervisor(limits, robot.joint_names, twin.period_s,
+                                                 arm_weight=ArmWeight(robot)),
+                                heartbeat=heartbeat)
+        done: list = []
+        worker = threading.Thread(target=lambda: done.append(controller.run(motion)))
+        worker.start()
+        deadline = time.monotonic() + 0.8 + 0.137 * i        # off the tick grid
+        while time.monotonic() < deadline:
+            heartbeat.beat()
+            time.sleep(0.01)
+        controller.request_stop("bench stop")
+        while worker.is_alive():
+            heartbeat.beat()
+            worker.join(0.01)
+        twin.close()
+        if done[0].stop_latency_s is None:
+            raise RuntimeError(f"the bench stop was not seen: {done[0].status}")
+        worst = max(worst, done[0].stop_latency_s)
+    return Timing("control", f"stop latency: request -> first braking tick (real-time twin, "
+                  f"worst of {runs})", runs, "stop", worst, 1e-3)
 
 
 def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing]:
