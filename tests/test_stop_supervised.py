@@ -152,6 +152,8 @@ def test_an_emergency_stop_during_a_protective_stop_escalates(emergency):
     assert early == pytest.approx(limits.stop_decel[FLEXION], rel=1e-6)
     assert late == pytest.approx(limits.emergency_decel[FLEXION], rel=1e-6)
     assert rec.power_off_t_s - T_STOP <= 0.15
+    assert np.all(np.diff(rec.t_s) > 0)                  # one sample a tick, power-off included
+    assert rec.t_s[-1] == rec.power_off_t_s
     twin.close()
 
 

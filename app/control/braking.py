@@ -137,7 +137,8 @@ class SupervisedStop:
             still = still + 1 if bool(np.all(np.abs(state.qd) <= REST_SPEED)) else 0
             # an emergency stop removes power at standstill; a protective stop confirms it
             if braked and still >= (1 if self.emergency else self.rest_ticks):
-                self._record(state, q_cmd, qd_cmd, phase)
+                if not self.emergency:          # else the power-off records this sample
+                    self._record(state, q_cmd, qd_cmd, phase)
                 return True
             if i >= len(plan.q) - 1 + self.settle_ticks:
                 self._escalate(SafetyEvent(

@@ -215,8 +215,10 @@ class Controller:
                 state = read()
                 if on_tick is not None:
                     on_tick(tick, state.t_s)
-                if tick >= stop_tick:
+                if tick >= stop_tick:       # as in blocks: the stop's first tick checks it
                     self._scripted_stop(state.t_s)
+                    return self._protective_stop(None, *self._last_command(recording),
+                                                 recording, tick)
                 event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
                 if event is not None or stopped():
                     return self._protective_stop(event, *self._last_command(recording),
