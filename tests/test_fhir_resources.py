@@ -128,7 +128,9 @@ def test_searches_filter_by_patient_date_and_code(made, ehr):
     ("/fhir/Observation", {"patient": "1", "colour": "red"}, 400, "unknown parameter 'colour'"),
     ("/fhir/Observation", {"patient": "1", "date": "2026-13-01"}, 400, "calendar date"),
     ("/fhir/Observation", {"patient": "1", "date": "ap2026"}, 400, "ap is not supported"),
-    ("/fhir/Observation", {}, 400, "exactly one patient"),
+    ("/fhir/Observation", {"patient": ["1", "2"]}, 400, "at most one patient"),
+    ("/fhir/Observation", {"_count": "-1"}, 400, "_count: got '-1'"),
+    ("/fhir/Observation", {"_summary": "true"}, 400, "allowed: count"),
     ("/fhir/Observation", {"patient": "Group/1"}, 400, "a patient id"),
     ("/fhir/Patient/999999", {}, 404, "no Patient/999999"),
     ("/fhir/Patient/not_an_id", {}, 404, "FHIR ids"),
@@ -152,16 +154,32 @@ def test_fhir_needs_the_fhir_scope_per_resource_type(made):
         assert reply.status_code == 403
         issue = valid(reply.json())["issue"][0]
         assert issue["code"] == "forbidden" and "system/Observation.rs" in issue["diagnostics"]
-    assert client_for(made.server, "anonymous").get("/fhir/metadata").status_code == 401
+    anonymous = client_for(made.server, "anonymous")
+    assert anonymous.get("/fhir/metadata").status_code == 200          # public (CONTRACT.md)
+    refused = anonymous.get("/fhir/Observation")
+    assert refused.status_code == 401 and valid(refused.json())["issue"][0]["code"] == "login"
     assert client_for(made.server, "viewer").get(
         f"/fhir/Patient/{made.patient_id}").status_code == 200
 
 
-def test_the_capability_statement_describes_the_searches(ehr):
+def test_the_capability_statement_advertises_exactly_what_is_served(ehr):
     statement = valid(ehr.get("/fhir/metadata").json())
     assert statement["fhirVersion"] == "4.0.1" and statement["format"] == [FHIR_JSON]
     resources = {r["type"]: r for r in statement["rest"][0]["resource"]}
-    assert {p["name"] for p in resources["Observation"]["searchParam"]} == {"patient", "date",
-                                                                             "code"}
-    assert resources["Patient"]["operation"][0]["name"] == "everything"
-    assert "system/Observation.rs" in statement["rest"][0]["security"]["description"]
+    assert {p["name"] for p in resources["Observation"]["searchParam"]} == {
+        "patient", "date", "code", "_lastUpdated"}
+    assert {p["name"] for p in resources["ServiceRequest"]["searchParam"]} == {
+        "patient", "_lastUpdated"}
+    assert [o["name"] for o in resources["Patient"]["operation"]] == ["everything", "export"]
+    assert [o["name"] for o in statement["rest"][0]["operation"]] == ["export"]
+    assert "searchParam" not in resources["Patient"] and "searchParam" not in resources["Device"]
+    security = statement["rest"][0]["security"]
+    assert security["service"][0]["coding"][0]["code"] == "SMART-on-FHIR"
+    assert security["extension"][0]["extension"][0]["valueUri"].endswith("/fhir/token")
+    assert "system/Observation.rs" in security["description"]
+    for resource_type, entry in resources.items():          # each advertised search answers
+        for interaction in entry["interaction"]:
+            if interaction["code"] == "search-type":
+                assert ehr.get(f"/fhir/{resource_type}", params={"_count": 1}).status_code == 200
+            else:
+                assert ehr.get(f"/fhir/{resource_type}/999999").status_code == 404

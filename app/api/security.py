@@ -165,7 +165,10 @@ class RequireCredentials:
     Only the presence is checked here; :func:`authenticate` checks the credentials."""
 
     PROTECTED = ("/api/", "/fhir", "/openapi.json", "/docs")
-    OPEN = ("/api/v1/auth/login",)
+    # The FHIR discovery documents are public (CONTRACT.md); the SMART token endpoint
+    # authenticates the client by the signed assertion in its body, not by a header.
+    OPEN = ("/api/v1/auth/login", "/fhir/metadata", "/fhir/.well-known/smart-configuration",
+            "/fhir/token")
 
     def __init__(self, app):
         self.app = app
@@ -173,14 +176,23 @@ class RequireCredentials:
     async def __call__(self, scope, receive, send):
         if scope["type"] == "http" and scope["path"].startswith(self.PROTECTED) \
                 and scope["path"] not in self.OPEN and not _has_credentials(scope["headers"]):
-            body = b'{"detail":"log in (POST /api/v1/auth/login) or send Authorization: ' \
-                   b'Bearer TOKEN"}'
+            body, content_type = _NO_CREDENTIALS_FHIR if scope["path"].startswith("/fhir") \
+                else _NO_CREDENTIALS
             await send({"type": "http.response.start", "status": 401, "headers": [
-                (b"content-type", b"application/json"), (b"www-authenticate", b"Bearer"),
+                (b"content-type", content_type), (b"www-authenticate", b"Bearer"),
                 (b"content-length", str(len(body)).encode())]})
             await send({"type": "http.response.body", "body": body})
             return
         await self.app(scope, receive, send)
+
+
+_NO_CREDENTIALS = (b'{"detail":"log in (POST /api/v1/auth/login) or send Authorization: '
+                   b'Bearer TOKEN"}', b"application/json")
+# FHIR clients get every error as an OperationOutcome, this one too.
+_NO_CREDENTIALS_FHIR = (
+    b'{"resourceType":"OperationOutcome","issue":[{"severity":"error","code":"login",'
+    b'"diagnostics":"send Authorization: Bearer TOKEN: a SMART access token (POST /fhir/token)'
+    b' or a console token with scope fhir"}]}', b"application/fhir+json")
 
 
 def _has_credentials(headers) -> bool:

@@ -52,6 +52,12 @@ class Settings(BaseModel):
     fhir_push_attempts: int = Field(4, ge=1, le=10)
     fhir_push_backoff_s: float = Field(0.5, ge=0, le=30)
     fhir_push_timeout_s: float = Field(10.0, gt=0, le=120)
+    fhir_access_token_lifetime_s: float = Field(300.0, gt=0, le=3600, description=(
+        "how long a SMART backend-services access token from POST /fhir/token is good for"))
+    fhir_export_expiry_s: float = Field(3600.0, gt=0, le=7 * 86400, description=(
+        "how long the NDJSON files of a finished Bulk Data export are kept, then deleted"))
+    fhir_export_dir: Path | None = Field(None, description=(
+        "where Bulk Data exports are written; default: fhir-exports beside the database"))
 
     @model_validator(mode="after")
     def _push_needs_a_server(self) -> "Settings":

@@ -17,11 +17,18 @@ from app.fhir.codes import LOCAL
 _NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, LOCAL)
 
 
-def searchset(base_url: str, resources: list[dict], self_url: str) -> dict:
-    return {"resourceType": "Bundle", "type": "searchset", "total": len(resources),
-            "link": [{"relation": "self", "url": self_url}],
-            "entry": [{"fullUrl": f"{base_url}/{r['resourceType']}/{r['id']}", "resource": r,
-                       "search": {"mode": "match"}} for r in resources]}
+def searchset(base_url: str, resources: list[dict], self_url: str, *,
+              total: int | None = None, links: dict[str, str] | None = None) -> dict:
+    """A searchset of ``resources`` (one page of ``total`` matches when given); ``links`` adds
+    relations such as ``next`` and ``previous`` to ``self``."""
+    bundle = {"resourceType": "Bundle", "type": "searchset",
+              "total": len(resources) if total is None else total,
+              "link": [{"relation": "self", "url": self_url},
+                       *({"relation": k, "url": v} for k, v in (links or {}).items())]}
+    if resources:
+        bundle["entry"] = [{"fullUrl": f"{base_url}/{r['resourceType']}/{r['id']}",
+                            "resource": r, "search": {"mode": "match"}} for r in resources]
+    return bundle
 
 
 def entry_urn(resource: dict) -> str:

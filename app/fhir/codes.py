@@ -1,16 +1,29 @@
 """The code systems, codes and units the FHIR facade uses, and why.
 
 Range of motion: the Observations carry SNOMED CT 364564000 "Range of joint movement
-(observable entity)", the joint as ``bodySite`` and the patient's side through the
-``observation-structureLaterality`` extension (SNOMED 24028007 Right, 7771000 Left). No LOINC
-code is used: the candidates (41355-9 and 41299-9 are *active* ROM, 41316-1 is the end-range
-*passive* internal rotation of the right shoulder) describe a goniometric assessment of the
-joint's range, while a robot session records the range the arm was moved through inside the
-prescribed limits. Body sites: SNOMED 16953009 "Elbow joint structure" for the elbow; the other
-joints carry the console's joint id in its local joint CodeSystem (no SNOMED body-structure code
-was checked for them). Metrics that have no standard code (SPARC, LDLJ, tracking error, speed
-peaks, path length ratio, movement time, hand speeds, interaction torque) use the local metric
-CodeSystem ``METRIC_SYSTEM``; units are UCUM.
+(observable entity)", the joint as ``bodySite`` and the patient's side twice: the
+``observation-structureLaterality`` extension (SNOMED 24028007 Right, 7771000 Left) and a second
+bodySite coding, the post-coordinated SNOMED expression ``<joint>:272741003=<side>`` (272741003
+"Laterality (attribute)"), for receivers that read codings only. No LOINC code is used: the
+candidates (41355-9 and 41299-9 are *active* ROM, 41316-1 is the end-range *passive* internal
+rotation of the right shoulder) describe a goniometric assessment of the joint's range, while a
+robot session records the range the arm was moved through inside the prescribed limits.
+
+Body structures (SNOMED CT International, body structure hierarchy): 16982005 "Shoulder joint
+structure" (the three shoulder motions), 16953009 "Elbow joint structure", 14975008 "Forearm
+structure" (pronation/supination happens at the proximal and distal radio-ulnar joints
+together; no single radio-ulnar joint concept was checked, so the forearm is named), 74670003
+"Wrist joint structure" (flexion and deviation). Several motions share one joint, so the
+motion stays in a third bodySite coding, the console's joint id in its local joint CodeSystem.
+
+Method (``Observation.method``): local codes ``robot-measured-passive`` (the robot moved the
+arm: passive exercise) and ``robot-measured-active`` (the patient moved with the robot
+transparent, assisting or resisting); no standard code for a robot-measured range was found.
+Category: ``exam`` for ranges of motion, ``activity`` for the movement-quality metrics
+(observation-category CodeSystem). Metrics that have no standard code (SPARC, LDLJ, tracking
+error, speed peaks, path length ratio, movement time, hand speeds, interaction torque) use the
+local metric CodeSystem ``METRIC_SYSTEM``; units are UCUM throughout (``deg``, ``s``, ``m/s``,
+``N.m``, ``%``, ``1``).
 """
 
 from __future__ import annotations
@@ -38,8 +51,31 @@ RANGE_OF_JOINT_MOVEMENT = {"system": SNOMED, "code": "364564000",
                            "display": "Range of joint movement (observable entity)"}
 LATERALITY = {"right": {"system": SNOMED, "code": "24028007", "display": "Right"},
               "left": {"system": SNOMED, "code": "7771000", "display": "Left"}}
-BODY_SITES = {"elbow_flexion": {"system": SNOMED, "code": "16953009",
-                                "display": "Elbow joint structure"}}
+LATERALITY_ATTRIBUTE = "272741003"
+METHOD_SYSTEM = f"{LOCAL}:method"           # local CodeSystem: how a value was measured
+_SHOULDER = {"system": SNOMED, "code": "16982005", "display": "Shoulder joint structure"}
+_WRIST = {"system": SNOMED, "code": "74670003", "display": "Wrist joint structure"}
+BODY_SITES = {"shoulder_abduction": _SHOULDER, "shoulder_flexion": _SHOULDER,
+              "shoulder_rotation": _SHOULDER,
+              "elbow_flexion": {"system": SNOMED, "code": "16953009",
+                                "display": "Elbow joint structure"},
+              "forearm_rotation": {"system": SNOMED, "code": "14975008",
+                                   "display": "Forearm structure"},
+              "wrist_flexion": _WRIST, "wrist_deviation": _WRIST}
+METHODS = {"passive": {"system": METHOD_SYSTEM, "code": "robot-measured-passive",
+                       "display": "Measured by the rehabilitation robot, passive motion"},
+           "active": {"system": METHOD_SYSTEM, "code": "robot-measured-active",
+                      "display": "Measured by the rehabilitation robot, active motion"}}
+CATEGORIES = {"exam": {"system": OBSERVATION_CATEGORY, "code": "exam", "display": "Exam"},
+              "activity": {"system": OBSERVATION_CATEGORY, "code": "activity",
+                           "display": "Activity"}}
+
+
+def lateral_body_site(joint: str, side: str) -> dict:
+    """The joint's body structure with its laterality, as a post-coordinated SNOMED coding."""
+    site, lat = BODY_SITES[joint], LATERALITY[side]
+    return {"system": SNOMED, "code": f"{site['code']}:{LATERALITY_ATTRIBUTE}={lat['code']}",
+            "display": f"{site['display']}, {lat['display'].lower()}"}
 
 
 class Metric(NamedTuple):

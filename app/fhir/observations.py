@@ -11,12 +11,22 @@ peak and mean hand speed, and the peak interaction torque (components per joint)
 from __future__ import annotations
 
 from app.fhir import codes
-from app.fhir.resources import device_id, ref
+from app.fhir.resources import device_id, ref, session_updated
 
 MOVED_DEG = 0.5
 _HAND = (("sparc", "sparc"), ("ldlj", "ldlj"), ("velocity-peaks", "velocity_peaks"),
          ("path-length-ratio", "path_length_ratio"), ("movement-time", "movement_time_s"),
          ("peak-speed", "peak_speed_m_s"), ("mean-speed", "mean_speed_m_s"))
+
+
+def motion_kind(prescription: dict) -> str:
+    """``passive`` when the robot moved the arm (the default mode), else ``active``."""
+    mode = (prescription.get("parameters") or {}).get("mode", "passive")
+    return "passive" if mode == "passive" else "active"
+
+
+def _category(kind: str) -> list[dict]:
+    return [{"coding": [codes.CATEGORIES[kind]]}]
 
 
 def observation_id(sid: int, code: str, joint: str | None = None) -> str:
@@ -39,15 +49,15 @@ def session_observations(record, metrics: dict, *, performer: dict) -> list[dict
     if not record.finished or metrics["motion_samples"] < 2:
         return []
     common = {"status": "final",
-              "category": [{"coding": [{"system": codes.OBSERVATION_CATEGORY,
-                                        "code": "procedure", "display": "Procedure"}]}],
+              "meta": {"lastUpdated": session_updated(s)},
+              "method": {"coding": [codes.METHODS[motion_kind(record.prescription)]]},
               "subject": ref("Patient", s["patient_id"]), "partOf": [ref("Procedure", s["id"])],
               "effectivePeriod": {"start": s.get("started_at") or s["created_at"],
                                   "end": s.get("ended_at") or s["created_at"]},
               "issued": s.get("ended_at") or s["created_at"],
               "performer": [performer],
               "device": ref("Device", device_id(record.prescription["robot"], s["driver"]))}
-    side = codes.LATERALITY[record.patient["side"]]
+    side = record.patient["side"]
     out = [_rom(s["id"], joint, metrics["rom"][joint], side, common) for joint in _moved(metrics)]
     tracking = metrics["tracking"]
     for code, key in (("tracking-error-rms", "rms_deg"), ("tracking-error-max", "max_deg")):
@@ -74,6 +84,7 @@ def _metric(sid: int, code: str, value, common: dict, *, components=()) -> dict:
     oid = observation_id(sid, code)
     resource = {"resourceType": "Observation", "id": oid,
                 "identifier": [{"system": codes.OBSERVATION_SYSTEM, "value": oid}], **common,
+                "category": _category("activity"),
                 "code": {"coding": [codes.metric_coding(code)],
                          "text": codes.METRICS[code].display}, **_value(code, value)}
     if components:
@@ -82,18 +93,21 @@ def _metric(sid: int, code: str, value, common: dict, *, components=()) -> dict:
     return resource
 
 
-def _rom(sid: int, joint: str, rom: dict, side: dict, common: dict) -> dict:
-    site = codes.BODY_SITES.get(joint, codes.joint_coding(joint))
+def _rom(sid: int, joint: str, rom: dict, side: str, common: dict) -> dict:
     lo, hi = rom["achieved_deg"]
     oid = observation_id(sid, "rom", joint)
+    laterality = codes.LATERALITY[side]
     return {"resourceType": "Observation", "id": oid,
             "identifier": [{"system": codes.OBSERVATION_SYSTEM, "value": oid}], **common,
+            "category": _category("exam"),
             "code": {"coding": [codes.RANGE_OF_JOINT_MOVEMENT, codes.metric_coding("rom")],
                      "text": f"{joint.replace('_', ' ')}: range moved during the session"},
-            "bodySite": {"coding": [site], "text": f"{side['display'].lower()} "
-                                                   f"{joint.replace('_', ' ')}",
+            "bodySite": {"coding": [codes.BODY_SITES[joint],
+                                    codes.lateral_body_site(joint, side),
+                                    codes.joint_coding(joint)],
+                         "text": f"{side} {joint.replace('_', ' ')}",
                          "extension": [{"url": codes.LATERALITY_EXTENSION,
-                                        "valueCodeableConcept": {"coding": [side]}}]},
+                                        "valueCodeableConcept": {"coding": [laterality]}}]},
             "valueRange": {"low": codes.degrees(lo), "high": codes.degrees(hi)},
             "component": [
                 {"code": {"coding": [codes.metric_coding("rom-of-commanded")]},

@@ -16,6 +16,10 @@ from app.fhir import codes
 
 PROCEDURE_STATUS = {"pending": "preparation", "running": "in-progress", "completed": "completed",
                     "stopped": "stopped", "aborted": "not-done", "interrupted": "stopped"}
+# The record's sex maps one to one onto FHIR's administrative gender (its value set is the same
+# four codes); a record without it has no Patient.gender, not "unknown".
+GENDER_OF_SEX = {"female": "female", "male": "male", "other": "other", "unknown": "unknown"}
+DEVICE_UPDATED = "2026-12-01T00:00:00+00:00"      # the robot models' definition (model files)
 ROBOT_NAMES = {"exo6": "Cable-driven 6-DOF upper-limb exoskeleton",
                "exo7": "7-DOF serial upper-limb exoskeleton"}
 
@@ -24,11 +28,19 @@ def ref(resource_type: str, rid) -> dict:
     return {"reference": f"{resource_type}/{rid}"}
 
 
+def session_updated(session: dict) -> str:
+    """When a session's resources last changed: its end, else its start, else its creation
+    (a session row changes only at those moments)."""
+    return session.get("ended_at") or session.get("started_at") or session["created_at"]
+
+
 def patient(row: dict) -> dict:
     resource = {"resourceType": "Patient", "id": str(row["id"]),
                 "identifier": [{"system": codes.MRN_SYSTEM, "value": row["mrn"]}],
                 "active": True, "name": [{"text": row["name"]}],
                 "meta": {"lastUpdated": row["updated_at"]}}
+    if row.get("sex"):
+        resource["gender"] = GENDER_OF_SEX[row["sex"]]
     if row.get("birth_date"):
         resource["birthDate"] = row["birth_date"]
     return resource
@@ -36,6 +48,7 @@ def patient(row: dict) -> dict:
 
 def practitioner(user: dict) -> dict:
     return {"resourceType": "Practitioner", "id": str(user["id"]),
+            "meta": {"lastUpdated": user["created_at"]},
             "identifier": [{"system": codes.USER_SYSTEM, "value": user["username"]}],
             "active": not user["disabled"], "name": [{"text": user["username"]}]}
 
@@ -49,6 +62,7 @@ def device(did: str) -> dict:
     robot, _, twin = did.partition("-")
     name = ROBOT_NAMES[robot] + (" (digital twin, MuJoCo simulation)" if twin else "")
     return {"resourceType": "Device", "id": did, "status": "active",
+            "meta": {"lastUpdated": DEVICE_UPDATED},
             "identifier": [{"system": codes.DEVICE_SYSTEM, "value": did}],
             "deviceName": [{"name": name, "type": "user-friendly-name"}],
             "modelNumber": robot,
@@ -73,6 +87,7 @@ def service_request(rx: dict, *, requester: dict) -> dict:
     rom = "; ".join(f"{j} {b['min_deg']:g}..{b['max_deg']:g} deg"
                     for j, b in rx["rom"].get("joints", {}).items())
     return {"resourceType": "ServiceRequest", "id": str(rx["id"]),
+            "meta": {"lastUpdated": rx["created_at"]},
             "identifier": [{"system": codes.PRESCRIPTION_SYSTEM, "value": str(rx["id"])}],
             "status": "active", "intent": "order", "code": exercise_concept(rx["exercise"]),
             "subject": ref("Patient", rx["patient_id"]), "authoredOn": rx["created_at"],
@@ -84,6 +99,7 @@ def service_request(rx: dict, *, requester: dict) -> dict:
 def procedure(record, *, performer: dict) -> dict:
     s, rx = record.session, record.prescription
     resource = {"resourceType": "Procedure", "id": str(s["id"]),
+                "meta": {"lastUpdated": session_updated(s)},
                 "identifier": [{"system": codes.SESSION_SYSTEM, "value": str(s["id"])}],
                 "basedOn": [ref("ServiceRequest", rx["id"])],
                 "status": PROCEDURE_STATUS[s["status"]], "code": exercise_concept(rx["exercise"]),
@@ -107,6 +123,7 @@ def diagnostic_report(record, *, pdf: bytes, performer: dict, observation_ids: l
     s = record.session
     issued = s.get("ended_at") or s["created_at"]
     resource = {"resourceType": "DiagnosticReport", "id": str(s["id"]),
+                "meta": {"lastUpdated": session_updated(s)},
                 "identifier": [{"system": codes.REPORT_SYSTEM, "value": str(s["id"])}],
                 "basedOn": [ref("ServiceRequest", record.prescription["id"])],
                 "status": "final",

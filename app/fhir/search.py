@@ -29,12 +29,13 @@ def patient_id(value: str, *, name: str = "patient") -> int:
     return int(text)
 
 
-def _interval(text: str, raw: str) -> tuple[datetime.datetime, datetime.datetime]:
+def _interval(text: str, raw: str, name: str = "date"
+              ) -> tuple[datetime.datetime, datetime.datetime]:
     match = _DATE.match(text)
     if not match:
-        raise FhirError(400, f"date: got {raw!r}; allowed: [prefix]YYYY[-MM[-DD[Thh:mm[:ss]"
+        raise FhirError(400, f"{name}: got {raw!r}; allowed: [prefix]YYYY[-MM[-DD[Thh:mm[:ss]"
                              f"[Z|+hh:mm]]]] with prefix one of {', '.join(PREFIXES)}",
-                        expression="date")
+                        expression=name)
     try:
         y, m, d = int(match["y"]), int(match["m"] or 1), int(match["d"] or 1)
         if match["time"]:
@@ -47,8 +48,8 @@ def _interval(text: str, raw: str) -> tuple[datetime.datetime, datetime.datetime
             return start, start + step
         start = datetime.datetime(y, m, d, tzinfo=UTC)
     except ValueError:
-        raise FhirError(400, f"date: got {raw!r}; allowed: a real calendar date",
-                        expression="date") from None
+        raise FhirError(400, f"{name}: got {raw!r}; allowed: a real calendar date",
+                        expression=name) from None
     if match["d"]:
         return start, start + datetime.timedelta(days=1)
     if match["m"]:
@@ -56,15 +57,37 @@ def _interval(text: str, raw: str) -> tuple[datetime.datetime, datetime.datetime
     return start, datetime.datetime(y + 1, 1, 1, tzinfo=UTC)
 
 
-def date_filters(values: list[str]) -> list[tuple[str, datetime.datetime, datetime.datetime]]:
+def date_filters(values: list[str], *, name: str = "date"
+                 ) -> list[tuple[str, datetime.datetime, datetime.datetime]]:
     filters = []
     for raw in values:
         prefix, text = (raw[:2], raw[2:]) if raw[:2] in PREFIXES else ("eq", raw)
         if raw[:2] == "ap":
-            raise FhirError(400, "date: the prefix ap is not supported; allowed: "
-                                 + ", ".join(PREFIXES), code="not-supported", expression="date")
-        filters.append((prefix, *_interval(text, raw)))
+            raise FhirError(400, f"{name}: the prefix ap is not supported; allowed: "
+                                 + ", ".join(PREFIXES), code="not-supported", expression=name)
+        filters.append((prefix, *_interval(text, raw, name)))
     return filters
+
+
+def last_updated_matches(resource: dict, filters) -> bool:
+    """``_lastUpdated`` on ``meta.lastUpdated`` (an instant: a period of zero length)."""
+    stamp = resource.get("meta", {}).get("lastUpdated")
+    return stamp is not None and date_matches(stamp, stamp, filters)
+
+
+def instant_parameter(raw: str, *, name: str) -> str:
+    """A FHIR instant (seconds and an offset required), as ISO text with ``+00:00`` for Z."""
+    match = _DATE.match(raw)
+    if not match or not match["tz"] or not match["time"] or len(match["time"]) < 8:
+        raise FhirError(400, f"{name}: got {raw!r}; allowed: a FHIR instant "
+                             "YYYY-MM-DDThh:mm:ss[.sss](Z|+hh:mm)", expression=name)
+    text = raw[:-1] + "+00:00" if raw.endswith("Z") else raw
+    try:
+        datetime.datetime.fromisoformat(text)
+    except ValueError:
+        raise FhirError(400, f"{name}: got {raw!r}; allowed: a real date and time",
+                        expression=name) from None
+    return text
 
 
 def instant(text: str) -> datetime.datetime:

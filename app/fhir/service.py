@@ -13,16 +13,23 @@ import re
 from app.fhir import resources
 from app.fhir.observations import session_observations
 from app.fhir.outcome import FhirError
-from app.fhir.search import code_filters, code_matches, date_filters, date_matches
+from app.fhir.search import (code_filters, code_matches, date_filters, date_matches,
+                             last_updated_matches)
 from app.reports.record import clinician_of, outcomes_for, patient_records, user_index
 from app.reports.service import reports_for
+from app.storage import NotFound
 from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
 from app.storage import sessions as session_store
 from app.storage import users as user_store
 
-SEARCHABLE = {"Observation": ("patient", "date", "code"), "Procedure": ("patient", "date"),
-              "DiagnosticReport": ("patient", "date"), "ServiceRequest": ("patient",)}
+SEARCHABLE = {"Observation": ("patient", "date", "code", "_lastUpdated"),
+              "Procedure": ("patient", "date", "_lastUpdated"),
+              "DiagnosticReport": ("patient", "date", "_lastUpdated"),
+              "ServiceRequest": ("patient", "_lastUpdated")}
+# Resource types in a patient's compartment (Patient-level export); the rest are system-level.
+PATIENT_COMPARTMENT = ("Patient", "ServiceRequest", "Procedure", "Observation",
+                       "DiagnosticReport")
 READABLE = ("Patient", "Practitioner", "Device", "ServiceRequest", "Procedure", "Observation",
             "DiagnosticReport")
 DEVICES = tuple(f"{robot}{twin}" for robot in resources.ROBOT_NAMES for twin in ("", "-twin"))
@@ -92,7 +99,28 @@ class PatientResources:
         if params.get("code"):
             groups = code_filters(params["code"])
             found = [r for r in found if code_matches(r.get("code", {}), groups)]
+        if params.get("_lastUpdated"):
+            filters = date_filters(params["_lastUpdated"], name="_lastUpdated")
+            found = [r for r in found if last_updated_matches(r, filters)]
         return found
+
+
+def search(db, resource_type: str, params: dict[str, list[str]], *,
+           patient: int | None) -> list[dict]:
+    """``GET /fhir/{type}?...``: of one patient, or of every patient (in id order) without
+    ``patient``. DiagnosticReports carry their PDFs."""
+    date_filters(params.get("date", []))                  # bad values: 400 before any work
+    date_filters(params.get("_lastUpdated", []), name="_lastUpdated")
+    code_filters(params.get("code", []))
+    reports = None if resource_type == "DiagnosticReport" else set()
+    pids = [patient] if patient is not None else patient_store.patient_ids(db)
+    found: list[dict] = []
+    for pid in pids:
+        try:
+            found.extend(PatientResources(db, pid, reports=reports).search(resource_type, params))
+        except NotFound:
+            continue
+    return found
 
 
 def _conclusion(record, metrics: dict) -> str:

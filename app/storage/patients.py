@@ -9,7 +9,7 @@ from app.storage.database import NotFound, utc_now
 from app.storage.records import (encode_json, fetch_all, fetch_one, insert, is_unique_violation,
                                  update)
 
-PATIENT_FIELDS = ("mrn", "name", "side", "birth_date", "height_m", "mass_kg", "upper_arm_m",
+PATIENT_FIELDS = ("mrn", "name", "side", "sex", "birth_date", "height_m", "mass_kg", "upper_arm_m",
                   "forearm_m", "hand_m")
 SEGMENT_FIELDS = {"upper_arm_m": "upper_arm", "forearm_m": "forearm", "hand_m": "hand"}
 _COLUMNS = "id, " + ", ".join(PATIENT_FIELDS) + ", created_at, updated_at"
@@ -71,6 +71,11 @@ def list_patients(db, *, search: str | None = None, limit: int = 100,
     rows = fetch_all(db, f"SELECT {_COLUMNS} FROM patients {where} ORDER BY id LIMIT ? OFFSET ?",
                      (*params, limit, offset))
     return rows, total
+
+
+def patient_ids(db) -> list[int]:
+    """Every patient's id, in id order."""
+    return [row[0] for row in db.execute("SELECT id FROM patients ORDER BY id").fetchall()]
 
 
 def segments_m(patient: dict) -> dict[str, float]:

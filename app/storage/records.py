@@ -65,3 +65,13 @@ def update(db: sqlite_utils.Database, table: str, key: int, fields: dict) -> Non
 
 def is_unique_violation(error: sqlite3.IntegrityError, column: str) -> bool:
     return "UNIQUE" in str(error) and column in str(error)
+
+
+def update_by(db: sqlite_utils.Database, table: str, key_column: str, key: object,
+              fields: dict) -> None:
+    """UPDATE the row ``key_column = key`` (a table whose key is not ``id``, or not an int)."""
+    if not fields:
+        return
+    assignments = ", ".join(f"{name} = ?" for name in fields)
+    db.execute(f"UPDATE {table} SET {assignments} WHERE {key_column} = ?",
+               (*fields.values(), key))

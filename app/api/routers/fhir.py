@@ -1,168 +1,152 @@
 """``/fhir``: the read-only FHIR R4 facade (``application/fhir+json``; errors as
-OperationOutcome). Every resource type needs FHIR access: a user, or a token with scope
-``fhir`` (the SMART ``system/<Type>.rs`` scopes together); a refusal names the resource type.
+OperationOutcome). ``/fhir/metadata`` and the SMART configuration are public; every other route
+needs FHIR access for the resource type and interaction (:mod:`app.api.fhir_access`): a SMART
+client whose scopes grant it, a console token with scope ``fhir``, or a user. The SMART token
+endpoint and Bulk Data export are in :mod:`app.api.routers.fhir_smart` and
+:mod:`app.api.routers.fhir_bulk`, included first so their paths win over ``/{type}/{id}``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
-import logging
 
-from fastapi import APIRouter, HTTPException, Request
-from fastapi.exceptions import RequestValidationError
+from fastapi import APIRouter, Request
 from fastapi.responses import Response
-from fastapi.routing import APIRoute
 
 from app.api.context import in_thread
-from app.api.security import Authenticated, Principal
-from app.exceptions import ConsoleError
+from app.api.fhir_access import (FHIR_JSON, FhirCaller, FhirResponse, FhirRoute, base_url,
+                                 require)
+from app.api.routers import fhir_bulk, fhir_smart
 from app.fhir import bundles
 from app.fhir.capability import capability_statement
-from app.fhir.outcome import FhirError, operation_outcome
+from app.fhir.outcome import FhirError
+from app.fhir.scopes import READ, SEARCH
 from app.fhir.search import patient_id
-from app.fhir.service import READABLE, SEARCHABLE, PatientResources, read
-from app.storage import NotFound
+from app.fhir.service import READABLE, SEARCHABLE, PatientResources, read, search
 
-log = logging.getLogger(__name__)
-FHIR_JSON = "application/fhir+json"
 FORMATS = ("json", "application/json", "application/fhir+json")
-
-
-class FhirResponse(Response):
-    media_type = FHIR_JSON
-
-    def render(self, content) -> bytes:
-        return json.dumps(content, ensure_ascii=False, allow_nan=False,
-                          separators=(",", ":")).encode("utf-8")
-
-
-def _outcome(status: int, message: str, **kwargs) -> FhirResponse:
-    headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
-    return FhirResponse(operation_outcome(status, message, **kwargs), status_code=status,
-                        headers=headers)
-
-
-class FhirRoute(APIRoute):
-    """Every failure of a FHIR route, including authentication and validation, becomes an
-    OperationOutcome with the right status."""
-
-    def get_route_handler(self):
-        handler = super().get_route_handler()
-
-        async def route(request: Request):
-            try:
-                return await handler(request)
-            except FhirError as exc:
-                return _outcome(exc.status, exc.diagnostics, code=exc.code,
-                                expression=exc.expression)
-            except HTTPException as exc:
-                return _outcome(exc.status_code, str(exc.detail))
-            except RequestValidationError as exc:
-                first = exc.errors()[0] if exc.errors() else {}
-                where = ".".join(str(p) for p in first.get("loc", ()))
-                return _outcome(400, f"{where}: {first.get('msg', 'invalid request')}")
-            except NotFound as exc:
-                return _outcome(404, str(exc))
-            except ConsoleError as exc:
-                return _outcome(400, str(exc))
-            except Exception:
-                log.exception("unexpected error on %s %s", request.method, request.url.path)
-                return _outcome(500, "internal error; the console logged it")
-        return route
-
+DEFAULT_COUNT, MAX_COUNT = 100, 1000
+PAGING = ("_count", "_offset", "_summary", "_format")
 
 router = APIRouter(prefix="/fhir", tags=["fhir"], route_class=FhirRoute)
+router.include_router(fhir_smart.router)
+router.include_router(fhir_bulk.router)
 _RESPONSES = {200: {"content": {FHIR_JSON: {}}, "description": "the resource or Bundle"},
+              304: {"description": "If-None-Match names the current ETag: not modified"},
               400: {"description": "OperationOutcome: a bad search parameter"},
               401: {"description": "no or unknown credentials"},
               403: {"description": "OperationOutcome: no FHIR access for this resource type"},
-              404: {"description": "OperationOutcome: no such resource"}}
+              404: {"description": "OperationOutcome: no such resource"},
+              405: {"description": "OperationOutcome: that interaction is not supported"},
+              406: {"description": "OperationOutcome: an unsupported _format"}}
 
 
-def _allow(principal: Principal, resource_type: str) -> None:
-    if "fhir" not in principal.scopes:
-        have = principal.role if principal.kind == "user" else \
-            "scopes " + ", ".join(sorted(principal.scopes))
-        raise FhirError(403, f"reading {resource_type} needs FHIR access: a user, or a token "
-                             f"with scope fhir (SMART system/{resource_type}.rs); "
-                             f"{principal.label} has {have}")
+def _whole(name: str, value: str, lo: int, hi: int) -> int:
+    if not value.isdigit() or not lo <= int(value) <= hi:
+        raise FhirError(400, f"{name}: got {value!r}; allowed: a whole number {lo}..{hi}",
+                        expression=name)
+    return int(value)
 
 
-def _base(request: Request) -> str:
-    return str(request.base_url).rstrip("/") + "/fhir"
-
-
-def _params(request: Request, resource_type: str) -> dict[str, list[str]]:
+def _params(request: Request, resource_type: str) -> tuple[dict[str, list[str]], dict]:
+    """(search parameters, paging: count, offset, summary)."""
     allowed = SEARCHABLE[resource_type]
     params: dict[str, list[str]] = {}
+    paging = {"count": DEFAULT_COUNT, "offset": 0, "summary": None}
     for name, value in request.query_params.multi_items():
         if name == "_format":
             if value not in FORMATS:
                 raise FhirError(406, f"_format: got {value!r}; allowed: " + ", ".join(FORMATS),
                                 code="not-supported", expression="_format")
-            continue
-        if name not in allowed:
+        elif name == "_count":
+            paging["count"] = _whole("_count", value, 0, MAX_COUNT)
+        elif name == "_offset":
+            paging["offset"] = _whole("_offset", value, 0, 10**9)
+        elif name == "_summary":
+            if value != "count":
+                raise FhirError(400, f"_summary: got {value!r}; allowed: count",
+                                code="not-supported", expression="_summary")
+            paging["summary"] = value
+        elif name not in allowed:
             raise FhirError(400, f"{resource_type} search: unknown parameter {name!r}; "
-                                 f"allowed: {', '.join(allowed)}, _format",
+                                 f"allowed: {', '.join(allowed + PAGING)}",
                             code="not-supported", expression=name)
-        params.setdefault(name, []).append(value)
-    if len(params.get("patient", [])) != 1:
-        raise FhirError(400, f"{resource_type} search: give exactly one patient parameter "
-                             "(patient=12)", code="required", expression="patient")
-    return params
+        else:
+            params.setdefault(name, []).append(value)
+    if len(params.get("patient", [])) > 1:
+        raise FhirError(400, f"{resource_type} search: give at most one patient parameter "
+                             "(patient=12); without it, every patient's", code="invalid",
+                        expression="patient")
+    return params, paging
 
 
 def _storage_db(request: Request):
     return request.app.state.storage.thread_db()
 
 
-@router.get("/metadata", summary="The CapabilityStatement", responses=_RESPONSES)
-async def metadata(request: Request, principal: Authenticated):
-    _allow(principal, "CapabilityStatement")
-    return FhirResponse(capability_statement(_base(request)))
+@router.get("/metadata", summary="The CapabilityStatement (public)", responses=_RESPONSES)
+async def metadata(request: Request):
+    return FhirResponse(capability_statement(base_url(request)))
 
 
 @router.get("/Patient/{pid}/$everything", summary="Everything about a patient: a Bundle",
             responses=_RESPONSES)
-async def everything(pid: str, request: Request, principal: Authenticated):
+async def everything(pid: str, request: Request, principal: FhirCaller):
     for resource_type in ("Patient", *SEARCHABLE):
-        _allow(principal, resource_type)
+        require(principal, resource_type, READ)
     key = patient_id(pid, name="id")
 
     def build():
         return PatientResources(_storage_db(request), key).everything()
 
-    return FhirResponse(bundles.searchset(_base(request), await in_thread(build),
+    return FhirResponse(bundles.searchset(base_url(request), await in_thread(build),
                                           str(request.url)))
 
 
-@router.get("/{resource_type}", summary="Search: Observation (patient, date, code), Procedure, "
-            "DiagnosticReport (patient, date), ServiceRequest (patient)", responses=_RESPONSES)
-async def search(resource_type: str, request: Request, principal: Authenticated):
-    _allow(principal, resource_type)
+@router.get("/{resource_type}", summary="Search: Observation (patient, date, code, "
+            "_lastUpdated), Procedure, DiagnosticReport (patient, date, _lastUpdated), "
+            "ServiceRequest (patient, _lastUpdated); _count, _summary=count",
+            responses=_RESPONSES)
+async def search_type(resource_type: str, request: Request, principal: FhirCaller):
     if resource_type not in SEARCHABLE:
         raise FhirError(404 if resource_type not in READABLE else 405,
                         f"searching {resource_type!r} is not supported; searchable: "
                         + ", ".join(SEARCHABLE), code="not-supported")
-    params = _params(request, resource_type)
-    key = patient_id(params.pop("patient")[0])
+    require(principal, resource_type, SEARCH)
+    params, paging = _params(request, resource_type)
+    key = patient_id(params.pop("patient")[0]) if "patient" in params else None
+    found = await in_thread(lambda: search(_storage_db(request), resource_type, params,
+                                           patient=key))
+    if paging["summary"] == "count":
+        return FhirResponse(bundles.searchset(base_url(request), [], str(request.url),
+                                              total=len(found)))
+    count, offset = paging["count"], paging["offset"]
+    links = {}
+    if offset + count < len(found) and count > 0:
+        links["next"] = str(request.url.include_query_params(_count=count,
+                                                             _offset=offset + count))
+    if offset > 0:
+        links["previous"] = str(request.url.include_query_params(
+            _count=count, _offset=max(0, offset - count)))
+    return FhirResponse(bundles.searchset(base_url(request), found[offset:offset + count],
+                                          str(request.url), total=len(found), links=links))
 
-    def build():
-        db = _storage_db(request)
-        try:
-            found = PatientResources(db, key, reports=None if resource_type ==
-                                     "DiagnosticReport" else set())
-        except NotFound:
-            return []
-        return found.search(resource_type, params)
 
-    return FhirResponse(bundles.searchset(_base(request), await in_thread(build),
-                                          str(request.url)))
+def etag(resource: dict) -> str:
+    """A weak ETag of the resource's content: it changes exactly when the resource does."""
+    text = json.dumps(resource, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return 'W/"' + hashlib.sha256(text.encode()).hexdigest()[:32] + '"'
 
 
 @router.get("/{resource_type}/{rid}", summary="Read a resource: " + ", ".join(READABLE),
             responses=_RESPONSES)
 async def read_resource(resource_type: str, rid: str, request: Request,
-                        principal: Authenticated):
-    _allow(principal, resource_type)
-    return FhirResponse(await in_thread(lambda: read(_storage_db(request), resource_type, rid)))
+                        principal: FhirCaller):
+    require(principal, resource_type if resource_type in READABLE else "*", READ)
+    resource = await in_thread(lambda: read(_storage_db(request), resource_type, rid))
+    tag = etag(resource)
+    wanted = [t.strip() for t in request.headers.get("if-none-match", "").split(",")]
+    if tag in wanted or "*" in wanted:
+        return Response(status_code=304, headers={"ETag": tag})
+    return FhirResponse(resource, headers={"ETag": tag})

@@ -10,6 +10,7 @@ from pydantic import AfterValidator, BaseModel, Field
 from app.api.schemas.common import Input, Name, Text
 
 Side = Literal["left", "right"]
+Sex = Literal["female", "male", "other", "unknown"]
 Mrn = Text(64)
 
 
@@ -24,7 +25,7 @@ HeightM = Annotated[float | None, Field(gt=0.3, le=2.8, allow_inf_nan=False)]
 MassKg = Annotated[float | None, Field(gt=1.0, le=500.0, allow_inf_nan=False)]
 SegmentM = Annotated[float | None, Field(ge=0.05, le=0.8, allow_inf_nan=False)]
 
-EXAMPLE = {"mrn": "MRN-000123", "name": "Ada Example", "side": "right",
+EXAMPLE = {"mrn": "MRN-000123", "name": "Ada Example", "side": "right", "sex": "female",
            "birth_date": "1961-04-12", "height_m": 1.68, "mass_kg": 64.0,
            "upper_arm_m": 0.29, "forearm_m": 0.24, "hand_m": 0.08}
 
@@ -33,6 +34,8 @@ class _PatientDetails(Input):
     """The optional part of a record: birth date, height, mass, segment lengths [m] (they fit
     the robots to the patient's arm)."""
 
+    sex: Sex | None = Field(None, description="as recorded (FHIR Patient.gender); null: not "
+                                              "recorded")
     birth_date: BirthDate = None
     height_m: HeightM = None
     mass_kg: MassKg = None
@@ -66,6 +69,7 @@ class PatientOut(BaseModel):
     mrn: str
     name: str
     side: Side
+    sex: Sex | None
     birth_date: str | None
     height_m: float | None
     mass_kg: float | None

@@ -33,7 +33,7 @@ export async function render(main, [pid]) {
       sessionsTable(history.sessions, byId)));
 
   function showDetails(p) {
-    const rows = [["Treated arm", p.side], ["Birth date", p.birth_date ?? "—"],
+    const rows = [["Treated arm", p.side], ["Sex", p.sex ?? "—"], ["Birth date", p.birth_date ?? "—"],
       ["Height", num(p.height_m, 2, " m")], ["Mass", num(p.mass_kg, 1, " kg")],
       ...segmentRows(p).map(([label, v]) => [label.replace(" (m)", ""), num(v, 3, " m")]),
       ["Registered", when(p.created_at)]];

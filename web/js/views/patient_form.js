@@ -8,6 +8,10 @@ const SEGMENTS = [
   ["hand_m", "Hand (m)", "wrist axis to the middle of the hand"],
 ];
 
+// The record's sex (FHIR administrative gender's codes); "" leaves it unrecorded.
+const SEXES = [["", "Not recorded"], ["female", "Female"], ["male", "Male"], ["other", "Other"],
+  ["unknown", "Unknown"]];
+
 function numberInput(name, value, { min, max, step }) {
   return h("input", { name, type: "number", min, max, step, value: value ?? "", inputmode: "decimal" });
 }
@@ -19,6 +23,7 @@ export function patientFields(patient = {}) {
     field("Name", h("input", { name: "name", required: true, value: patient.name ?? "",
       autocomplete: "off" })),
     field("Treated arm", select("side", [["right", "Right"], ["left", "Left"]], patient.side ?? "right")),
+    field("Sex", select("sex", SEXES, patient.sex ?? ""), "as recorded; sent to FHIR as Patient.gender"),
     field("Birth date", h("input", { name: "birth_date", type: "date", value: patient.birth_date ?? "" })),
     field("Height (m)", numberInput("height_m", patient.height_m, { min: 0.31, max: 2.8, step: 0.01 })),
     field("Mass (kg)", numberInput("mass_kg", patient.mass_kg, { min: 1.1, max: 500, step: 0.1 })),
@@ -30,7 +35,7 @@ export function patientFields(patient = {}) {
 export function patientValues(form, { edit = false } = {}) {
   const values = formValues(form);
   if (edit) {
-    for (const name of ["birth_date", "height_m", "mass_kg", ...SEGMENTS.map(([n]) => n)]) {
+    for (const name of ["sex", "birth_date", "height_m", "mass_kg", ...SEGMENTS.map(([n]) => n)]) {
       if (!(name in values)) values[name] = null;
     }
   }
