@@ -20,7 +20,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse, Response
 
 from app.api.context import in_thread
-from app.api.fhir_access import (FHIR_NDJSON, FhirCaller, FhirResponse, base_url,
+from app.api.fhir_access import (FHIR_NDJSON, FhirCaller, FhirResponse, FhirRoute, base_url,
                                  grant_of, require)
 from app.api.security import Principal
 from app.fhir.bulk import file_name, manifest, remove_expired, run_export
@@ -31,7 +31,7 @@ from app.fhir.service import PATIENT_COMPARTMENT, READABLE
 from app.storage import utc_now, write_transaction
 from app.storage import fhir_exports as export_store
 
-router = APIRouter()
+router = APIRouter(route_class=FhirRoute)
 OUTPUT_FORMATS = ("application/fhir+ndjson", "application/ndjson", "ndjson")
 ACCEPTED = ("application/fhir+json", "application/json", "*/*")
 KICK_OFF_PARAMS = ("_type", "_since", "_outputFormat")

@@ -15,11 +15,11 @@ from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 
 from app.api.context import in_thread
-from app.api.fhir_access import base_url
+from app.api.fhir_access import FhirRoute, base_url
 from app.fhir.service import READABLE
 from app.fhir.smart import SIGNING_ALGORITHMS, OAuthError, issue_token
 
-router = APIRouter()
+router = APIRouter(route_class=FhirRoute)
 FORM = "application/x-www-form-urlencoded"
 NO_STORE = {"Cache-Control": "no-store", "Pragma": "no-cache"}
 _TOKEN_RESPONSES = {

@@ -1,0 +1,73 @@
+"""A population for the Bulk Data and paging tests: 20 patients with sessions on a real console.
+
+Two elbow-flexion sessions run on the MuJoCo twin (fast mode) for the first patient; every
+other patient gets its own ROM profile and prescription through the API, and copies of those
+recorded sessions (session rows, samples, safety events and their stored outcome metrics) in
+the same SQLite file, so 60 sessions cost two runs. Patients' sex cycles through the four
+values and none.
+"""
+
+from __future__ import annotations
+
+from contextlib import closing
+from dataclasses import dataclass
+
+import pytest
+
+from tests.api_server import LiveServer, client_for
+from tests.report_sessions import new_patient, prescribe, twin_sessions
+
+PATIENTS, SESSIONS_EACH = 20, 3
+SEXES = ("female", "male", "other", "unknown", None)
+
+
+@dataclass
+class Population:
+    server: LiveServer
+    patients: list[int]
+    sex: dict[int, str | None]
+
+
+def _copy_sessions(db, templates: list[int], *, patient_id: int, prescription_id: int,
+                   copies: int) -> None:
+    for n in range(copies):
+        source = templates[n % len(templates)]
+        sid = db.execute(
+            "INSERT INTO sessions (prescription_id, patient_id, driver, realtime, status, "
+            "stop_reason, started_at, ended_at, metrics, dry_run, created_by, created_at) "
+            "SELECT ?, ?, driver, realtime, status, stop_reason, started_at, ended_at, metrics,"
+            " dry_run, created_by, created_at FROM sessions WHERE id = ?",
+            (prescription_id, patient_id, source)).lastrowid
+        db.execute("INSERT INTO samples SELECT ?, k, t_s, phase, q, q_cmd, qd, qd_cmd, "
+                   "tau_motor, tau_interaction FROM samples WHERE session_id = ?", (sid, source))
+        db.execute("INSERT INTO safety_events (session_id, t_s, kind, joint, value, "
+                   "limit_value, message) SELECT ?, t_s, kind, joint, value, limit_value, "
+                   "message FROM safety_events WHERE session_id = ?", (sid, source))
+        db.execute("INSERT INTO session_outcomes SELECT ?, version, metrics, computed_at "
+                   "FROM session_outcomes WHERE session_id = ?", (sid, source))
+
+
+@pytest.fixture(scope="session")
+def population(tmp_path_factory):
+    made = twin_sessions(tmp_path_factory.mktemp("population"), runs=2)
+    server = made.server
+    patients, sex = [made.patient_id], {made.patient_id: None}
+    with closing(client_for(server, "viewer")) as viewer:     # stores the templates' outcomes
+        for sid in made.sessions:
+            assert viewer.get(f"/api/v1/sessions/{sid}/metrics").status_code == 200
+    db = server.storage.connect()
+    with closing(client_for(server, "clinician")) as clinician:
+        for n in range(1, PATIENTS):
+            pid = new_patient(clinician, name=f"Population {n}")
+            if SEXES[n % len(SEXES)] is not None:
+                assert clinician.patch(f"/api/v1/patients/{pid}",
+                                       json={"sex": SEXES[n % len(SEXES)]}).status_code == 200
+            rx = prescribe(clinician, pid, repetitions=1, duration_s=2)
+            with db.conn:
+                _copy_sessions(db, made.sessions, patient_id=pid, prescription_id=rx,
+                               copies=SESSIONS_EACH)
+            patients.append(pid)
+            sex[pid] = SEXES[n % len(SEXES)]
+    db.close()
+    yield Population(server, patients, sex)
+    server.stop()

@@ -1,0 +1,176 @@
+"""Bulk Data export of a population of 20 patients with 59 sessions through the real server:
+kick-off, polling with progress, the manifest, NDJSON files whose every line validates as an R4
+resource (fhir.resources R4B) and whose counts equal the database's; _type and _since; the
+same authorisation for the files; files deleted after expiry."""
+
+import json
+import time
+from contextlib import closing
+from pathlib import Path
+
+import httpx
+import pytest
+from fhir.resources.R4B import get_fhir_model_class
+
+from tests.api_server import client_for
+
+ASYNC = {"Prefer": "respond-async", "Accept": "application/fhir+json"}
+SNOMED = "http://snomed.info/sct"
+LATERALITY = {"right": "24028007", "left": "7771000"}
+
+
+def export(client: httpx.Client, path: str = "/fhir/$export", *, timeout_s: float = 90,
+           **params) -> tuple[dict, list[str]]:
+    """Kick off, poll to the end: (manifest, the X-Progress values seen)."""
+    kick_off = client.get(path, params=params, headers=ASYNC)
+    assert kick_off.status_code == 202, kick_off.text
+    status_url = kick_off.headers["content-location"]
+    progress, deadline = [], time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        reply = client.get(status_url)
+        if reply.status_code == 200:
+            return reply.json() | {"_status_url": status_url}, progress
+        assert reply.status_code == 202, reply.text
+        progress.append(reply.headers["x-progress"])
+        time.sleep(0.2)
+    pytest.fail(f"the export did not finish in {timeout_s} s; progress {progress[-3:]}")
+
+
+def lines(client: httpx.Client, url: str) -> list[dict]:
+    reply = client.get(url)
+    assert reply.status_code == 200 and reply.headers["content-type"] == "application/fhir+ndjson"
+    return [json.loads(line) for line in reply.text.splitlines()]
+
+
+def database_counts(server) -> dict[str, int]:
+    """What the database holds, counted from its tables and stored outcome metrics."""
+    db = server.storage.connect()
+    count = lambda sql: db.execute(sql).fetchone()[0]  # noqa: E731
+    observations = 0
+    for (metrics,) in db.execute("SELECT o.metrics FROM session_outcomes o JOIN sessions s ON "
+                                 "s.id = o.session_id").fetchall():
+        metrics = json.loads(metrics)
+        moved = [j for j in metrics["joints"] if metrics["rom"][j]["commanded_deg"][0] is not None
+                 and metrics["rom"][j]["commanded_deg"][1] - metrics["rom"][j]["commanded_deg"][0]
+                 >= 0.5]
+        observations += len(moved) + 10        # + tracking rms/max, 7 hand metrics, torque
+    counts = {"Patient": count("SELECT count(*) FROM patients"),
+              "ServiceRequest": count("SELECT count(*) FROM prescriptions"),
+              "Procedure": count("SELECT count(*) FROM sessions"),
+              "DiagnosticReport": count("SELECT count(*) FROM sessions WHERE status IN "
+                                        "('completed', 'stopped', 'aborted', 'interrupted')"),
+              "Observation": observations}
+    db.close()
+    return counts
+
+
+@pytest.fixture(scope="module")
+def ehr(population):
+    with closing(client_for(population.server, "fhir_token")) as client:
+        yield client
+
+
+@pytest.fixture(scope="module")
+def full_export(ehr):
+    return export(ehr)
+
+
+def test_a_system_export_has_a_manifest_of_ndjson_files_with_the_database_counts(
+        population, ehr, full_export):
+    manifest, progress = full_export
+    assert manifest["requiresAccessToken"] is True and manifest["error"] == []
+    assert manifest["request"].endswith("/fhir/$export") and manifest["transactionTime"]
+    assert any(p.endswith(f"/{len(population.patients)} patients") for p in progress)
+    by_type = {o["type"]: o for o in manifest["output"]}
+    assert set(by_type) == {"Patient", "ServiceRequest", "Procedure", "Observation",
+                            "DiagnosticReport", "Practitioner", "Device"}
+    expected = database_counts(population.server)
+    assert expected["Patient"] == 20 and expected["Procedure"] == 59
+    for resource_type, count in expected.items():
+        assert by_type[resource_type]["count"] == count, resource_type
+    for resource_type, output in by_type.items():
+        resources = lines(ehr, output["url"])
+        assert len(resources) == output["count"]
+        model = get_fhir_model_class(resource_type)
+        for resource in resources:
+            assert resource["resourceType"] == resource_type
+            model.model_validate(resource)
+
+
+def test_every_observation_body_site_is_snomed_with_laterality_and_sex_is_gender(
+        population, ehr, full_export):
+    by_type = {o["type"]: o["url"] for o in full_export[0]["output"]}
+    patients = {p["id"]: p for p in lines(ehr, by_type["Patient"])}
+    for pid, sex in population.sex.items():
+        assert patients[str(pid)].get("gender") == sex
+    observations = lines(ehr, by_type["Observation"])
+    with_site = [o for o in observations if "bodySite" in o]
+    assert len(with_site) == sum(1 for o in observations
+                                 if any(c["code"] == "364564000" for c in o["code"]["coding"]))
+    assert with_site
+    for observation in with_site:
+        site = observation["bodySite"]
+        assert site["coding"][0]["system"] == SNOMED
+        assert site["coding"][1]["code"].startswith(site["coding"][0]["code"] + ":272741003=")
+        side = site["extension"][0]["valueCodeableConcept"]["coding"][0]
+        assert side["system"] == SNOMED and side["code"] == LATERALITY["right"]
+        assert observation["category"][0]["coding"][0]["code"] == "exam"
+        assert observation["method"]["coding"][0]["code"] == "robot-measured-passive"
+    others = [o for o in observations if "bodySite" not in o]
+    assert {o["category"][0]["coding"][0]["code"] for o in others} == {"activity"}
+    for observation in observations:
+        for quantity in [observation.get("valueQuantity")] + [
+                c.get("valueQuantity") for c in observation.get("component", [])]:
+            if quantity:
+                assert quantity["system"] == "http://unitsofmeasure.org"
+
+
+def test_type_and_since_narrow_a_patient_level_export(population, ehr, full_export):
+    manifest, _ = export(ehr, "/fhir/Patient/$export", _type="Patient,Procedure")
+    assert {o["type"] for o in manifest["output"]} == {"Patient", "Procedure"}
+    db = population.server.storage.connect()
+    newest = db.execute("SELECT max(updated_at) FROM patients").fetchone()[0]
+    db.close()
+    later, _ = export(ehr, "/fhir/Patient/$export", _type="Patient", _since=newest)
+    [patients] = later["output"]
+    updated = [p for p in lines(ehr, patients["url"])]
+    assert [p["meta"]["lastUpdated"] for p in updated] == [newest]
+
+
+def test_export_files_need_the_same_caller_and_are_deleted_after_expiry(population, ehr,
+                                                                        full_export):
+    manifest = full_export[0]
+    url = manifest["output"][0]["url"]
+    with closing(client_for(population.server, "viewer")) as someone_else:
+        assert someone_else.get(url).status_code == 404
+        assert someone_else.get(manifest["_status_url"]).status_code == 404
+    assert httpx.get(url).status_code == 401
+    with closing(client_for(population.server, "read_token")) as reader:
+        refused = reader.get("/fhir/$export", headers=ASYNC)
+        assert refused.status_code == 403 and refused.json()["resourceType"] == \
+            "OperationOutcome"
+    small, _ = export(ehr, _type="Device")
+    job_id = small["_status_url"].rsplit("/", 1)[1]
+    folder = Path(population.server.settings.db_path).parent / "fhir-exports" / job_id
+    assert (folder / "Device.ndjson").is_file()
+    db = population.server.storage.connect()
+    with db.conn:
+        db.execute("UPDATE fhir_exports SET expires_unix = ? WHERE id = ?",
+                   (time.time() - 1, job_id))
+    db.close()
+    gone = ehr.get(small["output"][0]["url"])
+    assert gone.status_code == 404 and "expired" in gone.json()["issue"][0]["diagnostics"]
+    assert not folder.exists()
+
+
+@pytest.mark.parametrize("headers, params, words", [
+    ({}, {}, "Prefer: respond-async"),
+    (ASYNC, {"_type": "Medication"}, "_type: got 'Medication'"),
+    (ASYNC, {"_since": "yesterday"}, "_since: got 'yesterday'"),
+    (ASYNC, {"_elements": "id"}, "unsupported parameter '_elements'"),
+    (ASYNC, {"_outputFormat": "text/csv"}, "_outputFormat"),
+])
+def test_bad_kick_offs_are_operation_outcomes_that_say_what_is_allowed(ehr, headers, params,
+                                                                       words):
+    reply = ehr.get("/fhir/$export", headers=headers, params=params)
+    assert reply.status_code == 400 and words in reply.json()["issue"][0]["diagnostics"]
