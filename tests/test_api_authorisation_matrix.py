@@ -73,7 +73,19 @@ ACCESS = {
     ("GET", "/api/v1/sessions/{}/metrics"): "read",
     ("POST", "/api/v1/sessions/{}/fhir-push"): "write",
     ("GET", "/api/v1/sessions/{}/fhir-pushes"): "read",
-    ("GET", "/fhir/metadata"): "fhir",
+    ("GET", "/fhir/metadata"): "public",
+    # SMART backend services and Bulk Data (issue 22): discovery and the token endpoint are
+    # public (the token endpoint authenticates the signed assertion in its body).
+    ("GET", "/fhir/.well-known/smart-configuration"): "public",
+    ("POST", "/fhir/token"): "public",
+    ("GET", "/fhir/$export"): "fhir",
+    ("GET", "/fhir/Patient/$export"): "fhir",
+    ("GET", "/fhir/$export-status/{}"): "fhir",
+    ("DELETE", "/fhir/$export-status/{}"): "fhir",
+    ("GET", "/fhir/bulk-files/{}/{}"): "fhir",
+    ("GET", "/api/v1/fhir-clients"): "admin",
+    ("POST", "/api/v1/fhir-clients"): "admin",
+    ("DELETE", "/api/v1/fhir-clients/{}"): "admin",
     ("GET", "/fhir/Patient/{}/$everything"): "fhir",
     ("GET", "/fhir/{}"): "fhir",
     ("GET", "/fhir/{}/{}"): "fhir",
@@ -126,9 +138,10 @@ def test_the_matrix_sees_every_documented_operation(api_server, routes):
     assert len(documented) >= 28 and documented <= {(m, p) for m, p, _ in routes}
 
 
-def test_only_login_answers_without_credentials(routes):
-    assert [(m, p) for m, p, _ in routes if ACCESS.get((m, p)) == "public"] == [
-        ("POST", "/api/v1/auth/login")]
+def test_only_login_and_the_fhir_discovery_answer_without_credentials(routes):
+    assert sorted((m, p) for m, p, _ in routes if ACCESS.get((m, p)) == "public") == [
+        ("GET", "/fhir/.well-known/smart-configuration"), ("GET", "/fhir/metadata"),
+        ("POST", "/api/v1/auth/login"), ("POST", "/fhir/token")]
 
 
 @pytest.mark.parametrize("principal", PRINCIPALS)

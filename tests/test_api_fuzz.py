@@ -20,6 +20,8 @@ from tests.api_server import seeded_server
 
 CHECKS = [status_code_conformance, content_type_conformance, response_schema_conformance]
 MOTION = ("/api/v1/prescriptions/{pid}/sessions", "/api/v1/controller/resume")
+PUBLIC = ("/api/v1/auth/login", "/fhir/metadata", "/fhir/.well-known/smart-configuration",
+          "/fhir/token")
 EXAMPLES = settings(max_examples=5, deadline=None, derandomize=True, database=None,
                     suppress_health_check=list(HealthCheck))
 
@@ -57,7 +59,7 @@ def _fuzz(operation, mode: GenerationMode, headers: dict, *, anonymous: bool) ->
         checks = CHECKS if operation.path in MOTION else [not_a_server_error, *CHECKS]
         case.validate_response(response, checks=checks)
         assert response.status_code != 500, response.text
-        if anonymous and operation.path != "/api/v1/auth/login":
+        if anonymous and operation.path not in PUBLIC:
             assert response.status_code == 401, response.text
         seen.append(response.status_code)
 

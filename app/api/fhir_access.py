@@ -117,5 +117,12 @@ def require(principal: Principal, resource_type: str, permission: str) -> None:
                          f"fhir; {principal.label} has {have}")
 
 
+def require_some(principal: Principal) -> None:
+    """FhirError 403 unless the caller holds some FHIR access (checked before anything else,
+    so a caller without it learns nothing about what exists)."""
+    if not grant_of(principal).pairs:
+        require(principal, "*", "r")
+
+
 def base_url(request: Request) -> str:
     return str(request.base_url).rstrip("/") + "/fhir"

@@ -16,7 +16,7 @@ from fastapi.responses import Response
 
 from app.api.context import in_thread
 from app.api.fhir_access import (FHIR_JSON, FhirCaller, FhirResponse, FhirRoute, base_url,
-                                 require)
+                                 require, require_some)
 from app.api.routers import fhir_bulk, fhir_smart
 from app.fhir import bundles
 from app.fhir.capability import capability_statement
@@ -110,6 +110,7 @@ async def everything(pid: str, request: Request, principal: FhirCaller):
             responses=_RESPONSES)
 async def search_type(resource_type: str, request: Request, principal: FhirCaller):
     if resource_type not in SEARCHABLE:
+        require_some(principal)
         raise FhirError(404 if resource_type not in READABLE else 405,
                         f"searching {resource_type!r} is not supported; searchable: "
                         + ", ".join(SEARCHABLE), code="not-supported")

@@ -21,7 +21,7 @@ from fastapi.responses import FileResponse, Response
 
 from app.api.context import in_thread
 from app.api.fhir_access import (FHIR_NDJSON, FhirCaller, FhirResponse, FhirRoute, base_url,
-                                 grant_of, require)
+                                 grant_of, require, require_some)
 from app.api.security import Principal
 from app.fhir.bulk import file_name, manifest, remove_expired, run_export
 from app.fhir.outcome import FhirError
@@ -94,6 +94,7 @@ def _since(request: Request) -> str | None:
 
 
 async def _kick_off(request: Request, principal: Principal, level: str) -> Response:
+    require_some(principal)
     if "respond-async" not in request.headers.get("prefer", ""):
         raise FhirError(400, "a Bulk Data kick-off needs the header Prefer: respond-async",
                         expression="Prefer")
@@ -142,6 +143,7 @@ async def export_patients(request: Request, principal: FhirCaller):
 
 def _job(request: Request, principal: Principal, job_id: str) -> dict:
     """The caller's job (another caller's is 404, as if it did not exist)."""
+    require_some(principal)
     _sweep(request)
     job = export_store.get_export(_db(request), job_id) if _JOB.match(job_id) else None
     if job is None or job["owner"] != principal.label:
