@@ -11,12 +11,16 @@ by PyJWT (with cryptography); nothing here signs or verifies by hand. Every refu
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import json
 import time
 import uuid
 from urllib.parse import urlparse
 
 import jwt
+from cryptography.hazmat.primitives.asymmetric import ec, rsa
+from cryptography.hazmat.primitives.serialization import load_pem_public_key
 from jwt.algorithms import ECAlgorithm, RSAAlgorithm
 
 from app.api.passwords import new_secret, secret_hash
@@ -69,8 +73,6 @@ def jwks_from_text(text: str, *, field: str = "public_key") -> dict:
 
 
 def _jwk_from_pem(text: str, field: str) -> dict:
-    from cryptography.hazmat.primitives.serialization import load_pem_public_key
-    from cryptography.hazmat.primitives.asymmetric import ec, rsa
     try:
         key = load_pem_public_key(text.encode())
     except ValueError as exc:
@@ -102,8 +104,6 @@ def _checked_public_jwk(jwk: dict, field: str) -> dict:
 
 
 def _thumbprint(jwk: dict) -> str:
-    import base64
-    import hashlib
     members = ("crv", "kty", "x", "y") if jwk["kty"] == "EC" else ("e", "kty", "n")
     canonical = json.dumps({k: jwk[k] for k in members}, separators=(",", ":"), sort_keys=True)
     digest = hashlib.sha256(canonical.encode()).digest()
@@ -219,7 +219,7 @@ def issue_token(db, form: dict, *, token_url: str, resource_types, lifetime_s: f
         raise OAuthError(400, "invalid_scope", "scope is missing; ask for system scopes "
                          "within the grant: " + " ".join(client["scopes"]))
     try:
-        wanted = parse_scopes(requested, resource_types=resource_types)
+        parse_scopes(requested, resource_types=resource_types)
     except InvalidInput as exc:
         raise OAuthError(400, "invalid_scope", str(exc)) from None
     granted: Grant = parse_scopes(client["scopes"], resource_types=resource_types)
@@ -238,6 +238,5 @@ def issue_token(db, form: dict, *, token_url: str, resource_types, lifetime_s: f
         client_store.add_access_token(db, token_hash=secret_hash(secret), client_id=client_id,
                                       scopes=requested, issued_unix=now,
                                       expires_unix=now + lifetime_s)
-    del wanted
     return {"access_token": secret, "token_type": "bearer", "expires_in": int(lifetime_s),
             "scope": " ".join(requested)}
