@@ -66,6 +66,13 @@ def seeded_server(directory, **settings) -> LiveServer:
     return server
 
 
+def controller_server(directory, **settings) -> LiveServer:
+    """``seeded_server`` with the session runtime, once its controller process is ready."""
+    server = seeded_server(directory, **{"start_controller": True, **settings})
+    assert server.server.config.app.state.sessions.ready.wait(30), "no controller process"
+    return server
+
+
 def seed_accounts(storage: Storage) -> dict[str, str]:
     """A user per role (password PASSWORD) and a token per scope; returns the tokens."""
     storage.migrate()

@@ -10,11 +10,10 @@ import uuid
 import httpx
 import pytest
 
-from app.api.settings import Settings
 from app.kinematics import load_robot
 from app.storage import Storage
 from app.storage.audit import list_audit
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import client_for, controller_server
 
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 20, "max_deg": 80}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
@@ -23,12 +22,7 @@ ELBOW = 3                                           # exo6's joint order
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("motion") / "console.db",
-                        start_controller=True, start_viewer=False)
-    tokens = seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    live.tokens = tokens
-    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
+    live = controller_server(tmp_path_factory.mktemp("motion"))
     yield live
     live.stop()
 

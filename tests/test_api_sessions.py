@@ -11,9 +11,7 @@ import uuid
 import pytest
 import websockets
 
-from app.api.settings import Settings
-from app.storage import Storage
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import client_for, controller_server
 
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 100}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
@@ -21,13 +19,7 @@ ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 10
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("sessions") / "console.db",
-                        start_controller=True, start_viewer=False)
-    tokens = seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    live.tokens = tokens
-    manager = live.server.config.app.state.sessions
-    assert manager.ready.wait(30), "the controller process did not start"
+    live = controller_server(tmp_path_factory.mktemp("sessions"))
     yield live
     live.stop()
 

@@ -10,9 +10,7 @@ import uuid
 
 import pytest
 
-from app.api.settings import Settings
-from app.storage import Storage
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import client_for, controller_server
 
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 100}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
@@ -21,12 +19,7 @@ FINAL = ("completed", "stopped", "aborted", "interrupted")
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("stops") / "console.db",
-                        start_controller=True, start_viewer=False, controller_restarts=1)
-    tokens = seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    live.tokens = tokens
-    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
+    live = controller_server(tmp_path_factory.mktemp("stops"), controller_restarts=1)
     yield live
     live.stop()
 
