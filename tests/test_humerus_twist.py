@@ -48,6 +48,17 @@ def twist_from_frames(robot, q):
                              axis / np.linalg.norm(axis))
 
 
+def swing_from_frames(robot, q):
+    """The humerus's swing from its neutral [rad]: where it is pi (overhead) the twist is not
+    defined by the frames alone."""
+    q = np.atleast_2d(q)
+    frames = robot.frames(robot.q_from_anatomical(np.zeros(robot.dof)))
+    axis = frames[1, :3, 3] - frames[3, :3, 3]
+    axis /= np.linalg.norm(axis)
+    moved = humerus_rotation(robot, q) @ frames[3, :3, :3].T @ axis
+    return np.arccos(np.clip(moved @ axis, -1.0, 1.0))
+
+
 def wrapped(angle):
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
@@ -166,8 +177,10 @@ def test_no_validated_plan_leaves_the_twist_range_at_10_khz(case):
     try:
         plan = plan_exercise(robot, exercise, rom=rom, **options)
     except TwistViolation as refusal:                # a refusal names a real twist
-        twist = twist_from_frames(robot, refusal.trajectory.at(refusal.t_s).q)[0]
-        assert twist < rom.twist_lo - TOL_RAD or twist > rom.twist_hi + TOL_RAD
+        q = refusal.trajectory.at(refusal.t_s).q
+        if swing_from_frames(robot, q)[0] < np.radians(175.0):
+            twist = twist_from_frames(robot, q)[0]
+            assert twist < rom.twist_lo - TOL_RAD or twist > rom.twist_hi + TOL_RAD
         return
     except InvalidInput:
         return
@@ -175,7 +188,9 @@ def test_no_validated_plan_leaves_the_twist_range_at_10_khz(case):
         assert type(refusal).__name__ in ("RomViolation", "RateLimitViolation")
         return
     t = np.linspace(0.0, plan.duration_s, int(plan.duration_s * 10_000) + 1)
-    twist = twist_from_frames(robot, plan.trajectory.at(t).q)
+    q = plan.trajectory.at(t).q
+    defined = swing_from_frames(robot, q) < np.radians(175.0)     # not overhead
+    twist = twist_from_frames(robot, q[defined])
     assert twist.min() >= rom.twist_lo - TOL_RAD and twist.max() <= rom.twist_hi + TOL_RAD
 
 

@@ -59,6 +59,9 @@ def _independent_check(robot, rom, trajectory):
 def _refusal_is_real(robot, rom, refusal):
     at = refusal.trajectory.at(refusal.t_s)
     if isinstance(refusal, TwistViolation):
+        frames = robot.frames(at.q)[0]
+        if frames[3, 2, 3] > frames[1, 2, 3] + 0.99 * robot.model.segments_m["upper_arm"]:
+            return                      # overhead: the frames alone do not define the twist
         twist = twist_from_frames(robot, at.q)[0]
         assert twist < rom.twist_lo - TOL_RAD or twist > rom.twist_hi + TOL_RAD
         assert refusal.field == "humerus_twist" and "humerus_twist" in str(refusal)

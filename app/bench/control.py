@@ -27,7 +27,7 @@ from app.twin import ArmWeight, TwinDriver
 
 
 def run(*, quick: bool) -> list[Timing]:
-    timings = [_dry_run(quick), _stop_latency(runs=2 if quick else 5)]
+    timings = [_dry_run(quick), *_supervisor_check(quick), _stop_latency(runs=2 if quick else 5)]
     timings += [_stop_at_cap(cap) for cap in (40.0, 1.0)]
     timings += _realtime_under_api_load(seconds=3.0 if quick else 8.0,
                                         concurrency=50 if quick else 200)
@@ -51,6 +51,48 @@ def _dry_run(quick: bool) -> Timing:
         best = min(best, (time.perf_counter() - start) / result["samples"])
         twin.close()
     return Timing("control", "exo7 dry-run tick (50x = 20 µs)", n, "tick", best, 20e-6)
+
+
+def _supervisor_check(quick: bool) -> list[Timing]:
+    """The supervisor on exo7 with the arm's weight and the humerus twist, as a real robot
+    calls it (one tick; our target 100 µs, a tenth of the 1 ms period) and as the fast twin does
+    (a block of 64 ticks; per tick)."""
+    from app.control.driver import JointStates
+    robot = load_robot("exo7")
+    rom = RomProfile.for_robot(robot)
+    samples = plan_exercise(robot, "elbow_flexion", rom=rom).sample(1000)
+    limits = limits_for(robot, rom, interaction_max_nm=None)
+    n, block = (2000, 64) if quick else (10000, 64)
+    q, qd, qdd = samples.q[:n], samples.qd[:n], samples.qdd[:n]
+    t = np.arange(n) * 1e-3
+    zeros = np.zeros_like(q)
+    states = JointStates(t, np.arange(n), q, qd, zeros, zeros, None)
+    ages = np.zeros(n)
+
+    def ticks():
+        sup = Supervisor(limits, robot.joint_names, 1e-3, arm_weight=ArmWeight(robot))
+        for k in range(n):
+            assert sup.check(states.row(k), q[k], qd[k], qdd[k], 0.0) is None
+
+    def blocks():
+        sup = Supervisor(limits, robot.joint_names, 1e-3, arm_weight=ArmWeight(robot))
+        for k in range(0, n, block):
+            part = JointStates(*(a[k:k + block] for a in states[:6]))
+            assert sup.check_block(part, q[k:k + block], qd[k:k + block], qdd[k:k + block],
+                                   ages[k:k + block]) is None
+    rounds = 2 if quick else 3
+    one = min(_timed(ticks) for _ in range(rounds)) / n
+    many = min(_timed(blocks) for _ in range(rounds)) / n
+    return [Timing("control", "supervisor check, one tick (exo7, weight, twist)", n, "tick",
+                   one, 100e-6),
+            Timing("control", "supervisor check, blocks of 64 (per tick)", n, "tick", many,
+                   5e-6)]
+
+
+def _timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
 
 
 def _stop_at_cap(cap_deg_s2: float) -> Timing:

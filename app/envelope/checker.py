@@ -25,6 +25,7 @@ from app.exceptions import LimitViolation, RateLimitViolation, RomViolation, Twi
 
 POSITION_TOL_RAD = 3e-9          # round-off of the planned polynomials, nothing more
 CAP_RTOL = 1e-9
+_PACKED_MAX = 8192               # samples checked as one packed array; longer motions in chunks
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,18 +90,37 @@ class MotionEnvelope:
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
             q = q[None]
-        twist = None if self.twist is None else np.asarray(self.twist(q), dtype=float)
-        quantities = [("angle", q, self.q_lo - POSITION_TOL_RAD, self.q_hi + POSITION_TOL_RAD)]
-        if twist is not None:
-            quantities.append(("twist", twist[:, None], self.twist_lo - POSITION_TOL_RAD,
-                               self.twist_hi + POSITION_TOL_RAD))
-        for name, values, cap in (("velocity", qd, self.qd_max),
-                                  ("acceleration", qdd, self.qdd_max)):
-            if values is not None and cap is not None:
-                limit = np.asarray(cap) * (1.0 + CAP_RTOL)
-                quantities.append((name, np.asarray(values, dtype=float), -limit, limit))
-        if all(_all_inside(x, lo, hi) for _, x, lo, hi in quantities):
+        has_qd = qd is not None and self.qd_max is not None
+        has_qdd = qdd is not None and self.qdd_max is not None
+        if len(q) > _PACKED_MAX:
+            return self._first_outside_long(t_s, q, qd if has_qd else None,
+                                            qdd if has_qdd else None)
+        # The fast path, every tick of the supervisor: one packed comparison (NaN fails it).
+        parts = [q]
+        if self.twist is not None:
+            parts.append(np.asarray(self.twist(q), dtype=float)[:, None])
+        if has_qd:
+            parts.append(qd)
+        if has_qdd:
+            parts.append(qdd)
+        x = np.concatenate(parts, axis=1) if len(parts) > 1 else q
+        lo, hi = self._packed_bounds(has_qd, has_qdd)
+        inside = x >= lo
+        inside &= x <= hi
+        if inside.all():
             return None
+        quantities = [("angle", q, *self._span(0, q.shape[1], lo, hi))]
+        column = q.shape[1]
+        if self.twist is not None:
+            quantities.append(("twist", x[:, column:column + 1],
+                               *self._span(column, column + 1, lo, hi)))
+            column += 1
+        for name, values, present in (("velocity", qd, has_qd), ("acceleration", qdd, has_qdd)):
+            if present:
+                width = np.shape(values)[1]
+                quantities.append((name, x[:, column:column + width],
+                                   *self._span(column, column + width, lo, hi)))
+                column += width
         firsts = [_first_outside(x, lo, hi) for _, x, lo, hi in quantities]
         k = min(firsts)
         t = None if t_s is None else float(np.asarray(t_s, dtype=float).reshape(-1)[k])
@@ -114,6 +134,54 @@ class MotionEnvelope:
                 j = int(np.argmin((x[k] >= lo) & (x[k] <= hi)))
                 return k, self._violation(name, j, float(x[k, j]), t)
         raise AssertionError("a sample outside the envelope was not found")   # unreachable
+
+    def _first_outside_long(self, t_s, q, qd, qdd):
+        """A long motion (a plan at 1 kHz): per quantity, min and max first, so nothing as large
+        as the motion is allocated unless a sample is outside; then the packed search on the
+        chunk that holds the first one."""
+        twist = None if self.twist is None else np.asarray(self.twist(q), dtype=float)
+        checks = [(q, self.q_lo - POSITION_TOL_RAD, self.q_hi + POSITION_TOL_RAD)]
+        if twist is not None:
+            checks.append((twist[:, None], self.twist_lo - POSITION_TOL_RAD,
+                           self.twist_hi + POSITION_TOL_RAD))
+        for values, cap in ((qd, self.qd_max), (qdd, self.qdd_max)):
+            if values is not None:
+                limit = np.asarray(cap, dtype=float) * (1.0 + CAP_RTOL)
+                checks.append((np.asarray(values, dtype=float), -limit, limit))
+        if all(np.all(x.min(axis=0) >= lo) and np.all(x.max(axis=0) <= hi)
+               for x, lo, hi in checks):
+            return None
+        for start in range(0, len(q), _PACKED_MAX):
+            window = slice(start, start + _PACKED_MAX)
+            hit = self.first_outside(None if t_s is None else np.asarray(t_s)[window],
+                                     q[window], None if qd is None else qd[window],
+                                     None if qdd is None else qdd[window])
+            if hit is not None:
+                return start + hit[0], hit[1]
+        raise AssertionError("a sample outside the envelope was not found")   # unreachable
+
+    @staticmethod
+    def _span(start: int, stop: int, lo: np.ndarray, hi: np.ndarray):
+        return lo[start:stop], hi[start:stop]
+
+    def _packed_bounds(self, has_qd: bool, has_qdd: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The bounds of the packed vector (angles, twist, velocities, accelerations), with the
+        tolerances, made once per combination."""
+        cache = self.__dict__.setdefault("_bounds_cache", {})
+        key = (has_qd, has_qdd)
+        if key not in cache:
+            lo = [self.q_lo - POSITION_TOL_RAD]
+            hi = [self.q_hi + POSITION_TOL_RAD]
+            if self.twist is not None:
+                lo.append([self.twist_lo - POSITION_TOL_RAD])
+                hi.append([self.twist_hi + POSITION_TOL_RAD])
+            for cap, present in ((self.qd_max, has_qd), (self.qdd_max, has_qdd)):
+                if present:
+                    limit = np.asarray(cap, dtype=float) * (1.0 + CAP_RTOL)
+                    lo.append(-limit)
+                    hi.append(limit)
+            cache[key] = (np.concatenate(lo), np.concatenate(hi))
+        return cache[key]
 
     def _violation(self, quantity: str, j: int, value: float, t: float | None
                    ) -> LimitViolation:
@@ -147,11 +215,6 @@ def anatomical_mapping(robot) -> tuple[np.ndarray, np.ndarray]:
     """(offset, sign) (dof,) of ``robot``: anatomical = offset + sign · q [rad]."""
     return (robot.anatomical_from_q(np.zeros(robot.dof)),
             robot.anatomical_from_q(np.ones(robot.dof)) - robot.anatomical_from_q(np.zeros(robot.dof)))
-
-
-def _all_inside(x: np.ndarray, lo, hi) -> bool:
-    """Every value inside (NaN is not): the fast path, min and max only."""
-    return bool(np.all(x.min(axis=0) >= lo) and np.all(x.max(axis=0) <= hi))
 
 
 def _first_outside(x: np.ndarray, lo, hi) -> int:

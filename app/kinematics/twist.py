@@ -48,10 +48,11 @@ class HumerusTwist:
         mirror = 1.0 if robot.model.side == "right" else -1.0
         self._s1, self._s3 = mirror * round(s1), mirror * round(s3)
         self._bias = -(self._s1 * neutral[_PLANE] + self._s3 * neutral[_ROTATION])
+        self._weights = np.zeros(robot.dof)          # the closed form as one dot product
+        self._weights[[_PLANE, _ROTATION]] = self._s1, self._s3
 
     def __call__(self, q) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        return self._s1 * q[..., _PLANE] + self._s3 * q[..., _ROTATION] + self._bias
+        return np.asarray(q, dtype=float) @ self._weights + self._bias
 
     def scalar(self, q) -> float:
         """The twist of one configuration q (dof,), as a Python float."""
