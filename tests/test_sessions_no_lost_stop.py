@@ -51,17 +51,16 @@ class _Events:
     def done(self, sid, timeout_s=60.0) -> dict:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            for kind, s, payload in self.items:
-                if kind == "done" and s == sid:
-                    return payload
+            for m in self.items:
+                if m.kind == "done" and m.session_id == sid:
+                    return m.payload
             time.sleep(0.01)
         pytest.fail(f"session {sid} never finished: {self.items}")
 
     def moved(self, sid) -> bool:
         """Whether the session was ever started or recorded a sample."""
-        return any(s == sid and (kind == "samples" or (kind == "status"
-                                                      and payload.get("status") == "running"))
-                   for kind, s, payload in self.items)
+        return any(m.session_id == sid and (m.kind == "samples" or (
+            m.kind == "status" and m.payload.get("status") == "running")) for m in self.items)
 
 
 class _StopDuringDryRun(ControllerWorker):
@@ -126,7 +125,7 @@ def test_a_stop_during_the_dry_run_means_the_run_never_moves(motion):
     serving.start()
     worker.handle(("run", _run(3, motion)))
     assert events.done(3) == {"status": "stopped", "stop_reason": "stop during the rehearsal"}
-    assert any(kind == "dry_run" and s == 3 for kind, s, _ in events.items)
+    assert any(m.kind == "dry_run" and m.session_id == 3 for m in events.items)
     assert not events.moved(3)
     _finish(worker, serving, beating)
 

@@ -122,11 +122,11 @@ def _pdf(settings, sid: int, motion_s: float) -> Timing:
 def _copies(settings, sid: int, count: int) -> None:
     """``count`` more finished sessions of the same prescription with the same samples."""
     from app.storage import Storage, write_transaction
+    from app.storage import samples as sample_store
     from app.storage import sessions as store
     db = Storage(settings.db_path).connect()
     original = store.require_session(db, sid)
-    rows = [(r["k"], r["t_s"], r["phase"], r["q"], r["q_cmd"], r["qd"], r["qd_cmd"],
-             r["tau_motor"], r["tau_interaction"]) for r in store.iter_samples(db, sid)]
+    blocks = list(sample_store.iter_blocks(db, sid))
     for _ in range(count):
         with write_transaction(db):
             copy = store.create_session(db, prescription_id=original["prescription_id"],
@@ -136,5 +136,5 @@ def _copies(settings, sid: int, count: int) -> None:
                                  started_at=original["started_at"],
                                  ended_at=original["ended_at"], metrics=original["metrics"],
                                  dry_run=original["dry_run"])
-            store.append_samples(db, copy["id"], rows)
+            sample_store.append_blocks(db, copy["id"], blocks)
     db.close()

@@ -1,5 +1,5 @@
 """Running motion: the driver protocol, the safety supervisor and the controller."""
 
-from app.control.driver import Driver, DriverFault, JointState
+from app.motion.drivers import Driver, DriverFault, JointState
 
 __all__ = ["Driver", "DriverFault", "JointState"]

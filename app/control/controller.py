@@ -27,8 +27,9 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from app.control.braking import BackOff, SupervisedStop
-from app.control.driver import BlockDriver, Driver, DriverFault
+from app.motion.drivers import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
+from app.motion.samples import Sample, channel_values
 from app.exceptions import MotionRefused
 from app.safety import SafetyEvent, Supervisor
 from app.trajectory.quintic import Quintic
@@ -84,7 +85,7 @@ class Controller:
     """Runs motions on ``driver`` under ``supervisor``."""
 
     def __init__(self, driver: Driver, supervisor: Supervisor, *, heartbeat: Heartbeat,
-                 publish: Callable[[dict], None] | None = None, publish_every: int = 10,
+                 publish: Callable[[Sample], None] | None = None, publish_every: int = 10,
                  block_ticks: int = BLOCK_TICKS, back_off: BackOff | None = None):
         if supervisor.limits.dof != driver.dof:
             raise ValueError("the supervisor's limits and the driver have different joints")
@@ -287,7 +288,7 @@ class Controller:
 
     @staticmethod
     def snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
-                 reason: str | None = None) -> dict:
+                 reason: str | None = None) -> Sample:
         """What subscribers get: one sample and the run's status (the stop publishes too)."""
         return _snapshot(tick, phase, state, q_cmd, qd_cmd, status, reason)
 
@@ -307,10 +308,7 @@ def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:
 
 
 def _snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
-              reason: str | None = None) -> dict:
+              reason: str | None = None) -> Sample:
     """What subscribers get: one sample (SI units, arrays copied) and the run's status."""
-    return {"tick": tick, "phase": phase, "t_s": state.t_s, "q": state.q.copy(),
-            "qd": state.qd.copy(), "q_cmd": np.array(q_cmd, dtype=float),
-            "qd_cmd": np.array(qd_cmd, dtype=float), "tau_motor": state.tau_motor.copy(),
-            "tau_interaction": state.tau_interaction.copy(), "status": status,
-            "stop_reason": reason}
+    return Sample(tick, float(state.t_s), phase, channel_values(state, q_cmd, qd_cmd), status,
+                  reason)

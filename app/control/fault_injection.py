@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from app.control.driver import BlockDriver, Driver, JointState, JointStates
+from app.motion.drivers import BlockDriver, Driver, JointState, JointStates
 
 
 @dataclass(frozen=True)

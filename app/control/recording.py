@@ -11,9 +11,7 @@ import io
 
 import numpy as np
 
-# "stop": every tick of a stop (braking, the settling to rest, the power-off's sample);
-# "back_off": the spasm response's move after a resistance stop (app.control.braking).
-PHASES = ("approach", "motion", "stop", "back_off")
+from app.motion.samples import PHASES
 _BLOCK = 1000
 _FIELDS = ("q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction")
 

@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from app.control.driver import JointState
+from app.motion.drivers import JointState
 from app.drives import cia402
 from app.drives.bus import use_realtime_priority
 from app.drives.site import DriveSite

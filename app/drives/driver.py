@@ -19,7 +19,7 @@ import time
 import numpy as np
 from canopen.sdo import SdoAbortedError, SdoCommunicationError
 
-from app.control.driver import DriverFault, JointState
+from app.motion.drivers import DriverFault, JointState
 from app.drives import cia402
 from app.drives.bus import open_network, reader_threads, use_realtime_priority
 from app.drives.cycle import BusCycle

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import struct
 
-from app.control.driver import DriverFault
+from app.motion.drivers import DriverFault
 from app.drives import cia402 as od
 from app.drives.site import DriveSite, JointDrive, interpolation_period
 

@@ -8,8 +8,8 @@ from typing import Iterable
 import numpy as np
 
 from app.exceptions import InvalidInput
-
-CHANNELS = ("q", "q_cmd", "qd", "qd_cmd", "tau_motor", "tau_interaction")
+from app.motion.samples import CHANNEL_NAMES as CHANNELS
+from app.motion.samples import SampleBlock
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,13 @@ class SessionSignals:
                   for name in CHANNELS}
         return cls(t_s=np.array([r["t_s"] for r in rows], dtype=float),
                    phase=np.array([r["phase"] for r in rows], dtype=str), **arrays)
+
+    @classmethod
+    def from_block(cls, block: SampleBlock) -> SessionSignals:
+        """From the stored samples (:func:`app.storage.samples.read_samples`)."""
+        return cls(t_s=np.asarray(block.t_s, dtype=float),
+                   phase=block.phase_names().astype(str),
+                   **{name: np.asarray(block.values[name], dtype=float) for name in CHANNELS})
 
     @classmethod
     def from_columns(cls, columns: dict[str, list], *, dof: int) -> SessionSignals:

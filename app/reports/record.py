@@ -14,6 +14,7 @@ from app.prescribing.robots import fitted_robot
 from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
 from app.storage import reports as report_store
+from app.storage import samples as sample_store
 from app.storage import sessions as session_store
 from app.storage import users as user_store
 from app.storage import write_transaction
@@ -40,8 +41,8 @@ class SessionRecord:
         return self.session["status"] in FINISHED
 
     def signals(self, db) -> SessionSignals:
-        return SessionSignals.from_columns(report_store.sample_columns(db, self.id),
-                                           dof=self.robot.dof)
+        return SessionSignals.from_block(sample_store.read_samples(db, self.id,
+                                                                   self.robot.dof))
 
 
 def load_record(db, sid: int) -> SessionRecord:

@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from app.control.driver import JointState, JointStates
+from app.motion.drivers import JointState, JointStates
 from app.exceptions import ConsoleError
 from app.safety.acceleration import MeasuredAcceleration
 from app.safety.arm_weight import HeldArmWeight

@@ -17,7 +17,6 @@ bus heartbeat stops; the new controller opens the bus only for the next session.
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import multiprocessing as mp
 import os
@@ -26,8 +25,13 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from app.motion.messages import Report
+from app.motion.samples import CHANNELS, edge_values
+from app.sessions.recorder import BUSY_TIMEOUT_MS, PendingWrites, transient
 from app.sessions.runs import RunRequest
 from app.sessions.worker import controller_process_main
+from app.storage import iso_utc
+from app.storage import sessions as session_store
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +39,8 @@ HEARTBEAT_PERIOD_S = 0.02
 STOP_PATH_NICE = -5        # the loop, heartbeat and recorder threads: with the controller's -5
 COMMIT_EVERY_S = 0.1
 RESTART_DELAY_S = 1.0      # a controller that dies at start-up is not restarted in a tight loop
+WATCHDOG_PERIOD_S = 0.25   # how often the recorder thread is checked
+CLOSING_WRITE_S = 30.0     # at shutdown or a controller death: how long a locked file is awaited
 
 
 def ahead_of_ordinary_work() -> bool:
@@ -92,6 +98,11 @@ class SessionManager:
         self._running = self._stopping = False
         self._controller: _ControllerProcess | None = None
         self.ready = threading.Event()
+        self.pending = PendingWrites()           # the recorder's writes, kept across restarts
+        self.recorder_restarts = 0
+        self._recorder: threading.Thread | None = None
+        self._recorder_done = False
+        self._in_hand, self._queued = None, False
         self.pusher = None
         if settings.fhir_push_on_finish:           # the hospital gets each session as it ends
             from app.fhir.push import PushOnFinish
@@ -103,8 +114,9 @@ class SessionManager:
         self._running = True
         self._threads = [threading.Thread(target=self._heartbeat_loop, name="heartbeat",
                                           daemon=True),
-                         threading.Thread(target=self._event_loop, name="session-recorder",
+                         threading.Thread(target=self._watchdog_loop, name="recorder-watchdog",
                                           daemon=True)]
+        self._start_recorder()
         for thread in self._threads:
             thread.start()
 
@@ -136,7 +148,8 @@ class SessionManager:
         if current.process.is_alive():
             current.process.terminate()
         self._running = False
-        current.events.put(("closed", None, {}))
+        current.events.put(Report("closed", None, {}))
+        self._recorder.join(timeout=CLOSING_WRITE_S + 2)
         for thread in self._threads:
             thread.join(timeout=2)
         if self.pusher is not None:
@@ -268,59 +281,104 @@ class SessionManager:
                 self.unsubscribe(session_id, queue)
 
     # -- what the controller reports --------------------------------------------------------------
+    def _start_recorder(self) -> None:
+        self._recorder = threading.Thread(target=self._event_loop, name="session-recorder",
+                                          daemon=True)
+        self._recorder.start()
+
+    def _watchdog_loop(self) -> None:
+        """Restart a dead recorder thread (a bug, or a listener that raised past ``except
+        Exception``); what it held is in ``self.pending`` and is written by the next one, and
+        a message it had taken but not queued is marked lost."""
+        while self._running:
+            time.sleep(WATCHDOG_PERIOD_S)
+            if not self._running or self._recorder.is_alive() or self._recorder_done:
+                continue
+            message, self._in_hand = self._in_hand, None
+            log.error("the recorder thread died; restarting it (message in hand: %s)",
+                      getattr(message, "kind", None))
+            if message is not None and not self._queued:
+                self._mark_message_lost(message, "the recorder thread died handling it")
+            self.recorder_restarts += 1
+            self._start_recorder()
+
+    def _mark_message_lost(self, message, why: str) -> None:
+        sid = message.session_id
+        if sid is None:
+            return
+        if message.kind == "samples":
+            block = message.block
+            self.pending.mark_lost(sid, f"samples k={block.k0}..{block.k0 + block.n - 1} "
+                                   f"({block.n})", why, float(block.t_s[0]))
+        else:
+            self.pending.mark_lost(sid, f"the {message.kind} report", why)
+
     def _event_loop(self) -> None:
-        from app.storage import sessions as store
         ahead_of_ordinary_work()
         db = self.storage.connect()
+        db.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")    # never stall the live view
         while True:
             current = self._controller
-            if self._record(store, db, current) == "closed":
+            if self._record(db, current) == "closed":
                 break
-            self._controller_died(store, db, current)
+            self._controller_died(db, current)
             self._restart()
+        self._recorder_done = True
 
-    def _record(self, store, db, current: _ControllerProcess) -> str:
+    def _record(self, db, current: _ControllerProcess) -> str:
         """What one controller process reports, until "closed" (shutdown) or "died"."""
-        pending: dict[int, list] = {}
-        last_commit = time.monotonic()
+        last_write = time.monotonic()
         while True:
             try:
-                kind, sid, payload = current.events.get(timeout=COMMIT_EVERY_S)
-            except queue.Empty:             # time to commit what we hold
-                kind = None
+                message = current.events.get(timeout=COMMIT_EVERY_S)
+            except queue.Empty:             # time to write what we hold
+                message = None
                 if (not current.died and not self._stopping
                         and current.process.exitcode is not None):
-                    self._flush(store, db, pending)     # every sample it sent is kept
+                    self.pending.write_all(db, CLOSING_WRITE_S)   # every sample it sent
                     return "died"
-            if kind == "closed":
+            if message is not None and message.kind == "closed":
                 break
-            try:
-                if kind == "samples":
-                    pending.setdefault(sid, []).extend(payload)
-                    self._broadcast(sid, _live_message(payload[-1], "running"))
-                elif kind is not None:
-                    self._flush(store, db, pending)
-                    self._handle(store, db, kind, sid, payload)
-            except Exception:               # a bad record must not stop the recorder
-                log.exception("recording %s of session %s failed", kind, sid)
-            if pending and time.monotonic() - last_commit >= COMMIT_EVERY_S:
-                self._flush(store, db, pending)
-                last_commit = time.monotonic()
-        self._flush(store, db, pending)
+            if message is not None:
+                self._in_hand, self._queued = message, False
+                try:
+                    self._take(message)
+                except Exception:           # a bad record must not stop the recorder
+                    log.exception("recording %s of session %s failed", message.kind,
+                                  message.session_id)
+                self._in_hand = None
+            urgent = message is not None and message.kind in ("event", "done")
+            if urgent or time.monotonic() - last_write >= COMMIT_EVERY_S:
+                try:
+                    self.pending.write(db)
+                except Exception:           # not transient: logged; the recorder goes on
+                    log.exception("the recorder's write failed")
+                last_write = time.monotonic()
+        if not self.pending.write_all(db, CLOSING_WRITE_S):
+            log.error("shutting down with writes not stored (the database stayed locked)")
         return "closed"
 
-    def _controller_died(self, store, db, current: _ControllerProcess) -> None:
+    def _controller_died(self, db, current: _ControllerProcess) -> None:
         current.died = True
         self.ready.clear()
         why = (f"the controller process died (exit code {current.process.exitcode}) at "
-               f"{_iso(time.time())}")
+               f"{iso_utc(time.time())}")
         self.latched = why
         will_restart = self.restarts < self.settings.controller_restarts
         self.down = why + ("; a new controller is starting, stopped until the explicit resume"
                            if will_restart else "; restart the console")
         with self._lock:
             self.active = None
-        interrupted = store.interrupt_running(db, reason=why)
+        interrupted = []
+        for attempt in range(100):          # the lock of another process: wait it out
+            try:
+                interrupted = session_store.interrupt_running(db, reason=why)
+                break
+            except Exception as exc:        # noqa: BLE001
+                if not transient(exc) or attempt == 99:
+                    log.exception("sessions not marked interrupted")
+                    break
+                time.sleep(0.1)
         log.error("%s; sessions %s interrupted", why, interrupted)
         for sid in interrupted:
             self._broadcast(sid, {"status": "interrupted", "stop_reason": why})
@@ -337,28 +395,29 @@ class SessionManager:
             self.restarts += 1
             self._controller = self._spawn(latched=self.latched)
 
-    def _flush(self, store, db, pending: dict) -> None:
-        for sid, rows in list(pending.items()):
-            if rows:
-                store.append_samples(db, sid, rows)
-        pending.clear()
-
-    def _handle(self, store, db, kind: str, sid, payload: dict) -> None:
-        if kind == "status":
-            store.update_session(db, sid, status=payload.get("status", "running"),
-                                 started_at=_iso(payload["started_at"]))
+    def _take(self, message) -> None:
+        """One message: its writes queued first (``self._queued``), then what it means in
+        memory, then the live view (listeners are others' code: last)."""
+        kind, sid, payload = message.kind, message.session_id, message.payload
+        if kind == "samples":
+            self.pending.add_samples(sid, payload)
+            self._queued = True
+            self._broadcast(sid, _live_message(payload, "running"))
+        elif kind == "status":
+            self.pending.add_update("status", sid, payload)
+            self._queued = True
             self._broadcast(sid, {"status": "running"})
         elif kind == "dry_run":
-            store.update_session(db, sid, dry_run=json.dumps(payload))
+            self.pending.add_update("dry_run", sid, payload)
+            self._queued = True
         elif kind == "event":
-            store.add_safety_event(db, sid, payload)
+            self.pending.add_event(sid, payload)
+            self._queued = True
         elif kind == "done":
-            metrics = {k: v for k, v in payload.items() if k not in ("status", "stop_reason")}
-            known = (store.get_session(db, sid) or {}).get("metrics") or {}
-            metrics = {**known, **metrics}          # what the start recorded (the arm) stays
-            store.update_session(db, sid, status=payload["status"],
-                                 stop_reason=payload.get("stop_reason"), ended_at=_iso(time.time()),
-                                 metrics=json.dumps(metrics))
+            pusher = self.pusher
+            self.pending.add_update("done", sid, payload, after=None if pusher is None else
+                                    (lambda: pusher.submit(sid)))
+            self._queued = True
             if payload.get("event"):
                 self.latched = payload["stop_reason"]
             with self._lock:
@@ -366,8 +425,6 @@ class SessionManager:
                     self.active = None
             self._broadcast(sid, {"status": payload["status"],
                                   "stop_reason": payload.get("stop_reason")})
-            if self.pusher is not None:
-                self.pusher.submit(sid)
         elif kind in ("resumed", "resume_refused"):
             if kind == "resumed":
                 self.latched = None
@@ -388,13 +445,10 @@ def _offer(queue: asyncio.Queue, message: dict) -> None:
     queue.put_nowait(message)
 
 
-def _live_message(row: tuple, status: str) -> dict:
-    import math
-    k, t_s, phase, q, q_cmd, *_ = row
-    return {"t_s": t_s, "phase": phase, "q_deg": [math.degrees(v) for v in q],
-            "q_cmd_deg": [math.degrees(v) for v in q_cmd], "status": status}
-
-
-def _iso(epoch_s: float) -> str:
-    return time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(epoch_s)) + \
-        f".{int((epoch_s % 1) * 1000):03d}Z"
+def _live_message(block, status: str) -> dict:
+    """The live view's message: the newest sample of a block, angles in degrees."""
+    last = block.last()
+    return {"t_s": last.t_s, "phase": block.phases[last.phase],
+            "q_deg": edge_values(CHANNELS[0], last.values["q"]).tolist(),
+            "q_cmd_deg": edge_values(CHANNELS[1], last.values["q_cmd"]).tolist(),
+            "status": status}

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.control.driver import Driver
+from app.motion.drivers import Driver
 from app.kinematics import load_robot
 
 

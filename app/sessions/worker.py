@@ -22,10 +22,12 @@ import queue
 import threading
 import time
 import traceback
+from dataclasses import replace
 
 from app.control.controller import Controller, Heartbeat, Motion, MotionRefused
-from app.control.driver import DriverFault
-from app.control.recording import PHASES
+from app.motion.drivers import DriverFault
+from app.motion.messages import Report, SamplesMessage
+from app.motion.samples import SampleBlock
 from app.control.rehearsal import rehearse
 from app.control.summary import run_summary
 from app.safety import Supervisor
@@ -51,23 +53,22 @@ class SharedHeartbeat(Heartbeat):
 
 
 class _Publisher:
-    """Collects the controller's snapshots into sample rows and ships them in blocks."""
+    """Collects the controller's published samples into blocks and ships them: every published
+    sample (the braking of every stop too) is a recorded one, k counting from 0."""
 
     def __init__(self, events, session_id: int):
-        self.events, self.session_id, self.rows, self.k = events, session_id, [], 0
+        self.events, self.session_id, self.samples, self.k = events, session_id, [], 0
 
-    def __call__(self, snap: dict) -> None:
-        self.rows.append((self.k, snap["t_s"], PHASES[snap["phase"]], snap["q"].tolist(),
-                          snap["q_cmd"].tolist(), snap["qd"].tolist(), snap["qd_cmd"].tolist(),
-                          snap["tau_motor"].tolist(), snap["tau_interaction"].tolist()))
+    def __call__(self, sample) -> None:
+        self.samples.append(replace(sample, k=self.k))
         self.k += 1
-        if len(self.rows) >= SAMPLE_BLOCK:
+        if len(self.samples) >= SAMPLE_BLOCK:
             self.flush()
 
     def flush(self) -> None:
-        if self.rows:
-            self.events.put(("samples", self.session_id, self.rows))
-            self.rows = []
+        if self.samples:
+            self.events.put(SamplesMessage(self.session_id, SampleBlock.of(self.samples)))
+            self.samples = []
 
 
 class ControllerWorker:
@@ -167,7 +168,7 @@ class ControllerWorker:
         return None
 
     def _finish_unstarted(self, session_id: int, reason: str) -> None:
-        self.events.put(("done", session_id, {
+        self.events.put(Report("done", session_id, {
             "status": "interrupted",
             "stop_reason": f"the console shut down before the session moved ({reason})"}))
 
@@ -177,12 +178,12 @@ class ControllerWorker:
         run's limits with the margin: :func:`check_resume`), and only then power and hold.
         The answer carries ``ticket``, so the server never takes it for a later request's."""
         if self.closing is not None:
-            self.events.put(("resume_refused", None, {
+            self.events.put(Report("resume_refused", None, {
                 "reason": f"the console is shutting down ({self.closing})", "field": "console",
                 "value": "closing", "allowed": "a running console", "ticket": ticket}))
             return
         if not self._moving.acquire(blocking=False):
-            self.events.put(("resume_refused", None, {
+            self.events.put(Report("resume_refused", None, {
                 "reason": f"session {self.current} is moving the arm; stop it first",
                 "field": "session", "value": self.current, "allowed": "no session running",
                 "ticket": ticket}))
@@ -193,13 +194,13 @@ class ControllerWorker:
                 check_resume(self.driver.read(), self.limits, self.robot.joint_names)
                 self.driver.enable()
             self.latched = None
-            self.events.put(("resumed", None, {"ticket": ticket}))
+            self.events.put(Report("resumed", None, {"ticket": ticket}))
         except ResumeRefused as exc:
-            self.events.put(("resume_refused", None, {"reason": str(exc), "field": exc.field,
-                                                      "value": exc.value, "allowed": exc.allowed,
-                                                      "ticket": ticket}))
+            self.events.put(Report("resume_refused", None, {
+                "reason": str(exc), "field": exc.field, "value": exc.value,
+                "allowed": exc.allowed, "ticket": ticket}))
         except Exception as exc:        # report, never die: the arm must stay held
-            self.events.put(("resume_refused", None, {
+            self.events.put(Report("resume_refused", None, {
                 "reason": f"the driver did not resume: {exc}", "field": "driver",
                 "value": type(exc).__name__, "allowed": "a driver that resets and enables",
                 "ticket": ticket}))
@@ -210,12 +211,12 @@ class ControllerWorker:
         """The twin's arm moved by hand, power off (tests and demonstrations; no real robot)."""
         move = getattr(self.driver, "move_by_hand", None)
         if move is None or not self._moving.acquire(blocking=False):
-            self.events.put(("move_refused", None, {"reason": "no idle twin to move"}))
+            self.events.put(Report("move_refused", None, {"reason": "no idle twin to move"}))
             return
         try:
             move(q)
         except Exception as exc:        # report, never die
-            self.events.put(("move_refused", None, {"reason": str(exc)}))
+            self.events.put(Report("move_refused", None, {"reason": str(exc)}))
         finally:
             self._moving.release()
 
@@ -229,7 +230,7 @@ class ControllerWorker:
                 with self._moving:
                     self._run(request)
             except Exception as exc:
-                self.events.put(("done", request.session_id, {
+                self.events.put(Report("done", request.session_id, {
                     "status": "aborted", "stop_reason": f"controller error: {exc}",
                     "trace": traceback.format_exc(limit=5)}))
             finally:
@@ -270,7 +271,8 @@ class ControllerWorker:
             if refusal is None and controller is not None:
                 self.controller = controller
         if refusal is not None:
-            self.events.put(("done", sid, {"status": refusal[0], "stop_reason": refusal[1]}))
+            self.events.put(Report("done", sid, {"status": refusal[0],
+                                                 "stop_reason": refusal[1]}))
         return refusal is None
 
     def _run(self, request: RunRequest) -> None:
@@ -287,9 +289,9 @@ class ControllerWorker:
         driver = self._driver_for(request)
         if request.dry_run is not None:
             rehearsal = self._rehearse(request, motion)
-            self.events.put(("dry_run", sid, rehearsal))
+            self.events.put(Report("dry_run", sid, rehearsal))
             if rehearsal["status"] != "completed":
-                self.events.put(("done", sid, {"status": "aborted", "stop_reason":
+                self.events.put(Report("done", sid, {"status": "aborted", "stop_reason":
                                                "refused by the twin dry run: "
                                                f"{rehearsal['stop_reason']}"}))
                 return
@@ -303,12 +305,12 @@ class ControllerWorker:
                                 publish=publisher, publish_every=request.record_every)
         if not self._take_up(sid, controller):
             return
-        self.events.put(("status", sid, {"status": "running", "started_at": time.time()}))
+        self.events.put(Report("status", sid, {"status": "running", "started_at": time.time()}))
         try:
             with realtime_priority() if driver.realtime else contextlib.nullcontext():
                 result = controller.run(motion)
         except MotionRefused as exc:
-            self.events.put(("done", sid, {"status": "aborted", "stop_reason": str(exc)}))
+            self.events.put(Report("done", sid, {"status": "aborted", "stop_reason": str(exc)}))
             return
         finally:
             publisher.flush()
@@ -322,8 +324,8 @@ class ControllerWorker:
         if result.event is not None:
             with self._lock:
                 self.latched = self.latched or result.event.message
-            self.events.put(("event", sid, summary["event"]))
-        self.events.put(("done", sid, summary))
+            self.events.put(Report("event", sid, summary["event"]))
+        self.events.put(Report("done", sid, summary))
 
     def _rehearse(self, request: RunRequest, motion: Motion) -> dict:
         """The same motion on a fast twin from the arm's measured pose, with a virtual console."""
@@ -359,7 +361,7 @@ def controller_process_main(commands, stops, events, heartbeat_value,
     except (OSError, AttributeError):
         pass
     worker = ControllerWorker(events, heartbeat_value, latched=latched)
-    events.put(("ready", None, {}))
+    events.put(Report("ready", None, {}))
     for connection, name in ((stops, "controller-stops"), (commands, "controller-commands")):
         threading.Thread(target=listen, args=(connection, worker), name=name,
                          daemon=True).start()

@@ -2,9 +2,10 @@
 
 ``Storage(path)`` migrates and connects; the modules hold the functions per table group:
 :mod:`users` (users, API tokens, web sessions), :mod:`patients` (patients, ROM versions),
-:mod:`prescriptions`, :mod:`sessions` (sessions, samples, safety events) and :mod:`audit`.
+:mod:`prescriptions`, :mod:`sessions` (sessions, safety events), :mod:`samples` (binary
+sample blocks) and :mod:`audit`.
 """
 
-from app.storage.database import NotFound, Storage, utc_now, write_transaction
+from app.storage.database import NotFound, Storage, iso_utc, utc_now, write_transaction
 
-__all__ = ["NotFound", "Storage", "utc_now", "write_transaction"]
+__all__ = ["NotFound", "Storage", "iso_utc", "utc_now", "write_transaction"]

@@ -13,22 +13,8 @@ import json
 from app.storage.database import utc_now
 from app.storage.records import encode_json, fetch_all, fetch_one, insert
 
-_SAMPLE_ARRAYS = ("q", "q_cmd", "qd", "qd_cmd", "tau_motor", "tau_interaction")
 _PUSH_COLUMNS = ("id, session_id, url, status, attempts, response_status, response_body, "
                  "created_by, created_at, finished_at")
-
-
-def sample_columns(db, session_id: int) -> dict[str, list]:
-    """The session's samples column by column, in k order: ``t_s`` and ``phase`` lists and,
-    per array column, a list of per-sample lists (SI units; a stored null stays None). One
-    JSON decode per column (the stored arrays are joined first): fast for long sessions."""
-    rows = db.execute(f"SELECT t_s, phase, {', '.join(_SAMPLE_ARRAYS)} FROM samples "
-                      "WHERE session_id = ? ORDER BY k", (session_id,)).fetchall()
-    columns = list(zip(*rows)) if rows else [()] * (2 + len(_SAMPLE_ARRAYS))
-    out = {"t_s": list(columns[0]), "phase": list(columns[1])}
-    for name, texts in zip(_SAMPLE_ARRAYS, columns[2:]):
-        out[name] = json.loads("[" + ",".join(texts) + "]")
-    return out
 
 
 def stored_outcomes(db, session_ids: list[int], version: int) -> dict[int, dict]:

@@ -27,9 +27,11 @@ def migration_set(directory: Path = MIGRATIONS_DIR) -> Migrations:
     migrations = Migrations(MIGRATION_SET)
     paths = sorted(p for p in directory.glob("*.py") if _NAME.match(p.name))
     numbers = [int(p.name[:4]) for p in paths]
-    if numbers != list(range(1, len(paths) + 1)):
+    # Unique and increasing; a gap is allowed because migrations are numbered per change and
+    # merged from branches in any order (each applies once, by name, whatever came first).
+    if len(set(numbers)) != len(numbers) or not numbers or numbers[0] != 1:
         raise ModelFileError(str(directory), "migrations",
-                             f"numbered {numbers}; they must be 0001, 0002, ... without gaps")
+                             f"numbered {numbers}; they must start at 0001, each number once")
     for path in paths:
         spec = importlib.util.spec_from_file_location(f"rehab_migration_{path.stem}", path)
         module = importlib.util.module_from_spec(spec)

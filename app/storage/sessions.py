@@ -1,23 +1,15 @@
-"""Sessions, their recorded samples and safety events: what the session runtime writes.
-
-Samples are SI: q, q_cmd [rad], qd, qd_cmd [rad/s], tau_motor, tau_interaction [N·m], each a JSON
-array in joint order. :func:`append_samples` commits one batch in one transaction: a batch is
-either wholly stored or not at all.
-"""
+"""Sessions and their safety events: what the session runtime writes. The samples are in
+:mod:`app.storage.samples` (binary blocks); its row functions are re-exported here."""
 
 from __future__ import annotations
-
-import json
-from typing import Iterable, Iterator
 
 from app.exceptions import InvalidInput
 from app.storage.database import NotFound, utc_now
 from app.storage.records import encode_json, fetch_all, fetch_one, finite_or_none, insert, update
+from app.storage.samples import append_samples, count_samples, iter_samples  # noqa: F401
 
 STATUSES = ("pending", "running", "completed", "stopped", "aborted", "interrupted")
 FINAL_STATUSES = ("completed", "stopped", "aborted", "interrupted")
-SAMPLE_COLUMNS = ("k", "t_s", "phase", "q", "q_cmd", "qd", "qd_cmd", "tau_motor",
-                  "tau_interaction")
 _JSON = ("metrics", "dry_run")
 _COLUMNS = ("id, prescription_id, patient_id, driver, realtime, status, stop_reason, started_at, "
             "ended_at, metrics, dry_run, created_by, created_at")
@@ -93,40 +85,6 @@ def interrupt_running(db, *, reason: str = "the console stopped while the sessio
                        "ended_at, ?), stop_reason = coalesce(stop_reason, ?) "
                        "WHERE status IN ('running', 'pending')", (utc_now(), reason))
     return ids
-
-
-def append_samples(db, sid: int, rows: Iterable[tuple]) -> int:
-    """Store rows ``(k, t_s, phase, q, q_cmd, qd, qd_cmd, tau_motor, tau_interaction)`` (arrays
-    as lists) in one transaction; returns how many. A non-finite value is stored as null."""
-    encoded = [(sid, int(k), float(t_s), str(phase),
-                *(json.dumps([finite_or_none(v) for v in array]) for array in arrays))
-               for k, t_s, phase, *arrays in rows]
-    if not encoded:
-        return 0
-    with db.atomic():
-        db.conn.executemany(f"INSERT INTO samples (session_id, {', '.join(SAMPLE_COLUMNS)}) "
-                            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", encoded)
-    return len(encoded)
-
-
-def iter_samples(db, sid: int, *, batch: int = 2000) -> Iterator[dict]:
-    """The session's samples in k order, arrays decoded (SI units)."""
-    last = -1
-    while True:
-        rows = db.execute(f"SELECT {', '.join(SAMPLE_COLUMNS)} FROM samples WHERE session_id = ? "
-                          "AND k > ? ORDER BY k LIMIT ?", (sid, last, batch)).fetchall()
-        for row in rows:
-            sample = dict(zip(SAMPLE_COLUMNS, row))
-            for column in SAMPLE_COLUMNS[3:]:
-                sample[column] = json.loads(sample[column])
-            yield sample
-        if len(rows) < batch:
-            return
-        last = rows[-1][0]
-
-
-def count_samples(db, sid: int) -> int:
-    return db.execute("SELECT count(*) FROM samples WHERE session_id = ?", (sid,)).fetchone()[0]
 
 
 def add_safety_event(db, sid: int, event: dict) -> int:

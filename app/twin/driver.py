@@ -40,7 +40,7 @@ import sys
 import mujoco
 import numpy as np
 
-from app.control.driver import DriverFault, JointState, JointStates
+from app.motion.drivers import DriverFault, JointState, JointStates
 from app.exceptions import InvalidInput
 from app.twin.arm import ArmDynamics
 from app.twin.device import DeviceParameters, load_device_parameters

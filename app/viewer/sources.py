@@ -10,6 +10,7 @@ import numpy as np
 from app.prescribing import plan_from_record
 from app.prescribing.robots import fitted_robot
 from app.storage import prescriptions as prescription_store
+from app.storage import samples as sample_store
 from app.storage import sessions as session_store
 
 PREVIEW_RATE_HZ = 30.0
@@ -75,16 +76,9 @@ def _planned(prescription: dict):
 
 
 def _recording(db, session_id: int, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    rows = list(session_store.iter_samples(db, session_id))
-    if not rows:
-        return np.zeros(0), np.zeros((0, dof)), np.zeros((0, dof))
-    t_s = np.array([r["t_s"] for r in rows], dtype=float)
-    return t_s, _angles(rows, "q"), _angles(rows, "q_cmd")
-
-
-def _angles(rows: list[dict], column: str) -> np.ndarray:
-    """A stored angle column (n, dof) [rad]; a value stored as null (non-finite) is NaN."""
-    return np.array([[np.nan if v is None else v for v in r[column]] for r in rows], dtype=float)
+    """t_s (n,), q and q_cmd (n, dof) [rad] as stored (a non-finite value is NaN)."""
+    block = sample_store.read_samples(db, session_id, dof)
+    return block.t_s, block.values["q"], block.values["q_cmd"]
 
 
 def _exercise(prescription: dict) -> str:

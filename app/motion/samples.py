@@ -1,0 +1,138 @@
+"""The one shape of recorded motion: its channels, named once, and blocks of samples.
+
+A sample is what the controller publishes at the record rate: its index ``k`` in the session,
+driver time ``t_s``, the ``phase`` and one (dof,) vector per channel of :data:`CHANNELS`, in SI
+units (rad, rad/s, N·m). The worker's messages, storage, metrics, reports and every export
+derive their fields from :data:`CHANNELS`; degrees appear only at the edges, through
+:func:`edge_values` (the one converter). Add a channel (e.g. assistance) here and in
+:func:`channel_values`, and it is recorded, stored and exported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+# "stop": every tick of a stop (braking, the settling to rest, the power-off's sample);
+# "back_off": the spasm response's move after a resistance stop (app.control.braking).
+PHASES = ("approach", "motion", "stop", "back_off")
+
+
+class Channel(NamedTuple):
+    """One recorded vector: ``name`` (SI, as stored), its SI ``unit``, the ``edge`` name with
+    the unit served at the edges, and whether it is an angle (rad -> deg at the edges)."""
+
+    name: str
+    unit: str
+    edge: str
+    angle: bool
+
+
+CHANNELS = (Channel("q", "rad", "q_deg", True), Channel("q_cmd", "rad", "q_cmd_deg", True),
+            Channel("qd", "rad/s", "qd_deg_s", True),
+            Channel("qd_cmd", "rad/s", "qd_cmd_deg_s", True),
+            Channel("tau_motor", "N·m", "tau_motor_nm", False),
+            Channel("tau_interaction", "N·m", "tau_interaction_nm", False))
+CHANNEL_NAMES = tuple(c.name for c in CHANNELS)
+
+
+def channel_values(state, q_cmd, qd_cmd) -> dict[str, np.ndarray]:
+    """The channels of one tick: the measured :class:`JointState` and the set-points sent
+    (copies: the caller's arrays may be reused)."""
+    return {"q": np.array(state.q, dtype=float), "q_cmd": np.array(q_cmd, dtype=float),
+            "qd": np.array(state.qd, dtype=float), "qd_cmd": np.array(qd_cmd, dtype=float),
+            "tau_motor": np.array(state.tau_motor, dtype=float),
+            "tau_interaction": np.array(state.tau_interaction, dtype=float)}
+
+
+def edge_values(channel: Channel, values: np.ndarray) -> np.ndarray:
+    """A channel's SI values in the unit of its edge name (angles in degrees)."""
+    return np.degrees(values) if channel.angle else values
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One published sample and the run's status at it (``stop_reason`` once it ended)."""
+
+    k: int
+    t_s: float
+    phase: int                       # index into PHASES
+    values: dict[str, np.ndarray]    # channel name -> (dof,) SI
+    status: str = "running"
+    stop_reason: str | None = None
+
+    def __getitem__(self, name: str):
+        """``sample["q"]``, and the scalar fields by name (``tick`` is ``k``)."""
+        if name in self.values:
+            return self.values[name]
+        return getattr(self, "k" if name == "tick" else name)
+
+
+@dataclass(frozen=True)
+class SampleBlock:
+    """Consecutive samples ``k0 .. k0 + n - 1`` of one session: ``t_s`` (n,) [s], ``phase``
+    (n,) uint8 codes into ``phases`` (names), ``values`` channel -> (n, dof) float64, SI."""
+
+    k0: int
+    t_s: np.ndarray
+    phase: np.ndarray
+    values: dict[str, np.ndarray]
+    phases: tuple[str, ...] = PHASES
+
+    @property
+    def n(self) -> int:
+        return int(self.t_s.shape[0])
+
+    @property
+    def dof(self) -> int:
+        return int(next(iter(self.values.values())).shape[1])
+
+    @property
+    def k(self) -> np.ndarray:
+        return np.arange(self.k0, self.k0 + self.n)
+
+    def phase_names(self) -> np.ndarray:
+        return np.array(self.phases, dtype=object)[self.phase]
+
+    def last(self) -> Sample:
+        return Sample(self.k0 + self.n - 1, float(self.t_s[-1]), int(self.phase[-1]),
+                      {name: v[-1] for name, v in self.values.items()})
+
+    @classmethod
+    def of(cls, samples: list[Sample]) -> SampleBlock:
+        """Consecutive samples (k contiguous) stacked into one block."""
+        return cls(samples[0].k, np.array([s.t_s for s in samples], dtype=float),
+                   np.array([s.phase for s in samples], dtype=np.uint8),
+                   {name: np.array([s.values[name] for s in samples], dtype=float)
+                    for name in CHANNEL_NAMES})
+
+    @classmethod
+    def empty(cls, dof: int) -> SampleBlock:
+        return cls(0, np.zeros(0), np.zeros(0, dtype=np.uint8),
+                   {name: np.zeros((0, dof)) for name in CHANNEL_NAMES})
+
+    @classmethod
+    def concatenate(cls, blocks: list[SampleBlock], dof: int) -> SampleBlock:
+        """Blocks in k order as one (their phase codes mapped onto one name list)."""
+        if not blocks:
+            return cls.empty(dof)
+        phases = list(PHASES)
+        codes = []
+        for block in blocks:
+            for name in block.phases:
+                if name not in phases:
+                    phases.append(name)
+            remap = np.array([phases.index(name) for name in block.phases], dtype=np.uint8)
+            codes.append(remap[block.phase])
+        return cls(blocks[0].k0, np.concatenate([b.t_s for b in blocks]),
+                   np.concatenate(codes).astype(np.uint8),
+                   {name: np.concatenate([b.values[name] for b in blocks])
+                    for name in blocks[0].values}, tuple(phases))
+
+    def select(self, mask: np.ndarray) -> tuple[np.ndarray, SampleBlock]:
+        """(k, the samples where ``mask``): k no longer contiguous, so returned beside."""
+        return self.k[mask], SampleBlock(self.k0, self.t_s[mask], self.phase[mask],
+                                         {n: v[mask] for n, v in self.values.items()},
+                                         self.phases)
