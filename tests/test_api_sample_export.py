@@ -1,18 +1,22 @@
-"""The sample export process gives the documented JSON and CSV, value for value what a plain
-per-row conversion gives (degrees, the anatomical angles, a stored null stays null), with the
-columns cut at the last sample present when it starts; the route relays it."""
+"""The sample export process gives the documented JSON, CSV and Parquet, value for value what a
+plain per-row conversion gives (degrees, the anatomical angles, a non-finite value is null),
+over more stored blocks than one read batch, and the window (start_s, end_s, every_n)."""
 
 import csv
 import io
 import json
 import math
 
-from app.api.sample_export import CHUNK_ROWS, export
+import numpy as np
+import pyarrow.parquet as pq
+
+from app.api.sample_export import BATCH_BLOCKS, Window, export
 from app.kinematics import load_robot
 from app.storage import sessions as store
 from tests.storage_fixtures import new_session
 
-ROWS = CHUNK_ROWS + 7                 # more than one chunk
+PER_BLOCK = 5
+ROWS = PER_BLOCK * (BATCH_BLOCKS + 20) + 3     # stored as more blocks than one read batch
 
 
 def _stored(migrated_storage):
@@ -25,14 +29,15 @@ def _stored(migrated_storage):
         if k == 5:
             q[2], tau[4] = float("nan"), float("inf")         # stored as null
         rows.append((k, k * 0.01, "run" if k else "approach", q, q, q, q, tau, tau))
-    store.append_samples(db, session["id"], rows)
+    for start in range(0, ROWS, PER_BLOCK):
+        store.append_samples(db, session["id"], rows[start:start + PER_BLOCK])
     return db, session["id"], list(store.iter_samples(db, session["id"]))
 
 
-def _export(storage, sid, fmt) -> str:
+def _export(storage, sid, fmt, window=Window()) -> bytes:
     out = io.BytesIO()
-    export(str(storage.path), sid, fmt, out)
-    return out.getvalue().decode()
+    export(str(storage.path), sid, fmt, out, window)
+    return out.getvalue()
 
 
 def _deg(v):
@@ -43,7 +48,7 @@ def test_the_json_document_is_the_per_row_conversion_with_nulls_kept(migrated_st
     db, sid, rows = _stored(migrated_storage)
     robot = load_robot("exo6")
     doc = json.loads(_export(migrated_storage, sid, "json"))
-    assert list(doc) == ["session_id", "joints", "t_s", "phase", "q_deg", "q_cmd_deg",
+    assert list(doc) == ["session_id", "joints", "window", "k", "t_s", "phase", "q_deg", "q_cmd_deg",
                          "qd_deg_s", "qd_cmd_deg_s", "tau_motor_nm", "tau_interaction_nm",
                          "anatomical_deg"]
     assert doc["session_id"] == sid and doc["joints"] == list(robot.joint_names)
@@ -59,7 +64,7 @@ def test_the_json_document_is_the_per_row_conversion_with_nulls_kept(migrated_st
 
 def test_the_csv_is_one_row_a_sample_in_degrees(migrated_storage):
     db, sid, rows = _stored(migrated_storage)
-    table = list(csv.reader(io.StringIO(_export(migrated_storage, sid, "csv"))))
+    table = list(csv.reader(io.StringIO(_export(migrated_storage, sid, "csv").decode())))
     assert table[0][:4] == ["k", "t_s", "phase", "q_deg[shoulder_abduction]"]
     assert len(table) == ROWS + 1 and len(table[1]) == 3 + 6 * 6
     assert float(table[ROWS][3]) == math.degrees(rows[-1]["q"][0])
@@ -71,3 +76,28 @@ def test_an_empty_session_gives_empty_columns(migrated_storage):
     sid = new_session(db)["id"]
     doc = json.loads(_export(migrated_storage, sid, "json"))
     assert doc["t_s"] == [] and doc["anatomical_deg"] == []
+
+
+def test_the_parquet_file_has_the_csv_columns_and_the_same_values(migrated_storage):
+    db, sid, rows = _stored(migrated_storage)
+    table = pq.read_table(io.BytesIO(_export(migrated_storage, sid, "parquet")))
+    text = list(csv.reader(io.StringIO(_export(migrated_storage, sid, "csv").decode())))
+    assert table.column_names == text[0] and table.num_rows == ROWS
+    assert table.column("k").to_pylist() == list(range(ROWS))
+    q0 = table.column("q_deg[shoulder_abduction]").to_pylist()
+    assert q0 == [math.degrees(r["q"][0]) for r in rows]
+    assert table.column("q_deg[shoulder_rotation]")[5].as_py() is None      # NaN -> null
+    assert table.column("phase").to_pylist()[:2] == ["approach", "run"]
+
+
+def test_a_window_gives_every_nth_sample_between_start_and_end(migrated_storage):
+    db, sid, rows = _stored(migrated_storage)
+    doc = json.loads(_export(migrated_storage, sid, "json", Window(1.0, 12.345, 7)))
+    inside = [r for r in rows if 1.0 <= r["t_s"] <= 12.345][::7]
+    assert doc["k"] == [r["k"] for r in inside] and doc["t_s"] == [r["t_s"] for r in inside]
+    assert doc["window"] == {"start_s": 1.0, "end_s": 12.345, "every_n": 7}
+    table = pq.read_table(io.BytesIO(_export(migrated_storage, sid, "parquet",
+                                             Window(None, 0.5, 3))))
+    assert table.column("k").to_pylist() == list(range(0, 51, 3))
+    assert np.array_equal(table.column("t_s").to_numpy(),
+                          [rows[k]["t_s"] for k in range(0, 51, 3)])

@@ -56,7 +56,7 @@ def test_a_fresh_file_gets_every_table(tmp_path):
     assert storage.migrate() == _shipped() and _shipped()[0] == "0001_initial"
     tables = set(storage.connect().table_names())
     assert {"users", "api_tokens", "web_sessions", "patients", "rom_profiles", "prescriptions",
-            "sessions", "samples", "safety_events", "audit_log"} <= tables
+            "sessions", "sample_blocks", "safety_events", "audit_log"} <= tables
 
 
 def test_a_failing_migration_leaves_nothing_and_stays_pending(tmp_path):

@@ -1,7 +1,6 @@
 """What the session runtime stores: sessions, samples in whole batches, events, interruption."""
 
 import math
-import sqlite3
 
 import pytest
 
@@ -57,14 +56,14 @@ def test_samples_come_back_in_order_in_si_units(db, session):
     assert math.isclose(rows[7]["t_s"], 0.07)
 
 
-def test_a_batch_with_a_bad_row_stores_nothing(db, session):
+def test_a_batch_overlapping_stored_samples_stores_nothing(db, session):
     sessions.append_samples(db, session["id"], [_row(0)])
-    with pytest.raises(sqlite3.IntegrityError):
+    with pytest.raises(InvalidInput, match="samples.k"):
         sessions.append_samples(db, session["id"], [_row(1), _row(2), _row(0)])  # k=0 twice
     assert [r["k"] for r in sessions.iter_samples(db, session["id"])] == [0]
 
 
-def test_non_finite_sample_values_are_stored_as_null(db, session):
+def test_non_finite_sample_values_come_back_as_null(db, session):
     row = list(_row(0))
     row[3] = [float("nan"), 0.1, 0.1, 0.1, float("inf"), 0.1]
     sessions.append_samples(db, session["id"], [tuple(row)])

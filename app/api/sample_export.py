@@ -1,129 +1,229 @@
-"""A session's recorded samples as JSON or CSV, encoded in a process of its own.
+"""A session's recorded samples as JSON, CSV or Parquet, encoded in a process of its own.
 
 Why a process: a 30-minute session is 180 001 rows, about 130 MB of JSON. Encoding it in the
-server held the GIL for seconds in C (fetching the rows, ``json.dumps``, float formatting): the
-event loop and the heartbeat thread waited behind it, an e-stop took 11 s and a live session was
-aborted by its missed heartbeat. Here the server only relays bytes (:func:`open_export`); the
-encoder runs niced (``python -m app.api.sample_export DB SESSION FORMAT``, output on stdout), reads
-the rows in bounded chunks up to the last sample stored when it starts (so the columns of a live
-session agree), and at most ``settings.sample_exports_max`` run at once.
+server held the GIL for seconds (an e-stop took 11 s and a live session was aborted by its missed
+heartbeat). Here the server only relays bytes (:func:`open_export`); the encoder runs niced
+(``python -m app.api.sample_export DB SESSION FORMAT [START_S END_S EVERY_N]``, output on stdout,
+``-`` for a bound not given), reads the stored blocks a batch at a time up to the last sample
+stored when it starts (so the columns of a live session agree), and at most
+``settings.sample_exports_max`` run at once. Memory is bounded by a batch, whatever the length.
 
-The output is the documented document: JSON ``{session_id, joints, t_s, phase, q_deg, q_cmd_deg,
-qd_deg_s, qd_cmd_deg_s, tau_motor_nm, tau_interaction_nm, anatomical_deg}`` (a stored null stays
-null), or CSV with ``k, t_s, phase`` and one column per channel and joint.
+Numbers are formatted by Arrow's CSV writer (C++, shortest round-trip text, about ten times
+``json.dumps``), for the JSON too: a batch's values as CSV lines become JSON rows by a byte
+replacement; a batch holding a non-finite value is formatted in Python (it becomes null).
+
+The documents (column names from :data:`app.motion.samples.CHANNELS`, the one converter to
+degrees): JSON ``{session_id, joints, window, k, t_s, phase, q_deg, q_cmd_deg, qd_deg_s,
+qd_cmd_deg_s, tau_motor_nm, tau_interaction_nm, anatomical_deg}``; CSV and Parquet with the
+columns ``k, t_s, phase`` and one per channel and joint, ``q_deg[<joint>]``; a non-finite value
+is JSON null, an empty CSV field, a Parquet null. The window: samples with start_s <= t_s <=
+end_s, then every n-th of them (the first included).
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import csv
 import io
 import json
 import math
 import os
 import subprocess
 import sys
-from typing import AsyncIterator, Callable
+from typing import AsyncIterator, Callable, NamedTuple
 
 import numpy as np
 
-CHUNK_ROWS = 2000            # rows per read and per encoded piece: a few ms of work each
+from app.motion.samples import CHANNELS, SampleBlock, edge_values
+
+BATCH_BLOCKS = 256           # stored blocks per read: a few thousand samples
 RELAY_BYTES = 1 << 20        # bytes per relayed piece
 EXPORT_NICE = 10             # behind the server's event loop and heartbeat for the CPU
-CHANNELS = (("q", "q_deg", True), ("q_cmd", "q_cmd_deg", True),
-            ("qd", "qd_deg_s", True), ("qd_cmd", "qd_cmd_deg_s", True),
-            ("tau_motor", "tau_motor_nm", False),
-            ("tau_interaction", "tau_interaction_nm", False))
-FORMATS = ("json", "csv")
+FORMATS = ("json", "csv", "parquet")
+MEDIA_TYPES = {"json": "application/json", "csv": "text/csv",
+               "parquet": "application/vnd.apache.parquet"}
+EVERY_N_MAX = 1_000_000
 
 
 class ExportFailed(Exception):
     """The encoder process ended before it produced anything, with its reason."""
 
 
+class Window(NamedTuple):
+    """Which samples: t_s in [start_s, end_s] (None: unbounded), then every ``every_n``-th."""
+
+    start_s: float | None = None
+    end_s: float | None = None
+    every_n: int = 1
+
+    def args(self) -> list[str]:
+        return ["-" if v is None else repr(v) for v in self]
+
+    @classmethod
+    def parse(cls, args: list[str]) -> Window:
+        start, end, every = (args + ["-", "-", "1"])[:3]
+        return cls(None if start == "-" else float(start), None if end == "-" else float(end),
+                   int(every))
+
+
 # -- the encoder (in its own process) -------------------------------------------------------------
-def _chunks(db, sid: int, columns: str, k_last: int):
-    """Raw rows ``(k, *columns)`` of the session up to ``k_last``, CHUNK_ROWS at a time."""
-    last = -1
-    while last < k_last:
-        rows = db.execute(f"SELECT k, {columns} FROM samples WHERE session_id = ? AND k > ? "
-                          "AND k <= ? ORDER BY k LIMIT ?",
-                          (sid, last, k_last, CHUNK_ROWS)).fetchall()
-        if not rows:
-            return
-        yield rows
-        last = rows[-1][0]
+class _Batches:
+    """The session's samples in the window, as batches ``(k, SampleBlock)``; one pass each
+    time it is iterated."""
+
+    def __init__(self, db, sid: int, k_last: int, window: Window):
+        self.db, self.sid, self.k_last, self.window = db, sid, k_last, window
+
+    def __iter__(self):
+        from app.storage import samples as sample_store
+        w, seen, batch = self.window, 0, []
+        blocks = sample_store.iter_blocks(self.db, self.sid, k_last=self.k_last,
+                                          start_s=w.start_s, end_s=w.end_s)
+        for block in blocks:
+            batch.append(block)
+            if len(batch) >= BATCH_BLOCKS:
+                picked, seen = self._pick(batch, seen)
+                if picked[0].size:
+                    yield picked
+                batch = []
+        if batch:
+            picked, seen = self._pick(batch, seen)
+            if picked[0].size:
+                yield picked
+
+    def _pick(self, blocks: list[SampleBlock], seen: int):
+        block = SampleBlock.concatenate(blocks, blocks[0].dof)
+        w, t = self.window, block.t_s
+        inside = np.ones(block.n, dtype=bool)
+        if w.start_s is not None:
+            inside &= t >= w.start_s
+        if w.end_s is not None:
+            inside &= t <= w.end_s
+        order = seen + np.cumsum(inside) - 1           # index within the window
+        keep = inside & (order % w.every_n == 0)
+        seen += int(inside.sum())
+        if keep.all():
+            return (block.k, block), seen
+        return block.select(keep), seen
 
 
-def _arrays(texts: list[str]) -> np.ndarray:
-    """Stored JSON arrays (n of them) -> (n, dof) float, a stored null as NaN."""
-    return np.array(json.loads("[" + ",".join(texts) + "]"), dtype=float)
+def _csv_lines(columns: list[np.ndarray]) -> bytes:
+    """Finite float columns (n,) each as CSV lines without header, by Arrow."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    out = io.BytesIO()
+    table = pa.table({str(i): pa.array(c, type=pa.float64()) for i, c in enumerate(columns)})
+    pacsv.write_csv(table, out, pacsv.WriteOptions(include_header=False))
+    return out.getvalue()
 
 
-def _rows_json(values: np.ndarray) -> str:
-    """(n, dof) -> the JSON rows, comma-separated, NaN as null."""
-    rows = values.tolist()
+def _json_rows(values: np.ndarray) -> str:
+    """(n, dof) -> JSON rows, comma-separated; (n,) -> numbers; non-finite as null."""
     if not np.isfinite(values).all():
-        rows = [[v if math.isfinite(v) else None for v in row] for row in rows]
-    return json.dumps(rows, separators=(",", ":"))[1:-1]
+        rows = values.tolist()
+        if values.ndim == 1:
+            rows = [v if math.isfinite(v) else None for v in rows]
+        else:
+            rows = [[v if math.isfinite(v) else None for v in row] for row in rows]
+        return json.dumps(rows, separators=(",", ":"))[1:-1]
+    if values.ndim == 1:
+        return _csv_lines([values]).rstrip(b"\n").replace(b"\n", b",").decode()
+    text = _csv_lines(list(values.T)).rstrip(b"\n").replace(b"\n", b"],[")
+    return "[" + text.decode() + "]"
 
 
-def write_json(db, sid: int, robot, k_last: int, write: Callable[[str], None]) -> None:
-    """The JSON document, one column at a time (one pass over the rows per column)."""
-    write(json.dumps({"session_id": sid, "joints": list(robot.joint_names)},
-                     ensure_ascii=False, separators=(",", ":"))[:-1])
-    columns = [("t_s", "t_s", lambda rows: json.dumps([r[1] for r in rows])[1:-1]),
-               ("phase", "phase", lambda rows: json.dumps([r[1] for r in rows],
-                                                          ensure_ascii=False)[1:-1])]
-    for column, name, angle in CHANNELS:
-        if angle:
-            columns.append((name, column,
-                            lambda rows: _rows_json(np.degrees(_arrays([r[1] for r in rows])))))
-        else:                 # stored as JSON already, in the unit served; only the spaces go
-            columns.append((name, column, lambda rows: ",".join(r[1] for r in rows)
-                            .replace(" ", "")))
-    columns.append(("anatomical_deg", "q", lambda rows: _rows_json(np.degrees(
-        robot.anatomical_from_q(_arrays([r[1] for r in rows]))))))
-    for name, column, encode in columns:
+def write_json(batches, sid: int, robot, window: Window, write: Callable[[str], None]) -> None:
+    """The JSON document, one column at a time (one pass over the batches per column)."""
+    write(json.dumps({"session_id": sid, "joints": list(robot.joint_names),
+                      "window": window._asdict()}, separators=(",", ":"))[:-1])
+    columns = [("k", lambda k, b: ",".join(map(str, k.tolist()))),
+               ("t_s", lambda k, b: _json_rows(b.t_s)),
+               ("phase", lambda k, b: json.dumps(b.phase_names().tolist())[1:-1])]
+    for channel in CHANNELS:
+        columns.append((channel.edge, lambda k, b, c=channel: _json_rows(
+            edge_values(c, b.values[c.name]))))
+    columns.append(("anatomical_deg", lambda k, b: _json_rows(np.degrees(
+        robot.anatomical_from_q(b.values["q"])))))
+    for name, encode in columns:
         write(f',"{name}":[')
         first = True
-        for rows in _chunks(db, sid, column, k_last):
-            write(("" if first else ",") + encode(rows))
+        for k, block in batches:
+            write(("" if first else ",") + encode(k, block))
             first = False
         write("]")
     write("}")
 
 
-def write_csv(db, sid: int, robot, k_last: int, write: Callable[[str], None]) -> None:
-    out = io.StringIO()
-    writer = csv.writer(out)
-    header = ["k", "t_s", "phase"]
-    for _, name, _ in CHANNELS:
-        header += [f"{name}[{j}]" for j in robot.joint_names]
-    writer.writerow(header)
-    columns = ", ".join(["t_s", "phase", *(c for c, _, _ in CHANNELS)])
-    for rows in _chunks(db, sid, columns, k_last):
-        blocks = []
-        for i, (_, _, angle) in enumerate(CHANNELS):
-            values = _arrays([r[3 + i] for r in rows])
-            blocks.append(np.degrees(values) if angle else values)
-        table = np.hstack(blocks)
-        cells = table.tolist()
-        if not np.isfinite(table).all():
-            cells = [[v if math.isfinite(v) else None for v in line] for line in cells]
-        writer.writerows([r[0], r[1], r[2], *line] for r, line in zip(rows, cells))
-        write(out.getvalue())
-        out.seek(0)
-        out.truncate()
-    write(out.getvalue())
+def table_names(robot) -> list[str]:
+    """The CSV's and Parquet's columns."""
+    return ["k", "t_s", "phase"] + [f"{c.edge}[{j}]" for c in CHANNELS for j in robot.joint_names]
 
 
-def export(db_path: str, sid: int, fmt: str, out) -> None:
-    """Write session ``sid``'s samples in ``fmt`` to the binary stream ``out``."""
+def _table(k, block: SampleBlock, names: list[str]):
+    import pyarrow as pa
+    arrays = [pa.array(k, type=pa.int64()), pa.array(block.t_s, type=pa.float64()),
+              pa.array(block.phase_names().tolist(), type=pa.string())]
+    for channel in CHANNELS:
+        values = edge_values(channel, block.values[channel.name])
+        for j in range(values.shape[1]):
+            column = values[:, j]
+            arrays.append(pa.array(column, type=pa.float64(), mask=~np.isfinite(column)))
+    return pa.Table.from_arrays(arrays, names=names)
+
+
+def write_csv(batches, robot, out) -> None:
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    names = table_names(robot)
+    out.write((",".join(names) + "\n").encode())      # unquoted, as before
+    sink = pa.PythonFile(_Sink(out), mode="w")
+    options = pacsv.WriteOptions(include_header=False)
+    for k, block in batches:
+        pacsv.write_csv(_table(k, block, names), sink, options)
+
+
+class _Sink:
+    """A pipe as Arrow wants a file (it asks where it is; a pipe cannot tell)."""
+
+    def __init__(self, out):
+        self.out, self.position, self.closed = out, 0, False
+
+    def write(self, data) -> int:
+        self.out.write(data)
+        self.position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def flush(self) -> None:
+        self.out.flush()
+
+    def writable(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def write_parquet(batches, robot, out) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    names = table_names(robot)
+    schema = pa.schema([("k", pa.int64()), ("t_s", pa.float64()), ("phase", pa.string())]
+                       + [(n, pa.float64()) for n in names[3:]])
+    sink = pa.PythonFile(_Sink(out), mode="w")
+    with pq.ParquetWriter(sink, schema) as writer:    # a row group per batch
+        for k, block in batches:
+            writer.write_table(_table(k, block, names))
+
+
+def export(db_path: str, sid: int, fmt: str, out, window: Window = Window()) -> None:
+    """Write session ``sid``'s samples in the window in ``fmt`` to the binary stream ``out``."""
     from app.prescribing.robots import fitted_robot
     from app.storage import Storage
     from app.storage import prescriptions as prescription_store
+    from app.storage import samples as sample_store
     from app.storage import sessions as store
 
     db = Storage(db_path).connect()
@@ -131,34 +231,35 @@ def export(db_path: str, sid: int, fmt: str, out) -> None:
         session = store.require_session(db, sid)
         prescription = prescription_store.require_prescription(db, session["prescription_id"])
         robot = fitted_robot(prescription["robot"], prescription["segments_m"])
-        k_last = db.execute("SELECT max(k) FROM samples WHERE session_id = ?",
-                            (sid,)).fetchone()[0]
-        k_last = -1 if k_last is None else k_last
-        encode = out.write
-        (write_json if fmt == "json" else write_csv)(
-            db, sid, robot, k_last, lambda text: encode(text.encode("utf-8")))
+        batches = _Batches(db, sid, sample_store.last_k(db, sid), window)
+        if fmt == "json":
+            write_json(batches, sid, robot, window, lambda text: out.write(text.encode()))
+        elif fmt == "csv":
+            write_csv(batches, robot, out)
+        else:
+            write_parquet(batches, robot, out)
         out.flush()
     finally:
         db.close()
 
 
 def main(argv: list[str]) -> int:
-    db_path, sid, fmt = argv
+    db_path, sid, fmt, *window = argv
     if fmt not in FORMATS:
         print(f"format {fmt!r}: one of {', '.join(FORMATS)}", file=sys.stderr)
         return 2
     with contextlib.suppress(OSError):
         os.nice(EXPORT_NICE)
     try:
-        export(db_path, int(sid), fmt, sys.stdout.buffer)
+        export(db_path, int(sid), fmt, sys.stdout.buffer, Window.parse(window))
     except BrokenPipeError:                       # the client went away: nothing to say
         return 1
     return 0
 
 
 # -- the relay (in the server) ---------------------------------------------------------------------
-async def open_export(db_path, sid: int, fmt: str, slots: asyncio.Semaphore
-                      ) -> AsyncIterator[bytes]:
+async def open_export(db_path, sid: int, fmt: str, slots: asyncio.Semaphore,
+                      window: Window = Window()) -> AsyncIterator[bytes]:
     """Start the encoder for session ``sid`` and return its output as an async iterator of
     bytes, its first piece already read (:class:`ExportFailed` when it produced none). Waits for
     one of ``slots``; the iterator frees it, and ends the process, when done or abandoned."""
@@ -167,7 +268,7 @@ async def open_export(db_path, sid: int, fmt: str, slots: asyncio.Semaphore
     try:
         process = await asyncio.to_thread(
             subprocess.Popen, [sys.executable, "-m", "app.api.sample_export", str(db_path),
-                               str(sid), fmt],
+                               str(sid), fmt, *window.args()],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         loop = asyncio.get_running_loop()
         reader = asyncio.StreamReader(limit=2 * RELAY_BYTES)

@@ -12,6 +12,7 @@ holds up the loop, the GIL or the heartbeat.
 from __future__ import annotations
 
 import asyncio
+import math
 
 from fastapi import APIRouter, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import StreamingResponse
@@ -19,7 +20,8 @@ from starlette.background import BackgroundTask
 
 from app.api.context import Db, audit, in_thread
 from app.api.responses import json_response
-from app.api.sample_export import ExportFailed, open_export
+from app.api.sample_export import (EVERY_N_MAX, FORMATS, MEDIA_TYPES, ExportFailed, Window,
+                                   open_export)
 from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
 from app.api.security import (MOTION_SECURITY, Authenticated, MotionOperator, Principal,
@@ -214,28 +216,40 @@ def _websocket_principal(websocket: WebSocket) -> Principal | None:
         return None
 
 
-@router.get("/sessions/{sid}/samples", summary="The recorded time series (JSON, or CSV with "
-            "?format=csv or Accept: text/csv)")
+@router.get("/sessions/{sid}/samples", summary="The recorded time series: JSON, CSV "
+            "(?format=csv or Accept: text/csv) or Parquet (?format=parquet); a window with "
+            "start_s, end_s, every_n")
 async def samples(sid: SessionId, request: Request, db: Db, principal: Reader,
-                  format: str | None = None):
+                  format: str | None = None, start_s: float | None = None,
+                  end_s: float | None = None, every_n: int = 1):
     store.require_session(db, sid)
-    if format not in (None, "json", "csv"):
-        raise InvalidInput("format", format, "json or csv")
-    wants_csv = format == "csv" or (format is None and "text/csv" in
-                                    request.headers.get("accept", ""))
+    if format not in (None, *FORMATS):
+        raise InvalidInput("format", format, " or ".join(FORMATS))
+    window = _window(start_s, end_s, every_n)
+    if format is None:
+        format = "csv" if "text/csv" in request.headers.get("accept", "") else "json"
     state = request.app.state
     if getattr(state, "sample_exports", None) is None:   # made on the loop that uses it
         state.sample_exports = asyncio.Semaphore(state.settings.sample_exports_max)
     try:
-        body = await open_export(state.storage.path, sid, "csv" if wants_csv else "json",
-                                 state.sample_exports)
+        body = await open_export(state.storage.path, sid, format, state.sample_exports, window)
     except ExportFailed as exc:
         raise HTTPException(500, str(exc)) from None
-    if wants_csv:
-        return StreamingResponse(body, media_type="text/csv",
-                                 headers={"Content-Disposition":
-                                          f'attachment; filename="session-{sid}.csv"'})
-    return StreamingResponse(body, media_type="application/json")
+    headers = {} if format == "json" else {
+        "Content-Disposition": f'attachment; filename="session-{sid}.{format}"'}
+    return StreamingResponse(body, media_type=MEDIA_TYPES[format], headers=headers)
+
+
+def _window(start_s: float | None, end_s: float | None, every_n: int) -> Window:
+    """The query's window, or a 422 naming the field (NaN and infinities fail every check)."""
+    for name, value in (("start_s", start_s), ("end_s", end_s)):
+        if value is not None and not math.isfinite(value):
+            raise InvalidInput(name, value, "a finite time [s]")
+    if start_s is not None and end_s is not None and not end_s >= start_s:
+        raise InvalidInput("end_s", end_s, f">= start_s ({start_s})")
+    if not 1 <= every_n <= EVERY_N_MAX:
+        raise InvalidInput("every_n", every_n, f"an integer from 1 to {EVERY_N_MAX}")
+    return Window(start_s, end_s, every_n)
 
 
 @router.websocket("/sessions/{sid}/live")
