@@ -88,7 +88,8 @@ def test_migration_numbers_must_be_unique(tmp_path):
      "'t', 'now')", ()),
     ("INSERT INTO sessions (prescription_id, patient_id, driver, realtime, status, created_by, "
      "created_at) VALUES (999, 999, 'twin', 1, 'pending', 't', 'now')", ()),
-    ("INSERT INTO samples VALUES (999, 0, 0.0, 'run', '[]', '[]', '[]', '[]', '[]', '[]')", ()),
+    ("INSERT INTO sample_blocks (session_id, k0, n, dof, t0_s, t1_s, channels, phases, t_s, "
+     "phase, data) VALUES (999, 0, 1, 1, 0, 0, '[]', '[]', x'', x'', x'')", ()),
     ("INSERT INTO web_sessions (cookie_hash, user_id, csrf_token, created_at, last_seen_unix) "
      "VALUES ('h', 999, 'c', 'now', 0)", ()),
 ])
