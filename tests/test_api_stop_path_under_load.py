@@ -2,7 +2,7 @@
 process) download a 30-minute session's samples (180 001 rows at 100 Hz) and a real-time twin
 session runs, GET /controller and POST /estop answer within 100 ms every time, and the live
 session is not aborted by a missed heartbeat. The real server, its controller process and the
-MuJoCo twin; the samples are seeded with the storage functions."""
+MuJoCo twin; the samples are seeded as the recorder stores them (tests/long_session.py)."""
 
 import json
 import statistics
@@ -19,11 +19,9 @@ import pytest
 from app.api.embedded import free_port
 from app.sessions.manager import ahead_of_ordinary_work
 from app.storage import Storage
-from app.storage import sessions as store
+from tests.long_session import seed_long_session
 from tests.api_server import client_for, seed_accounts
 
-ROWS = 180_001                      # 30 minutes at 100 Hz, both ends included
-BLOCK = 6_000                       # one minute stored through append_samples, then repeated
 CLIENTS = 4
 PHASE_LIVE_S = 8.0                  # GET /controller polled while the session moves
 ESTOPS = 10                         # then timed e-stops, 100 ms apart
@@ -93,32 +91,6 @@ def _prescription(client, **params) -> tuple[int, int]:
     return pid, reply.json()["id"]
 
 
-def _seed_long_session(storage: Storage, *, patient_id: int, prescription_id: int) -> int:
-    """A finished 30-minute session: one minute of rows through ``append_samples``, repeated
-    (k and t_s shifted) to ROWS rows in one transaction."""
-    import numpy as np
-    db = storage.connect()
-    try:
-        sid = store.create_session(db, prescription_id=prescription_id, patient_id=patient_id,
-                                   driver="twin", realtime=True, created_by="test")["id"]
-        t = np.arange(BLOCK) * 0.01
-        q = (np.radians(50) + 0.6 * np.sin(0.3 * t[:, None] + np.arange(6))).tolist()
-        tau = (0.5 * np.cos(0.3 * t[:, None] + np.arange(6))).tolist()
-        store.append_samples(db, sid, [(k, t[k], "run", q[k], q[k], q[k], q[k], tau[k], tau[k])
-                                       for k in range(BLOCK)])
-        with db.atomic():
-            for start in range(BLOCK, ROWS, BLOCK):
-                db.execute("INSERT INTO samples SELECT session_id, k + ?, t_s + ?, phase, q, "
-                           "q_cmd, qd, qd_cmd, tau_motor, tau_interaction FROM samples "
-                           "WHERE session_id = ? AND k < ?",
-                           (start, start * 0.01, sid, min(BLOCK, ROWS - start)))
-            store.update_session(db, sid, status="completed")
-        assert store.count_samples(db, sid) == ROWS
-    finally:
-        db.close()
-    return sid
-
-
 def _timed(call):
     start = time.perf_counter()
     reply = call()
@@ -138,7 +110,7 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
     ahead_of_ordinary_work()
     clinician = client_for(server, "clinician")
     patient, rx = _prescription(clinician, repetitions=4, duration_s=6)
-    big = _seed_long_session(server.storage, patient_id=patient, prescription_id=rx)
+    big = seed_long_session(server.storage, patient_id=patient, prescription_id=rx)
     clients = [subprocess.Popen([sys.executable, "-m", "tests.download_load", server.url,
                                  server.tokens["read_token"], str(big), "60",
                                  "json" if i % 2 == 0 else "csv"],

@@ -30,6 +30,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 from typing import AsyncIterator, Callable, NamedTuple
 
 import numpy as np
@@ -133,7 +134,10 @@ def _json_rows(values: np.ndarray) -> str:
 
 
 def write_json(batches, sid: int, robot, window: Window, write: Callable[[str], None]) -> None:
-    """The JSON document, one column at a time (one pass over the batches per column)."""
+    """The JSON document in one pass over the stored samples: each column's text goes to a
+    temporary file of its own (memory stays one batch), then the columns are copied out in
+    order. Columns are formatted in two threads (Arrow releases the GIL)."""
+    from concurrent.futures import ThreadPoolExecutor
     write(json.dumps({"session_id": sid, "joints": list(robot.joint_names),
                       "window": window._asdict()}, separators=(",", ":"))[:-1])
     columns = [("k", lambda k, b: ",".join(map(str, k.tolist()))),
@@ -144,14 +148,25 @@ def write_json(batches, sid: int, robot, window: Window, write: Callable[[str], 
             edge_values(c, b.values[c.name]))))
     columns.append(("anatomical_deg", lambda k, b: _json_rows(np.degrees(
         robot.anatomical_from_q(b.values["q"])))))
-    for name, encode in columns:
-        write(f',"{name}":[')
-        first = True
-        for k, block in batches:
-            write(("" if first else ",") + encode(k, block))
-            first = False
-        write("]")
-    write("}")
+    spools = [tempfile.TemporaryFile() for _ in columns]
+    try:
+        with ThreadPoolExecutor(2) as pool:
+            first = True
+            for k, block in batches:
+                texts = pool.map(lambda column: column[1](k, block), columns)
+                for spool, text in zip(spools, texts):
+                    spool.write((("" if first else ",") + text).encode())
+                first = False
+        for (name, _), spool in zip(columns, spools):
+            write(f',"{name}":[')
+            spool.seek(0)
+            while piece := spool.read(RELAY_BYTES):
+                write(piece)                 # bytes: ASCII JSON, written as they are
+            write("]")
+        write("}")
+    finally:
+        for spool in spools:
+            spool.close()
 
 
 def table_names(robot) -> list[str]:
@@ -233,7 +248,8 @@ def export(db_path: str, sid: int, fmt: str, out, window: Window = Window()) -> 
         robot = fitted_robot(prescription["robot"], prescription["segments_m"])
         batches = _Batches(db, sid, sample_store.last_k(db, sid), window)
         if fmt == "json":
-            write_json(batches, sid, robot, window, lambda text: out.write(text.encode()))
+            write_json(batches, sid, robot, window,
+                       lambda text: out.write(text if isinstance(text, bytes) else text.encode()))
         elif fmt == "csv":
             write_csv(batches, robot, out)
         else:
