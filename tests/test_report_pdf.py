@@ -97,6 +97,20 @@ def test_rehab_report_writes_the_pdf_the_metrics_and_the_export(made, tmp_path, 
     assert len(export["samples"]["q_deg"][0]) == 6
 
 
+def test_rehab_report_writes_the_samples_as_the_api_serves_them(made, viewer, tmp_path):
+    sid, db = made.sessions[0], str(made.server.settings.db_path)
+    for fmt in ("csv", "json", "parquet"):
+        out = tmp_path / f"samples.{fmt}"
+        args = ["report", str(sid), "--samples", "--out", str(out), "--db", db,
+                "--start-s", "1", "--every-n", "3"]
+        assert main(args) == 0
+        served = viewer.get(f"/api/v1/sessions/{sid}/samples",
+                            params={"format": fmt, "start_s": 1, "every_n": 3})
+        assert served.status_code == 200 and out.read_bytes() == served.content, fmt
+    assert main(["report", str(sid), "--samples", "--every-n", "0", "--out",
+                 str(tmp_path / "x.csv"), "--db", db]) == 2
+
+
 def test_bad_requests_name_what_is_wrong(made, viewer, tmp_path, capsys):
     reply = viewer.get(f"/api/v1/sessions/{made.sessions[0]}/metrics", params={"format": "xml"})
     assert reply.status_code == 422 and reply.json()["field"] == "format"
