@@ -9,8 +9,8 @@ converted without loss: each JSON number is the float64 it was written from (bit
 stored null (a non-finite value) becomes NaN; a run of consecutive k becomes blocks of at most
 BLOCK samples. Then ``samples`` is dropped.
 
-Session ``started_at`` / ``ended_at`` written by the recorder as ``…T…:SS.mmmZ`` are rewritten in
-the format of every other timestamp (``…T…:SS.mmm000+00:00``, the same instant).
+Session ``started_at`` / ``ended_at`` written by the recorder as ``…T…:SS.mmmZ`` are rewritten
+in the format of every other timestamp (``…T…:SS.mmm000+00:00``, the same instant).
 """
 
 import json

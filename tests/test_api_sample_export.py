@@ -48,7 +48,8 @@ def test_the_json_document_is_the_per_row_conversion_with_nulls_kept(migrated_st
     db, sid, rows = _stored(migrated_storage)
     robot = load_robot("exo6")
     doc = json.loads(_export(migrated_storage, sid, "json"))
-    assert list(doc) == ["session_id", "joints", "window", "k", "t_s", "phase", "q_deg", "q_cmd_deg",
+    assert list(doc) == ["session_id", "joints", "window", "k", "t_s", "phase", "q_deg",
+                         "q_cmd_deg",
                          "qd_deg_s", "qd_cmd_deg_s", "tau_motor_nm", "tau_interaction_nm",
                          "anatomical_deg"]
     assert doc["session_id"] == sid and doc["joints"] == list(robot.joint_names)
