@@ -38,8 +38,10 @@ def _copy_sessions(db, templates: list[int], *, patient_id: int, prescription_id
             "SELECT ?, ?, driver, realtime, status, stop_reason, started_at, ended_at, metrics,"
             " dry_run, created_by, created_at FROM sessions WHERE id = ?",
             (prescription_id, patient_id, source)).lastrowid
-        db.execute("INSERT INTO samples SELECT ?, k, t_s, phase, q, q_cmd, qd, qd_cmd, "
-                   "tau_motor, tau_interaction FROM samples WHERE session_id = ?", (sid, source))
+        db.execute("INSERT INTO sample_blocks (session_id, k0, n, dof, t0_s, t1_s, channels, "
+                   "phases, t_s, phase, data) SELECT ?, k0, n, dof, t0_s, t1_s, channels, "
+                   "phases, t_s, phase, data FROM sample_blocks WHERE session_id = ?",
+                   (sid, source))
         db.execute("INSERT INTO safety_events (session_id, t_s, kind, joint, value, "
                    "limit_value, message) SELECT ?, t_s, kind, joint, value, limit_value, "
                    "message FROM safety_events WHERE session_id = ?", (sid, source))

@@ -56,7 +56,7 @@ def test_a_fresh_file_gets_every_table(tmp_path):
     assert storage.migrate() == _shipped() and _shipped()[0] == "0001_initial"
     tables = set(storage.connect().table_names())
     assert {"users", "api_tokens", "web_sessions", "patients", "rom_profiles", "prescriptions",
-            "sessions", "samples", "safety_events", "audit_log"} <= tables
+            "sessions", "sample_blocks", "safety_events", "audit_log"} <= tables
 
 
 def test_a_failing_migration_leaves_nothing_and_stays_pending(tmp_path):
@@ -73,12 +73,12 @@ def test_a_failing_migration_leaves_nothing_and_stays_pending(tmp_path):
     assert [m.name for m in migrations.pending(db)] == ["0002_bad"]
 
 
-def test_migration_numbers_must_not_have_gaps(tmp_path):
-    directory = tmp_path / "gappy"
+def test_migration_numbers_must_be_unique(tmp_path):
+    directory = tmp_path / "twice"
     directory.mkdir()
-    for name in ("0001_a.py", "0003_c.py"):
+    for name in ("0001_a.py", "0002_b.py", "0002_c.py"):
         (directory / name).write_text("def migrate(db):\n    pass\n")
-    with pytest.raises(ModelFileError, match="without gaps"):
+    with pytest.raises(ModelFileError, match="each number once"):
         migration_set(directory)
 
 
@@ -88,7 +88,8 @@ def test_migration_numbers_must_not_have_gaps(tmp_path):
      "'t', 'now')", ()),
     ("INSERT INTO sessions (prescription_id, patient_id, driver, realtime, status, created_by, "
      "created_at) VALUES (999, 999, 'twin', 1, 'pending', 't', 'now')", ()),
-    ("INSERT INTO samples VALUES (999, 0, 0.0, 'run', '[]', '[]', '[]', '[]', '[]', '[]')", ()),
+    ("INSERT INTO sample_blocks (session_id, k0, n, dof, t0_s, t1_s, channels, phases, t_s, "
+     "phase, data) VALUES (999, 0, 1, 1, 0, 0, '[]', '[]', x'', x'', x'')", ()),
     ("INSERT INTO web_sessions (cookie_hash, user_id, csrf_token, created_at, last_seen_unix) "
      "VALUES ('h', 999, 'c', 'now', 0)", ()),
 ])

@@ -32,7 +32,7 @@ def database_before_0004(tmp_path):
 
 def test_an_existing_database_converts_and_keeps_its_patients(database_before_0004):
     applied = database_before_0004.migrate()
-    assert applied == ["0004_fhir_clients_exports_and_sex"]
+    assert applied[0] == "0004_fhir_clients_exports_and_sex"      # and any later ones
     db = database_before_0004.connect()
     [patient] = patient_store.list_patients(db)[0]
     assert (patient["mrn"], patient["side"], patient["birth_date"]) == ("OLD-1", "left",
