@@ -73,12 +73,12 @@ def test_a_failing_migration_leaves_nothing_and_stays_pending(tmp_path):
     assert [m.name for m in migrations.pending(db)] == ["0002_bad"]
 
 
-def test_migration_numbers_must_not_have_gaps(tmp_path):
-    directory = tmp_path / "gappy"
+def test_migration_numbers_must_not_repeat(tmp_path):
+    directory = tmp_path / "twice"
     directory.mkdir()
-    for name in ("0001_a.py", "0003_c.py"):
+    for name in ("0001_a.py", "0003_c.py", "0003_d.py"):
         (directory / name).write_text("def migrate(db):\n    pass\n")
-    with pytest.raises(ModelFileError, match="without gaps"):
+    with pytest.raises(ModelFileError, match="each number once"):
         migration_set(directory)
 
 

@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "app.cli.server",
     "app.cli.simulate",
     "app.cli.report",
+    "app.cli.mocap",
 )
 
 

@@ -2,7 +2,7 @@
 
 They are loaded in file-name order into one ``sqlite_utils.Migrations`` set, which records what
 it applied in ``_sqlite_migrations``; applying it again does nothing. Add a migration as the next
-number; never edit one that has shipped.
+number (or the one you were given); never edit one that has shipped.
 """
 
 from __future__ import annotations
@@ -27,9 +27,11 @@ def migration_set(directory: Path = MIGRATIONS_DIR) -> Migrations:
     migrations = Migrations(MIGRATION_SET)
     paths = sorted(p for p in directory.glob("*.py") if _NAME.match(p.name))
     numbers = [int(p.name[:4]) for p in paths]
-    if numbers != list(range(1, len(paths) + 1)):
+    # Numbers are handed out to branches worked on in parallel (0006 may land before 0004), so
+    # a gap is allowed; a number used twice is not: the order would depend on the names.
+    if len(set(numbers)) != len(numbers) or (numbers and numbers[0] != 1):
         raise ModelFileError(str(directory), "migrations",
-                             f"numbered {numbers}; they must be 0001, 0002, ... without gaps")
+                             f"numbered {numbers}; they must start at 0001, each number once")
     for path in paths:
         spec = importlib.util.spec_from_file_location(f"rehab_migration_{path.stem}", path)
         module = importlib.util.module_from_spec(spec)

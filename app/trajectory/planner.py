@@ -71,15 +71,17 @@ class ExercisePlan:
         return self.validated.sample(rate_hz)
 
 
-def plan_exercise(robot, exercise_id: str, *, rom: RomProfile | None = None,
+def plan_exercise(robot, exercise_id: str | ExerciseTemplate, *, rom: RomProfile | None = None,
                   duration_s: float | None = None, repetitions: int | None = None,
                   hold_s: float | None = None, fraction: float | None = None,
                   fit_fraction: float | None = None, warm_up_cycles: int = 0,
                   warm_up_start_deg: float = 10.0, start_q=None) -> ExercisePlan:
     """Plan ``exercise_id`` on ``robot`` (fitted to the patient's segments) within ``rom``
     (default: the device limits and the default caps). Template parameters left as None take
-    the template's defaults. ``start_q`` (dof,) [rad] is the measured pose to start from."""
-    template = exercise_template(exercise_id, robot)
+    the template's defaults. ``start_q`` (dof,) [rad] is the measured pose to start from.
+    ``exercise_id`` may be a template itself (a patient's custom exercise, app.mocap)."""
+    template = exercise_id if isinstance(exercise_id, ExerciseTemplate) \
+        else exercise_template(exercise_id, robot)
     rom = RomProfile.for_robot(robot) if rom is None else rom
     if rom.robot_id != robot.id:
         raise InvalidInput("rom.robot", rom.robot_id, f"{robot.id!r}, the robot planned for")
