@@ -39,13 +39,14 @@ def rom_document(rom_row: dict) -> dict:
 
 
 def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], rom_row: dict,
-                options: dict) -> dict:
+                options: dict, template=None) -> dict:
     """Plan ``exercise`` within the ROM version ``rom_row``; what a prescription stores.
+    ``template``: a patient's custom exercise (app.mocap) planned instead of a shipped one.
     Raises :class:`RomViolation` (joint, time, angle) when the motion leaves the limits."""
     robot = fitted_robot(robot_id, segments_m)
     rom = rom_profile(robot, rom_row)
     asked = {k: v for k, v in options.items() if k in PLAN_OPTIONS and v is not None}
-    plan = plan_exercise(robot, exercise, rom=rom, **asked)
+    plan = plan_exercise(robot, exercise if template is None else template, rom=rom, **asked)
     parameters = {**plan.parameters, **{k: asked[k] for k in ("fit_fraction", "warm_up_cycles",
                                                               "warm_up_start_deg") if k in asked}}
     trajectory = plan.trajectory
@@ -75,7 +76,10 @@ def plan_from_record(prescription: dict, *, rom_row: dict | None = None) -> Exer
     keyframes = tuple(PlannedKeyframe(k["name"], k["cycle"], k["t_s"], np.array(k["q_rad"]),
                                       k["source"]) for k in stored["keyframes"])
     validated = validate(trajectory, robot, rom, rate_hz=stored["validated_at_hz"])
-    template = set(exercise_template(prescription["exercise"], robot).defaults)
+    # A custom exercise (custom-N) has the keyframe templates' parameters.
+    template = {"duration_s", "repetitions", "hold_s"} \
+        if prescription["exercise"].startswith("custom-") \
+        else set(exercise_template(prescription["exercise"], robot).defaults)
     parameters = {k: v for k, v in prescription["parameters"].items() if k in template}
     fit = tuple(FitChange(c["joint"], tuple(c["before_deg"]), tuple(c["after_deg"]), c["scale"])
                 for c in stored["fit"])

@@ -16,7 +16,10 @@ from app.api.security import ClinicianWriter, Reader
 from app.exceptions import InvalidInput
 from app.prescribing import plan_record, trajectory_json
 from app.prescribing.robots import check_side, robot_by_id
+from app.mocap.custom_exercise import template_from_record
+from app.storage import custom_exercises as custom_store
 from app.storage import write_transaction
+from app.storage.custom_exercises import custom_exercise_id
 from app.storage import patients as patient_store
 from app.storage import prescriptions as store
 
@@ -56,9 +59,18 @@ async def create_prescription(pid: PatientId, body: PrescriptionCreate, request:
     if rom_row is None:
         raise InvalidInput("robot", robot.id, f"a robot on which patient {pid} has a ROM profile; "
                            f"PUT /api/v1/patients/{pid}/rom first")
-    record = await in_thread(plan_record, robot_id=robot.id, exercise=body.exercise,
+    exercise, template = body.exercise, None
+    custom_id = custom_exercise_id(body.exercise)
+    if custom_id is not None:                # a patient's custom exercise, by its id
+        custom = custom_store.require_custom_exercise(db, custom_id)
+        if custom["patient_id"] != pid or custom["robot"] != robot.id:
+            raise InvalidInput("exercise", body.exercise, f"a custom exercise of patient {pid} "
+                               f"on {robot.id} (GET /api/v1/patients/{pid}/exercises)")
+        template = template_from_record(custom)
+        exercise = template.id
+    record = await in_thread(plan_record, robot_id=robot.id, exercise=exercise,
                              segments_m=patient_store.segments_m(patient), rom_row=rom_row,
-                             options=body.model_dump())
+                             options=body.model_dump(), template=template)
     record["rom"].update(version=rom_row["version"], id=rom_row["id"])
     with write_transaction(db):
         saved = store.create_prescription(db, patient_id=pid, rom_profile_id=rom_row["id"],
