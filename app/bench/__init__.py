@@ -19,6 +19,7 @@ SUITE_MODULES = {
     "control": "app.bench.control",
     "reports": "app.bench.reports",
     "drives": "app.bench.drives",
+    "mocap": "app.bench.mocap",
 }
 
 
