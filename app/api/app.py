@@ -23,7 +23,8 @@ from fastapi.staticfiles import StaticFiles
 from app.api.errors import install_error_handlers
 from app.api.responses import ResponseCache
 from app.api.schemas.common import ERROR_RESPONSES
-from app.api.routers import auth, exercises, patients, prescriptions, robots, rom, users
+from app.api.routers import (auth, custom_exercises, exercises, patients, prescriptions, robots,
+                             rom, users)
 from app.api.security import (SECURITY_SCHEMES, Reader, RequireCredentials,
                               security_requirement)
 from app.api.settings import Settings
@@ -99,7 +100,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.patient_lists = ResponseCache()
     install_error_handlers(app)
     app.add_middleware(RequireCredentials)
-    for module in (patients, rom, prescriptions, robots, exercises, auth, users):
+    for module in (patients, rom, prescriptions, robots, exercises, custom_exercises, auth,
+                   users):
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
     if _has_module(SESSIONS_ROUTER):
         app.include_router(importlib.import_module(SESSIONS_ROUTER).router, prefix=API_PREFIX,

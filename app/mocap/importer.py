@@ -61,7 +61,8 @@ class MotionImport:
                 "source_name": self.recording.source, "source_sha256": self.sha256,
                 "marker_map": self.marker_map, "segments_m": self.angles.segments_m,
                 "captured": {"t_s": self.recording.t_s.tolist(),
-                             "anatomical_deg": self.anatomical_deg.tolist()},
+                             "anatomical_deg": self.anatomical_deg.tolist(),
+                             "fit": [c.describe() for c in self.plan.fit]},
                 "keyframes": self.keyframes}
 
     def document(self, *, plan_rate_hz: float = PLAN_RATE_HZ) -> dict:
@@ -151,8 +152,23 @@ def import_motion(path: str | Path, robot, marker_map, *, rom: RomProfile | None
                                        source=f"motion capture {recording.source} "
                                               f"(sha256 {sha256[:12]})")
     plan = plan_exercise(fitted, template, rom=rom, fit_fraction=fit_fraction)
+    if plan.fit:
+        keyframes = _fitted_keyframes(fitted, keyframes, plan)
     return MotionImport(recording, sha256, roles, gaps, arm.gh_method, angles, anatomical,
                         keyframes, plan, fitted, clamped)
+
+
+def _fitted_keyframes(robot, keyframes: list[dict], plan: ExercisePlan) -> list[dict]:
+    """The keyframes as the fit moved them (what is stored, so the saved exercise is the
+    fitted one); a closing keyframe the template dropped takes the first's posture."""
+    first_cycle = {k.name: k for k in plan.keyframes if k.cycle == 0}
+    out = []
+    for key in keyframes:
+        planned = first_cycle.get(key["name"], first_cycle[keyframes[0]["name"]])
+        degrees = np.degrees(robot.anatomical_from_q(planned.q))
+        out.append({**key, "posture_deg": dict(zip(robot.joint_names,
+                                                   (round(float(a), 4) for a in degrees)))})
+    return out
 
 
 def _clamp_measurement_noise(rom: RomProfile, anatomical_deg: np.ndarray, clamp_deg: float

@@ -81,12 +81,18 @@ def exercise_from_keyframes(exercise_id: str, name: str, robot_id: str, joints: 
     last keyframe equal to the first (within 0.5°) closes it, else a closing move is added."""
     if len(keyframes) < 2:
         raise InvalidInput("keyframes", len(keyframes), "at least 2 keyframes")
-    times = [float(k["t_s"]) for k in keyframes]
+    if all("move_s" in k for k in keyframes):       # composed: each move's time given
+        times = np.cumsum([0.0] + [float(k["move_s"]) for k in keyframes[1:]]).tolist()
+        keyframes = [*keyframes, {**keyframes[0], "t_s": times[-1] + keyframes[0]["move_s"]}]
+        times.append(keyframes[-1]["t_s"])
+    else:
+        times = [float(k["t_s"]) for k in keyframes]
     if not all(np.isfinite(times)) or any(b <= a for a, b in zip(times, times[1:])):
         raise InvalidInput("keyframes.t_s", times, "finite times, strictly increasing")
     postures = [{j: float(v) for j, v in k["posture_deg"].items()} for k in keyframes]
     first, last = postures[0], postures[-1]
-    closes = set(first) == set(last) and all(abs(first[j] - last[j]) <= 2.0 for j in first)
+    closes = set(first) == set(last) and all(abs(first[j] - last[j]) <= 2.0 for j in first) \
+        and len(keyframes) > 2
     if closes and len(keyframes) > 2:
         keyframes, postures = keyframes[:-1], postures[:-1]
         closing_s = times[-1] - times[-2]

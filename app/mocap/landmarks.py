@@ -22,7 +22,7 @@ THORAX_ABOUT_SHOULDER_M = {
     "xiphoid": (-0.17, 0.07, -0.15),
     "c7": (-0.17, -0.09, 0.08),
     "t8": (-0.17, -0.11, -0.10),
-    "acromion": (0.01, 0.0, 0.05),
+    "acromion": (0.0, 0.0, 0.05),        # above GH: the fallback estimate (segment_frames) is exact here
 }
 ELBOW_FRAME, FOREARM_FRAME = 3, 5
 
