@@ -2,12 +2,14 @@
 upload a capture (multipart), preview it with the captured ghost, save it, list and read it,
 prescribe it by its id, run it on the twin; compose one from postures; refusals name the field."""
 
+import io
 import json
 import time
 import uuid
 
 import numpy as np
 import pytest
+from pypdf import PdfReader
 
 from app.api.settings import Settings
 from app.kinematics import load_robot
@@ -111,6 +113,8 @@ def test_a_capture_is_uploaded_previewed_saved_prescribed_and_run_on_the_twin(cl
     assert 5 < lo < 15 and 35 < hi <= 90
     report = clinician.get(f"/api/v1/sessions/{sid}/report.pdf")
     assert report.status_code == 200 and report.content.startswith(b"%PDF")
+    text = " ".join(page.extract_text() for page in PdfReader(io.BytesIO(report.content)).pages)
+    assert "motion capture reach.tsv" in " ".join(text.split())
 
 
 def test_a_capture_beyond_the_rom_is_refused_naming_joint_time_and_angle(clinician, tmp_path):

@@ -50,6 +50,7 @@ def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], r
     parameters = {**plan.parameters, **{k: asked[k] for k in ("fit_fraction", "warm_up_cycles",
                                                               "warm_up_start_deg") if k in asked}}
     trajectory = plan.trajectory
+    source = (template or exercise_template(plan.exercise, robot)).source
     return {"robot": robot.id, "exercise": plan.exercise, "parameters": parameters,
             "rom": rom.to_document(), "segments_m": dict(segments_m), "plan": {
                 "duration_s": plan.duration_s, "nominal_duration_s": plan.nominal_duration_s,
@@ -61,7 +62,7 @@ def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], r
                 "adjustments": list(plan.adjustments),
                 "fit": [c._asdict() for c in plan.fit],
                 "warm_up_margins_deg": list(plan.warm_up_margins_deg),
-                "validated_at_hz": plan.validated.rate_hz}}
+                "validated_at_hz": plan.validated.rate_hz, "exercise_source": source}}
 
 
 def plan_from_record(prescription: dict, *, rom_row: dict | None = None) -> ExercisePlan:

@@ -68,6 +68,7 @@ def build_content(db, record: SessionRecord, history: list[SessionRecord]) -> Re
                      ("Started", fmt(s.get("started_at"))), ("Ended", fmt(s.get("ended_at")))]),
         ("Prescription", [("Prescription", str(rx["id"])), ("Robot", rx["robot"]),
                           ("Exercise", rx["exercise"]),
+                          ("Exercise source", fmt(rx["plan"].get("exercise_source"))),
                           ("Parameters", ", ".join(f"{k}={v}" for k, v in
                                                    sorted(rx["parameters"].items()))),
                           ("ROM version", fmt(rx["rom"].get("version"))),
