@@ -58,6 +58,19 @@ export async function request(method, path, body, { signal, quiet401 = false } =
   return data;
 }
 
+/** A multipart upload (a FormData: a file and its fields) as the signed-in user. */
+export async function upload(path, form) {
+  const response = await fetch(BASE + path, {
+    method: "POST", credentials: "same-origin", body: form,
+    headers: { Accept: "application/json", "X-CSRF-Token": sessionStorage.getItem(CSRF_KEY) || "" },
+  });
+  const text = await response.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch { data = { detail: text }; }
+  if (!response.ok) throw new ApiError(response.status, data);
+  return data;
+}
+
 export const api = {
   get: (path, options) => request("GET", path, undefined, options),
   post: (path, body = {}, options) => request("POST", path, body, options),

@@ -1,7 +1,10 @@
-// Prescribe an exercise from the library: the template, its parameters (defaults shown), the
-// planning options; a refusal (the motion would leave the patient's range) is said plainly.
+// Prescribe an exercise from the library or one of the patient's own (custom exercises, from a
+// motion capture imported here: previewed with the captured motion as a ghost beside the planned
+// one, then saved): its parameters (defaults shown), the planning options; a refusal (the motion
+// would leave the patient's range) is said plainly.
 
-import { api, query } from "../api.js";
+import { api, query, upload } from "../api.js";
+import { curveChart } from "../charts.js";
 import { busy, clear, field, h, notice, select } from "../dom.js";
 import { plainRefusal, robotLabel, withJointNames } from "../labels.js";
 
@@ -39,14 +42,24 @@ export async function render(main, [pid]) {
     field("Notes", h("textarea", { name: "notes", rows: 2, maxlength: 2000 })),
     refusal,
     h("div", { class: "actions" }, h("button", { type: "submit" }, "Plan and save the prescription")));
-  main.append(h("section", {}, form));
+  main.append(h("section", {}, form), captureSection());
   robotSelect.addEventListener("change", loadExercises);
   await loadExercises();
 
-  async function loadExercises() {
-    const { exercises } = await api.get("/exercises" + query({ robot: robotSelect.value }));
+  async function loadExercises(chosen) {
+    const [{ exercises: templates }, { exercises: own }] = await Promise.all([
+      api.get("/exercises" + query({ robot: robotSelect.value })), api.get(`/patients/${pid}/exercises`)]);
+    const custom = own.filter((e) => e.robot === robotSelect.value).map((e) => ({
+      id: e.exercise, name: `${e.name} (the patient's own, v${e.version})`,
+      description: `${e.keyframes.length} keyframes`,
+      source: e.source.kind === "composed" ? "composed" : `motion capture ${e.source.file}`,
+      parameters: [{ name: "repetitions", default: 1, unit: "", allowed: ">= 1 and <= 200",
+        help: "repetitions of the captured motion" }],
+    }));
+    const exercises = [...templates, ...custom];
     const exerciseSelect = select("exercise", exercises.map((e) => [e.id, e.name]),
-      exercises.some((e) => e.id === "elbow_lift") ? "elbow_lift" : exercises[0]?.id);
+      typeof chosen === "string" ? chosen
+        : exercises.some((e) => e.id === "elbow_lift") ? "elbow_lift" : exercises[0]?.id);
     const description = h("p", { class: "hint", id: "exercise-description" });
     const show = () => {
       const exercise = exercises.find((e) => e.id === exerciseSelect.value);
@@ -77,7 +90,67 @@ export async function render(main, [pid]) {
       refusal.querySelector(".notice").focus();
     }
   }
+
+  function captureSection() {
+    const captureForm = h("form", { id: "capture-form", onsubmit: (event) => { event.preventDefault(); send(false); } },
+      h("div", { class: "form-grid" },
+        field("Motion capture file", h("input", { name: "file", type: "file", accept: ".c3d,.tsv", required: true }),
+          "A C3D file or a Qualisys TSV export"),
+        field("Marker map (JSON)", h("textarea", { name: "markers", rows: 3, required: true,
+          placeholder: '{"sternum": "Subject:IJ", "c7": "Subject:C7", …}' }),
+          "Which label plays which role, exactly as in the file"),
+        field("Exercise name", h("input", { name: "name", maxlength: 200 })),
+        field("Fit into the central part of the range (0 to 1)", h("input", { name: "fit_fraction", type: "number",
+          min: 0.05, max: 1, step: 0.05 }), "Empty: a capture outside the range is refused")),
+      h("div", { class: "actions" },
+        h("button", { type: "button", onclick: () => send(true) }, "Preview the capture"),
+        h("button", { type: "submit" }, "Save as the patient's exercise")));
+    const result = h("div", { id: "capture-result" });
+    const chartBox = h("div", { class: "chart", id: "capture-chart", role: "img",
+      "aria-label": "Captured (dashed) and planned anatomical angles" });
+    let release = null;
+
+    async function send(preview) {
+      clear(result);
+      const data = new FormData();
+      data.append("file", captureForm.elements.file.files[0]);
+      for (const key of ["markers", "name", "fit_fraction"]) {
+        if (captureForm.elements[key].value) data.append(key, captureForm.elements[key].value);
+      }
+      data.append("robot", robotSelect.value);
+      if (preview) data.append("preview", "true");
+      try {
+        const shown = await busy(captureForm, () => upload(`/patients/${pid}/exercises`, data));
+        if (release) release();
+        const moving = shown.plan.joints.map((_, j) => j).filter((j) =>
+          Math.max(...shown.plan.anatomical_deg.map((r) => r[j])) - Math.min(...shown.plan.anatomical_deg.map((r) => r[j])) > 2);
+        // The captured angles resampled at the plan's times (the plan may be stretched by the caps:
+        // the ghost is drawn on its own time axis, scaled to the planned duration).
+        const scale = shown.plan.duration_s / shown.captured.t_s.at(-1);
+        const ghost = (j) => shown.plan.t_s.map((t) => {
+          const i = Math.min(shown.captured.t_s.length - 1, Math.round(t / scale / (shown.captured.t_s[1] - shown.captured.t_s[0])));
+          return shown.captured.anatomical_deg[i][j];
+        });
+        const series = moving.flatMap((j, k) => [
+          { label: `${shown.plan.joints[j]} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
+          { label: `${shown.plan.joints[j]} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
+        chartBox.dataset.series = String(series.length);
+        clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.exercise} (version ${shown.version}). `,
+          `${shown.keyframes.length} keyframes; the planned motion takes ${shown.plan.duration_s.toFixed(1)} s.`,
+          h("ul", {}, [...(shown.fit || []), ...shown.plan.adjustments].map((a) => h("li", {}, withJointNames(a))))), chartBox);
+        release = curveChart(chartBox, { t: shown.plan.t_s, series, yLabel: "anatomical angle (°)" });
+        if (!preview) await loadExercises(shown.exercise);
+      } catch (error) {
+        clear(result, notice("error", h("strong", {}, plainRefusal(error.body, error.status)),
+          error.body?.detail ? h("div", { class: "hint" }, withJointNames(error.body.detail)) : null));
+      }
+    }
+    return h("section", { "aria-labelledby": "capture-title" },
+      h("h2", { id: "capture-title" }, "Import a motion capture"), captureForm, result);
+  }
 }
+
+const COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b"];
 
 function parameterField(p) {
   const integer = p.name === "repetitions";
