@@ -84,3 +84,35 @@ def test_a_custom_exercise_exports_in_the_shipped_templates_toml_shape(tmp_path,
     assert [k.posture_deg for k in loaded.keyframes] == [k.posture_deg for k in
                                                          template.keyframes]
     assert loaded.defaults == pytest.approx(template.defaults)
+
+
+def test_the_cli_plans_within_the_patients_rom_and_saves_the_custom_exercise(tmp_path, capsys):
+    import json
+
+    from app.cli import main
+    from app.storage import Storage
+    from app.storage.custom_exercises import list_custom_exercises
+    robot = load_robot("exo6")
+    synthetic = synthetic_recording(robot, touch_abdomen_back_q(robot), 100.0, prefix="S:",
+                                    noise_m=0.0005)
+    path = tmp_path / "touch.c3d"
+    write_c3d(synthetic.recording, path)
+    storage = Storage(tmp_path / "console.db")
+    storage.migrate()
+    db = storage.connect()
+    with write_transaction(db):
+        patient = patients.create_patient(db, {"mrn": "CLI-1", "name": "Ash", "side": "right"})
+        patients.add_rom_version(db, patient["id"], robot="exo6",
+                                 joints={"shoulder_abduction": {"min_deg": 0, "max_deg": 90}},
+                                 max_velocity_deg_s=30, max_acceleration_deg_s2=60,
+                                 created_by="t")
+    markers = [x for r, label in synthetic.marker_map.items() for x in ("--marker", f"{r}={label}")]
+    base = ["mocap", "import", str(path), "--robot", "exo6", "--patient", str(patient["id"]),
+            "--db", str(tmp_path / "console.db"), "--json", *markers]
+    assert main(base) == 2                         # abduction reaches 115 deg, ROM 0..90
+    assert "shoulder_abduction" in capsys.readouterr().err
+    assert main(base + ["--fit-fraction", "0.9", "--name", "touch"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["saved"]["exercise"] == f"custom-{data['saved']['id']}"
+    assert data["plan"]["validation"]["anatomical_max_deg"][0] <= 90 + 1e-6
+    assert [e["name"] for e in list_custom_exercises(db, patient_id=patient["id"])] == ["touch"]

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 from app.mocap.keyframe_extraction import exercise_from_keyframes
+from app.storage.custom_exercises import CUSTOM_PREFIX
 from app.trajectory.library import ExerciseTemplate
-
-CUSTOM_PREFIX = "custom-"
 
 
 def template_from_record(record: dict) -> ExerciseTemplate:
@@ -14,7 +13,7 @@ def template_from_record(record: dict) -> ExerciseTemplate:
               if record["source_kind"] != "composed" else "composed by a clinician")
     return exercise_from_keyframes(
         f"{CUSTOM_PREFIX}{record['id']}", f"{record['name']} (v{record['version']})",
-        record["robot"], (), record["keyframes"],
+        record["robot"], record["keyframes"],
         source=f"custom exercise of patient {record['patient_id']}: {source}",
         description=f"{record['name']}, version {record['version']}")
 

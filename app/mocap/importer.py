@@ -10,6 +10,7 @@ part of the range, as ``rehab plan --fit-fraction`` does, and the fit is reporte
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass
@@ -121,11 +122,15 @@ def import_motion(path: str | Path, robot, marker_map, *, rom: RomProfile | None
                   cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                   tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
                   exercise_id: str = "captured",
-                  clamp_deg: float = MEASUREMENT_TOLERANCE_DEG) -> MotionImport:
+                  clamp_deg: float = MEASUREMENT_TOLERANCE_DEG,
+                  source_name: str | None = None) -> MotionImport:
     """Import the capture in ``path`` for ``robot`` (the model with its default segments: the
-    capture's own are fitted) within ``rom`` (default: the device limits)."""
+    capture's own are fitted) within ``rom`` (default: the device limits). ``source_name``: the
+    file's name as the user gave it (an upload is read from a temporary file)."""
     path = Path(path)
     recording = read_recording(path)
+    if source_name is not None:
+        recording = dataclasses.replace(recording, source=source_name)
     sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
     roles = parse_marker_map(marker_map)
     check_labels(roles, recording.labels)
@@ -148,7 +153,7 @@ def import_motion(path: str | Path, robot, marker_map, *, rom: RomProfile | None
                                           (round(a, 4) for a in k.anatomical_deg)))}
                  for i, k in enumerate(captured)]
     template = exercise_from_keyframes(exercise_id, f"captured: {recording.source}", fitted.id,
-                                       fitted.joint_names, keyframes,
+                                       keyframes,
                                        source=f"motion capture {recording.source} "
                                               f"(sha256 {sha256[:12]})")
     plan = plan_exercise(fitted, template, rom=rom, fit_fraction=fit_fraction)

@@ -73,8 +73,8 @@ def _simplify(t_s, angles, candidates, tolerance_deg) -> list[int]:
     return sorted(kept)
 
 
-def exercise_from_keyframes(exercise_id: str, name: str, robot_id: str, joints: tuple[str, ...],
-                            keyframes: list[dict], *, source: str, description: str = "",
+def exercise_from_keyframes(exercise_id: str, name: str, robot_id: str, keyframes: list[dict],
+                            *, source: str, description: str = "",
                             repetitions: int = 1, hold_s: float = 0.0) -> ExerciseTemplate:
     """Stored keyframes ``{"name", "t_s", "posture_deg": {joint: deg}, "stop", "dwell_s"}`` ->
     a template the planner takes like a shipped one. The cycle returns to the first keyframe: a

@@ -189,9 +189,8 @@ def _import(upload: tuple[str, bytes], robot, markers, rom_row, fit):
         path = Path(directory) / f"upload{suffix}"
         path.write_bytes(content)
         rom = None if rom_row is None else rom_profile(robot, rom_row)
-        result = import_motion(path, robot, markers, rom=rom, fit_fraction=fit)
-    object.__setattr__(result.recording, "source", Path(name).name)
-    return result
+        return import_motion(path, robot, markers, rom=rom, fit_fraction=fit,
+                             source_name=Path(name).name)
 
 
 def _multipart(content_type: str, body: bytes) -> tuple[dict[str, str], tuple[str, bytes]]:
