@@ -38,7 +38,7 @@ def test_a_captured_exercise_is_imported_previewed_saved_prescribed_run_and_repo
 
     page.get_by_label("Motion capture file").set_input_files(str(tmp_path / "reach.tsv"))
     page.get_by_label("Marker map (JSON)").fill(json.dumps(synthetic.marker_map))
-    page.get_by_label("Exercise name").fill("reach and back")
+    page.get_by_label("Save it under the name").fill("reach and back")
     page.get_by_role("button", name="Preview the capture").click()
     page.get_by_text("Preview: not saved.").wait_for()
     chart = page.locator("#capture-chart")

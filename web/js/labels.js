@@ -46,7 +46,13 @@ export function plainRefusal(body, status) {
   const b = body || {};
   if (status === 422 && b.t_s !== undefined && b.field in JOINTS) {
     const joint = jointLabel(b.field).toLowerCase();
-    if (b.quantity) {
+    if (b.quantity === "twist") {
+      return `The planned motion is refused: the upper arm would twist to ` +
+        `${Number(b.value).toFixed(1)}° (internal positive) ${Number(b.t_s).toFixed(1)} s into ` +
+        `the exercise, beyond the allowed ${b.allowed}. Change the held posture or the range of ` +
+        "the shoulder joints, or narrow the exercise.";
+    }
+    if (b.quantity === "velocity" || b.quantity === "acceleration") {
       return `The planned motion is refused: ${joint} would move too fast (${b.quantity} ` +
         `${Number(b.value).toFixed(1)}, allowed ${b.allowed}) ${Number(b.t_s).toFixed(1)} s ` +
         "into the exercise. Raise the speed limits in the range of motion, or give the exercise " +

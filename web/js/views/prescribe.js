@@ -99,8 +99,8 @@ export async function render(main, [pid]) {
         field("Marker map (JSON)", h("textarea", { name: "markers", rows: 3, required: true,
           placeholder: '{"sternum": "Subject:IJ", "c7": "Subject:C7", …}' }),
           "Which label plays which role, exactly as in the file"),
-        field("Exercise name", h("input", { name: "name", maxlength: 200 })),
-        field("Fit into the central part of the range (0 to 1)", h("input", { name: "fit_fraction", type: "number",
+        field("Save it under the name", h("input", { name: "name", maxlength: 200 })),
+        field("Fit the capture into this part of the range (0 to 1)", h("input", { name: "fit_fraction", type: "number",
           min: 0.05, max: 1, step: 0.05 }), "Empty: a capture outside the range is refused")),
       h("div", { class: "actions" },
         h("button", { type: "button", onclick: () => send(true) }, "Preview the capture"),
@@ -135,11 +135,11 @@ export async function render(main, [pid]) {
           { label: `${shown.plan.joints[j]} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
           { label: `${shown.plan.joints[j]} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
         chartBox.dataset.series = String(series.length);
+        if (!preview) await loadExercises(shown.exercise);     // selected before it is said
         clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.exercise} (version ${shown.version}). `,
           `${shown.keyframes.length} keyframes; the planned motion takes ${shown.plan.duration_s.toFixed(1)} s.`,
           h("ul", {}, [...(shown.fit || []), ...shown.plan.adjustments].map((a) => h("li", {}, withJointNames(a))))), chartBox);
         release = curveChart(chartBox, { t: shown.plan.t_s, series, yLabel: "anatomical angle (°)" });
-        if (!preview) await loadExercises(shown.exercise);
       } catch (error) {
         clear(result, notice("error", h("strong", {}, plainRefusal(error.body, error.status)),
           error.body?.detail ? h("div", { class: "hint" }, withJointNames(error.body.detail)) : null));
