@@ -155,8 +155,12 @@ def test_a_composed_exercise_is_planned_within_the_rom_saved_and_prescribed(clin
     exercise = reply.json()
     assert exercise["source"]["kind"] == "composed" and exercise["plan"]["duration_s"] >= 8
     rx = clinician.post(f"/api/v1/patients/{pid}/prescriptions",
-                        json={"robot": "exo6", "exercise": exercise["exercise"]})
+                        json={"robot": "exo6", "exercise": exercise["id"]})   # the id itself
     assert rx.status_code == 201, rx.text
+    assert rx.json()["exercise"] == exercise["exercise"]
+    other = clinician.post(f"/api/v1/patients/{_patient(clinician)}/prescriptions",
+                           json={"robot": "exo6", "exercise": exercise["exercise"]})
+    assert other.status_code == 422 and other.json()["field"] == "exercise"
     beyond = {**body, "keyframes": [body["keyframes"][0], {
         **body["keyframes"][1], "posture_deg": {"shoulder_flexion": 95}}]}
     refused = clinician.post(f"/api/v1/patients/{pid}/exercises", json=beyond)

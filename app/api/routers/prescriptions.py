@@ -62,8 +62,8 @@ async def create_prescription(pid: PatientId, body: PrescriptionCreate, request:
     exercise, template = body.exercise, None
     custom_id = custom_exercise_id(body.exercise)
     if custom_id is not None:                # a patient's custom exercise, by its id
-        custom = custom_store.require_custom_exercise(db, custom_id)
-        if custom["patient_id"] != pid or custom["robot"] != robot.id:
+        custom = custom_store.get_custom_exercise(db, custom_id)
+        if custom is None or custom["patient_id"] != pid or custom["robot"] != robot.id:
             raise InvalidInput("exercise", body.exercise, f"a custom exercise of patient {pid} "
                                f"on {robot.id} (GET /api/v1/patients/{pid}/exercises)")
         template = template_from_record(custom)

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
-from app.api.schemas.common import FiniteFloat, Input, Text
+from app.api.schemas.common import FiniteFloat, Id, Input, Text
 
 
 class PrescriptionCreate(Input):
     """Template parameters left out take the template's defaults (``GET /exercises``)."""
 
     robot: Text(40)
-    exercise: Text(60)
+    exercise: Text(60) | Id = Field(description="a template id (GET /exercises) or a custom "
+                                     "exercise of the patient: custom-<id>, or the id itself")
     repetitions: int | None = Field(None, ge=1, le=200)
     duration_s: FiniteFloat | None = Field(None, gt=0, le=600,
                                            description="moving time of one repetition")
