@@ -20,6 +20,7 @@ SUITE_MODULES = {
     "reports": "app.bench.reports",
     "drives": "app.bench.drives",
     "recording": "app.bench.recording",
+    "mocap": "app.bench.mocap",
 }
 
 

@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "app.cli.simulate",
     "app.cli.report",
     "app.cli.fhir_clients",
+    "app.cli.mocap",
 )
 
 

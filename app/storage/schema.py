@@ -2,7 +2,7 @@
 
 They are loaded in file-name order into one ``sqlite_utils.Migrations`` set, which records what
 it applied in ``_sqlite_migrations``; applying it again does nothing. Add a migration as the next
-number; never edit one that has shipped.
+number (or the one you were given); never edit one that has shipped.
 """
 
 from __future__ import annotations
