@@ -43,8 +43,8 @@ def _client(port) -> httpx.Client:
 
 def _samples(db, sid) -> int:
     with sqlite3.connect(db) as conn:
-        return conn.execute("SELECT count(*) FROM samples WHERE session_id = ?",
-                            (sid,)).fetchone()[0]
+        return conn.execute("SELECT coalesce(sum(n), 0) FROM sample_blocks WHERE "
+                            "session_id = ?", (sid,)).fetchone()[0]
 
 
 def _children(pid: int) -> list[int]:
