@@ -42,6 +42,7 @@ import numpy as np
 
 from app.control.driver import DriverFault, JointState, JointStates
 from app.exceptions import InvalidInput
+from app.twin import block_loop
 from app.twin.arm import ArmDynamics
 from app.twin.device import DeviceParameters, load_device_parameters
 from app.twin.mjcf import DEFAULT_BODY_MASS_KG, DEFAULT_TIMESTEP_S, home_pose, twin_mjcf
@@ -94,6 +95,8 @@ class TwinDriver:
         self.arm = ArmDynamics(robot, **options)
         self._tone = PatientTorque(self.patient, robot)
         self._steps = steps
+        self._loop = block_loop.BlockLoop(self.model, self.data, self.arm.model, self.arm.data,
+                                          steps=steps, tone=self._tone.table())
         self._pacer = WallClockPacer(self.period_s) if self.realtime else None
         if self.realtime and gil_switch_interval_s:
             sys.setswitchinterval(min(sys.getswitchinterval(), gil_switch_interval_s))
@@ -228,39 +231,26 @@ class TwinDriver:
             raise InvalidInput("run_block", (q.shape, qd.shape), f"(k, {self.dof}) set-points")
         if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             raise DriverFault("non-finite set-points refused")
-        k, data, dof = len(q), self.data, self.dof
-        mujoco.mj_getState(self.model, data, self._snapshot, _STATE)
+        k, seq0 = len(q), self._seq
+        mujoco.mj_getState(self.model, self.data, self._snapshot, _STATE)
         # What the sensors read besides the state: results of the step before the block.
-        self._block = (self._seq, q, qd, self._qacc.copy(), self._actuator.copy())
-        t, seq = np.empty(k), np.arange(self._seq, self._seq + k)
-        q_m, qd_m, tau_m, rne = (np.empty((k, dof)) for _ in range(4))
-        nonlinear = self._tone.has_nonlinear
-        applied_m = np.empty((k, dof)) if nonlinear else None
-        set_points = np.concatenate((q, qd), axis=1)
-        qpos, qvel, qacc, actuator, applied = (self._qpos, self._qvel, self._qacc,
-                                               self._actuator, self._applied)
-        ctrl, advance, arm_rne, steps = self._ctrl, self._advance, self.arm.rne_into, self._steps
-        applied_count = k
-        for i in range(k):
-            t[i] = data.time
-            q_m[i] = qpos
-            qd_m[i] = qvel
-            tau_m[i] = actuator
-            if nonlinear:
-                applied_m[i] = applied
-            arm_rne(qpos, qvel, qacc, rne[i])
-            if self._fault is not None:
-                k, applied_count = i + 1, i
-                break
-            ctrl[:] = set_points[i]
-            if advance(steps):
-                self._last_good = (q_m[i], qd_m[i])
-                self._physics_fault()
-        self._seq += applied_count
+        self._block = (seq0, q, qd, self._qacc.copy(), self._actuator.copy())
+        out = block_loop.buffers(k, self.dof)
+        set_points = np.ascontiguousarray(np.concatenate((q, qd), axis=1))
+        taken, diverged = self._loop.run(set_points, 0, k, out)
+        applied = taken
+        if diverged:            # in the period after sample taken - 1, whose set-point applied
+            q_m, qd_m = out[1], out[2]
+            self._last_good = (q_m[taken - 1].copy(), qd_m[taken - 1].copy())
+            self._physics_fault()
+            if taken < k:       # the faulted state ends the block, its set-point not applied
+                taken, _ = self._loop.run(set_points, taken, taken + 1, out, advance=False)
+        self._seq += applied
         self._state = None
-        states = JointStates(t, seq, q_m, qd_m, tau_m,
-                             self._interaction(rne, q_m, qd_m, applied_m), self._fault)
-        return states if k == len(t) else states.head(k)
+        t, q_m, qd_m, tau_m, applied_m, rne = (a[:taken] for a in out)
+        spastic = applied_m if self._tone.has_nonlinear else None
+        return JointStates(t, np.arange(seq0, seq0 + taken), q_m, qd_m, tau_m,
+                           self._interaction(rne, q_m, qd_m, spastic), self._fault)
 
     def rewind(self, k: int) -> JointState:
         """Back to sample ``k`` of the last block, exactly; returns that state."""

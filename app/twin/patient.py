@@ -170,6 +170,14 @@ class PatientTorque:
                                  float(q_lo[i]), float(q_hi[i]), k_end))
         self.has_nonlinear = bool(self._active)
 
+    def table(self) -> np.ndarray:
+        """The spastic and end-range terms as numbers, one row per joint that has them:
+        (joint index, catch velocity [rad/s], gain against positive and against negative q
+        motion [N·m·s/rad], end-range q_lo, q_hi [rad], end-range stiffness [N·m/rad]); the
+        compiled block loop (:mod:`app.twin.block_loop`) evaluates them as
+        :meth:`nonlinear_torque` does."""
+        return np.array(self._active, dtype=float).reshape(-1, 7)
+
     def nonlinear_torque(self, q: np.ndarray, qd: np.ndarray, out: np.ndarray) -> None:
         """Spastic plus end-range torque at (q, qd), each (dof,), into ``out`` [N·m]; joints
         without those terms are left as they are (zero)."""

@@ -1,0 +1,174 @@
+"""The twin's fast-mode block of control periods as one compiled loop over MuJoCo's C API.
+
+In the dry run the Python around the physics cost more than the physics: per tick, two bound
+calls for the split step, four for the arm's recursive Newton-Euler, and a dozen array copies,
+about twice MuJoCo's own step for exo6. :func:`run_periods` does the same work in one call per
+block: per set-point row it takes the sample (time, q, qd, motor torque, the patient's applied
+torque, the arm's RNE at the sample with the last step's acceleration), writes the set-point
+into ``ctrl`` and runs the period's physics steps (``mj_step1``, ``mj_step2``, then the
+patient's spastic and end-range torque into ``qfrc_applied`` for the next step). These are the
+C functions the Python bindings call on the tick-by-tick path, in the same order on the same
+inputs, and the patient's torque is the same arithmetic as :meth:`PatientTorque.nonlinear_torque`,
+so a block's samples are those of the tick-by-tick path bit for bit (tested).
+
+The loop is compiled by numba (nopython, cached on disk; compiling it once takes a few seconds,
+loading the cache well under one). MuJoCo's functions are bound by symbol from the library the
+bindings loaded, so the model and data are the bindings' own (``_address``); pointers are passed
+as integers, which the C calling convention of every platform MuJoCo ships for passes alike.
+The compiled loop keeps the GIL, as the split step through the bindings does.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import llvmlite.binding as llvm
+import mujoco
+import numba
+import numpy as np
+from numba import types
+
+
+def _libmujoco() -> str:
+    """The MuJoCo library inside the ``mujoco`` package (the one its bindings loaded)."""
+    here = Path(mujoco.__file__).parent
+    found = sorted(p for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+                   for p in here.glob(pattern))
+    if not found:
+        raise ImportError(f"no MuJoCo library in {here}: the twin's block loop needs it")
+    return str(found[0])
+
+
+llvm.load_library_permanently(_libmujoco())
+_ptr, _void = types.intp, types.void
+_mj_step1 = types.ExternalFunction("mj_step1", _void(_ptr, _ptr))
+_mj_step2 = types.ExternalFunction("mj_step2", _void(_ptr, _ptr))
+_mj_kinematics = types.ExternalFunction("mj_kinematics", _void(_ptr, _ptr))
+_mj_comPos = types.ExternalFunction("mj_comPos", _void(_ptr, _ptr))
+_mj_comVel = types.ExternalFunction("mj_comVel", _void(_ptr, _ptr))
+_mj_rne = types.ExternalFunction("mj_rne", _void(_ptr, _ptr, types.intc, _ptr))
+_mj_getState = types.ExternalFunction("mj_getState", _void(_ptr, _ptr, _ptr, types.intc))
+
+_TIME = int(mujoco.mjtState.mjSTATE_TIME)
+_BAD = np.array([int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                 int(mujoco.mjtWarning.mjWARN_BADQACC)], dtype=np.int64)
+_F8 = 8                     # bytes of a float64: row i of a (k,) or (k, n) buffer by address
+
+# Signatures given, so the loop is compiled (or loaded from the cache) at import, never inside a
+# run, where the first call's compile would stall the control loop for seconds.
+_vec, _mat = types.float64[::1], types.float64[:, ::1]
+_PATIENT_SIG = _void(_mat, _vec, _vec, _vec)
+_RUN_SIG = types.Tuple((types.intp, types.boolean))(
+    _ptr, _ptr, _ptr, _ptr, _mat, types.intp, types.intp, types.intp, types.boolean,
+    types.UniTuple(_vec, 9), types.Array(types.int32, 1, "A"), types.int64[::1], _mat,
+    _vec, _mat, _mat, _mat, _mat, _mat)
+_WEIGHTS_SIG = _void(_ptr, _ptr, _vec, _mat, _mat)
+
+# The columns of a patient tone table (PatientTorque.table()), one row per joint with terms.
+TONE_COLUMNS = ("joint", "catch_rad_s", "gain_up", "gain_down", "q_lo", "q_hi", "k_end")
+
+
+@numba.njit(_PATIENT_SIG, cache=True)
+def _patient_torque(tone, qpos, qvel, applied):       # pragma: no cover - compiled
+    # PatientTorque.nonlinear_torque, expression for expression.
+    for r in range(tone.shape[0]):
+        i = int(tone[r, 0])
+        catch, gain_up, gain_down = tone[r, 1], tone[r, 2], tone[r, 3]
+        q_lo, q_hi, k_end = tone[r, 4], tone[r, 5], tone[r, 6]
+        v, x = qvel[i], qpos[i]
+        tau = 0.0
+        if v > catch:
+            tau = gain_up * (catch - v)
+        elif v < -catch:
+            tau = gain_down * (-catch - v)
+        if x < q_lo:
+            tau += k_end * (q_lo - x)
+        elif x > q_hi:
+            tau += k_end * (q_hi - x)
+        applied[i] = tau
+
+
+@numba.njit(_RUN_SIG, cache=True)
+def _run(m, d, arm_m, arm_d, set_points, steps, first, stop, advance, views, warnings, bad,
+         tone, t, q_m, qd_m, tau_m, applied_m, rne):       # pragma: no cover - compiled
+    qpos, qvel, qacc, actuator, applied, ctrl, arm_qpos, arm_qvel, arm_qacc = views
+    dof = q_m.shape[1]
+    for i in range(first, stop):
+        _mj_getState(m, d, t.ctypes.data + _F8 * i, _TIME)
+        for j in range(dof):
+            q_m[i, j] = qpos[j]
+            qd_m[i, j] = qvel[j]
+            tau_m[i, j] = actuator[j]
+            applied_m[i, j] = applied[j]
+            arm_qpos[j] = qpos[j]
+            arm_qvel[j] = qvel[j]
+            arm_qacc[j] = qacc[j]
+        _mj_kinematics(arm_m, arm_d)
+        _mj_comPos(arm_m, arm_d)
+        _mj_comVel(arm_m, arm_d)
+        _mj_rne(arm_m, arm_d, 1, rne.ctypes.data + _F8 * dof * i)
+        if not advance:
+            return i + 1, False
+        for j in range(ctrl.shape[0]):
+            ctrl[j] = set_points[i, j]
+        for _ in range(steps):
+            _mj_step1(m, d)
+            _mj_step2(m, d)
+            if tone.shape[0]:
+                _patient_torque(tone, qpos, qvel, applied)
+        if warnings[bad[0]] or warnings[bad[1]] or warnings[bad[2]]:
+            return i + 1, True
+    return stop, False
+
+
+@numba.njit(_WEIGHTS_SIG, cache=True)
+def _weights(arm_m, arm_d, arm_qpos, q, out):              # pragma: no cover - compiled
+    for i in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            arm_qpos[j] = q[i, j]
+        _mj_kinematics(arm_m, arm_d)
+        _mj_comPos(arm_m, arm_d)
+        _mj_rne(arm_m, arm_d, 0, out.ctypes.data + _F8 * q.shape[1] * i)
+
+
+class BlockLoop:
+    """The compiled block loop bound to a twin's physics (``model``, ``data``), its arm-only
+    copy (``arm_model``, ``arm_data``), ``steps`` physics steps a period and the patient's tone
+    table ((r, 7) with :data:`TONE_COLUMNS`; r = 0 for a relaxed arm)."""
+
+    def __init__(self, model, data, arm_model, arm_data, *, steps: int, tone: np.ndarray):
+        self.dof = arm_model.nv
+        if model.nv != self.dof or model.nu != 2 * self.dof:
+            raise ValueError("the twin's model must have dof joints and 2 dof actuators")
+        # Kept here, so the structures behind the addresses outlive every call.
+        self._owners = (model, data, arm_model, arm_data)
+        self._addresses = (model._address, data._address, arm_model._address, arm_data._address)
+        self._views = (data.qpos, data.qvel, data.qacc, data.qfrc_actuator, data.qfrc_applied,
+                       data.ctrl, arm_data.qpos, arm_data.qvel, arm_data.qacc)
+        self._warnings = data.warning.number
+        self._steps = int(steps)
+        self._tone = np.ascontiguousarray(tone, dtype=float).reshape(-1, len(TONE_COLUMNS))
+
+    def run(self, set_points: np.ndarray, first: int, stop: int, out, *,
+            advance: bool = True) -> tuple[int, bool]:
+        """Samples ``first``..``stop - 1`` into ``out`` (t (k,), q, qd, tau_motor, applied,
+        rne (k, dof), C-contiguous), each followed, with ``advance``, by its set-point row
+        (``set_points`` (k, 2 dof): q then qd) and one period of physics. Returns (the sample
+        after the last one taken, whether the physics diverged in the last period run)."""
+        m, d, arm_m, arm_d = self._addresses
+        return _run(m, d, arm_m, arm_d, set_points, self._steps, first, stop, advance,
+                    self._views, self._warnings, _BAD, self._tone, *out)
+
+
+def arm_weight(model, data, q: np.ndarray) -> np.ndarray:
+    """The arm's weight at each row of q ((n, dof) [rad]) -> (n, dof) [N·m]: the RNE of the
+    arm-only ``model`` without acceleration, ``data.qvel`` left at zero (:class:`ArmWeight`)."""
+    q = np.ascontiguousarray(q, dtype=float)
+    out = np.empty_like(q)
+    _weights(model._address, data._address, data.qpos, q, out)
+    return out
+
+
+def buffers(k: int, dof: int) -> tuple[np.ndarray, ...]:
+    """Empty output buffers for :meth:`BlockLoop.run` of ``k`` samples."""
+    return (np.empty(k),) + tuple(np.empty((k, dof)) for _ in range(5))
