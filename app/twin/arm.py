@@ -6,12 +6,13 @@ masses and inertias, and their passive tone; no exoskeleton, no drives) at joint
 sensor is this minus the patient's spastic and end-range torque; a supervisor can use
 ``torque(q)`` as the load a relaxed arm puts on the robot at rest (its weight and tone).
 
-Computed as MuJoCo's recursive Newton-Euler (``mj_rne`` after the position and velocity
-kinematics) minus the passive tone, the arm model's joint springs and dampers: the arm model has
-no constraints and no armature, so this is ``mj_inverse``'s answer (equal to 1e-12, tested) at
-about half its cost, since the mass matrix and its factorisation are never built. The MuJoCo
-calls keep the GIL. The tone is vectorised (:meth:`ArmDynamics.passive`), so a block of samples
-pays for it once.
+Computed as the recursive Newton-Euler of the arm model's chain (:mod:`app.twin.arm_rne`,
+compiled, from the model's own bodies: ``mj_rne`` to rounding) minus the passive tone, the arm
+model's joint springs and dampers: the arm model has no constraints and no armature, so this is
+``mj_inverse``'s answer (equal to 1e-12, tested), at about a tenth of its cost through the
+bindings, since neither the mass matrix nor anything but the chain is computed. It keeps the
+GIL. Both it and the tone are evaluated over a block of samples at once (:meth:`rne_rows`,
+:meth:`ArmDynamics.passive`).
 """
 
 from __future__ import annotations
@@ -20,11 +21,9 @@ import mujoco
 import numpy as np
 
 from app.exceptions import InvalidInput
+from app.twin.arm_rne import chain_table, rne_rows
 from app.twin.mjcf import DEFAULT_BODY_MASS_KG, twin_mjcf
 from app.twin.patient import PatientModel
-
-_kinematics, _com_pos, _com_vel = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel
-_rne = mujoco.mj_rne
 
 
 class ArmDynamics:
@@ -39,8 +38,7 @@ class ArmDynamics:
         if self.model.dof_armature.any() or self.model.neq or self.model.njnt != self.dof:
             raise ValueError("the arm model must be a bare chain (no armature, no equality)")
         self.data = mujoco.MjData(self.model)
-        d = self.data
-        self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
+        self._chain = chain_table(self.model)
         m = self.model
         self._stiffness, self._damping = m.jnt_stiffness.copy(), m.dof_damping.copy()
         self._spring_q = m.qpos_spring.copy()
@@ -48,15 +46,19 @@ class ArmDynamics:
     def rne_into(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                  out: np.ndarray) -> None:
         """``M_arm(q) qdd + c_arm(q, qd) + g_arm(q)`` (dof,) [N·m] for q, qd, qdd, each (dof,)
-        [rad, rad/s, rad/s²], written into ``out``. No checks: the hot path."""
-        m, d = self.model, self.data
-        self._qpos[:] = q
-        self._qvel[:] = qd
-        self._qacc[:] = qdd
-        _kinematics(m, d)
-        _com_pos(m, d)
-        _com_vel(m, d)
-        _rne(m, d, 1, out)
+        [rad, rad/s, rad/s²], written into ``out`` (a writable C-contiguous array). No checks:
+        the hot path."""
+        if not out.flags.c_contiguous:       # a reshape would copy, and the result be lost
+            raise ValueError("out must be C-contiguous")
+        rne_rows(self._chain, _row(q), _row(qd), _row(qdd), out.reshape(1, -1))
+
+    def rne_rows(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                 out: np.ndarray) -> None:
+        """:meth:`rne_into` for each row of q, qd, qdd ((n, dof) each) into ``out`` (n, dof):
+        one call for a block of samples, the same numbers as row by row."""
+        rne_rows(self._chain, np.ascontiguousarray(q, dtype=float),
+                 np.ascontiguousarray(qd, dtype=float), np.ascontiguousarray(qdd, dtype=float),
+                 out)
 
     def passive(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """The arm's passive tone at (q, qd), each (..., dof): ``-k (q - q_rest) - b qd``."""
@@ -90,16 +92,16 @@ class ArmWeight:
         self.dof = robot.dof
         self.model = mujoco.MjModel.from_xml_string(
             twin_mjcf(robot, body_mass_kg=body_mass_kg, arm_only=True))
-        self.data = mujoco.MjData(self.model)      # qvel stays 0, so the RNE is gravity alone
-        self._qpos = self.data.qpos
+        self._chain = chain_table(self.model)
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
-        """q (n, dof) [rad] -> the arm's weight at each joint (n, dof) [N·m]."""
-        m, d, qpos = self.model, self.data, self._qpos
-        out = np.empty((len(q), self.dof))
-        for i in range(len(q)):
-            qpos[:] = q[i]
-            _kinematics(m, d)
-            _com_pos(m, d)
-            _rne(m, d, 0, out[i])
+        """q (n, dof) [rad] -> the arm's weight at each joint (n, dof) [N·m]: the RNE of the
+        arm held still."""
+        q = np.ascontiguousarray(q, dtype=float)
+        still, out = np.zeros_like(q), np.empty_like(q)
+        rne_rows(self._chain, q, still, still, out)
         return out
+
+
+def _row(x: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=float).reshape(1, -1)

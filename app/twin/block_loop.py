@@ -1,15 +1,16 @@
 """The twin's fast-mode block of control periods as one compiled loop over MuJoCo's C API.
 
-In the dry run the Python around the physics cost more than the physics: per tick, two bound
-calls for the split step, four for the arm's recursive Newton-Euler, and a dozen array copies,
-about twice MuJoCo's own step for exo6. :func:`run_periods` does the same work in one call per
-block: per set-point row it takes the sample (time, q, qd, motor torque, the patient's applied
-torque, the arm's RNE at the sample with the last step's acceleration), writes the set-point
-into ``ctrl`` and runs the period's physics steps (``mj_step1``, ``mj_step2``, then the
-patient's spastic and end-range torque into ``qfrc_applied`` for the next step). These are the
-C functions the Python bindings call on the tick-by-tick path, in the same order on the same
-inputs, and the patient's torque is the same arithmetic as :meth:`PatientTorque.nonlinear_torque`,
-so a block's samples are those of the tick-by-tick path bit for bit (tested).
+In the dry run the Python around the physics cost more than the physics: per tick two bound
+calls for the split step and a dozen array copies, besides the arm's dynamics.
+:meth:`BlockLoop.run` does that work in one call per block: per set-point row it takes the
+sample (time, q, qd, motor torque, the patient's applied torque, the last step's acceleration),
+writes the set-point into ``ctrl`` and runs the period's physics steps (``mj_step1``,
+``mj_step2``, then the patient's spastic and end-range torque into ``qfrc_applied`` for the
+next step). These are the C functions the Python bindings call on the tick-by-tick path, in the
+same order on the same inputs, and the patient's torque is the same arithmetic as
+:meth:`PatientTorque.nonlinear_torque`, so a block's samples are those of the tick-by-tick path
+bit for bit (tested); the driver then runs the arm's RNE (:mod:`app.twin.arm_rne`) over the
+block's rows at once.
 
 The loop is compiled by numba (nopython, cached on disk; compiling it once takes a few seconds,
 loading the cache well under one). MuJoCo's functions are bound by symbol from the library the
@@ -43,26 +44,21 @@ llvm.load_library_permanently(_libmujoco())
 _ptr, _void = types.intp, types.void
 _mj_step1 = types.ExternalFunction("mj_step1", _void(_ptr, _ptr))
 _mj_step2 = types.ExternalFunction("mj_step2", _void(_ptr, _ptr))
-_mj_kinematics = types.ExternalFunction("mj_kinematics", _void(_ptr, _ptr))
-_mj_comPos = types.ExternalFunction("mj_comPos", _void(_ptr, _ptr))
-_mj_comVel = types.ExternalFunction("mj_comVel", _void(_ptr, _ptr))
-_mj_rne = types.ExternalFunction("mj_rne", _void(_ptr, _ptr, types.intc, _ptr))
 _mj_getState = types.ExternalFunction("mj_getState", _void(_ptr, _ptr, _ptr, types.intc))
 
 _TIME = int(mujoco.mjtState.mjSTATE_TIME)
 _BAD = np.array([int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
                  int(mujoco.mjtWarning.mjWARN_BADQACC)], dtype=np.int64)
-_F8 = 8                     # bytes of a float64: row i of a (k,) or (k, n) buffer by address
+_F8 = 8                     # bytes of a float64: sample i of the (k,) time buffer by address
 
 # Signatures given, so the loop is compiled (or loaded from the cache) at import, never inside a
 # run, where the first call's compile would stall the control loop for seconds.
 _vec, _mat = types.float64[::1], types.float64[:, ::1]
 _PATIENT_SIG = _void(_mat, _vec, _vec, _vec)
 _RUN_SIG = types.Tuple((types.intp, types.boolean))(
-    _ptr, _ptr, _ptr, _ptr, _mat, types.intp, types.intp, types.intp, types.boolean,
-    types.UniTuple(_vec, 9), types.Array(types.int32, 1, "A"), types.int64[::1], _mat,
+    _ptr, _ptr, _mat, types.intp, types.intp, types.intp, types.boolean,
+    types.UniTuple(_vec, 6), types.Array(types.int32, 1, "A"), types.int64[::1], _mat,
     _vec, _mat, _mat, _mat, _mat, _mat)
-_WEIGHTS_SIG = _void(_ptr, _ptr, _vec, _mat, _mat)
 
 # The columns of a patient tone table (PatientTorque.table()), one row per joint with terms.
 TONE_COLUMNS = ("joint", "catch_rad_s", "gain_up", "gain_down", "q_lo", "q_hi", "k_end")
@@ -89,9 +85,9 @@ def _patient_torque(tone, qpos, qvel, applied):       # pragma: no cover - compi
 
 
 @numba.njit(_RUN_SIG, cache=True)
-def _run(m, d, arm_m, arm_d, set_points, steps, first, stop, advance, views, warnings, bad,
-         tone, t, q_m, qd_m, tau_m, applied_m, rne):       # pragma: no cover - compiled
-    qpos, qvel, qacc, actuator, applied, ctrl, arm_qpos, arm_qvel, arm_qacc = views
+def _run(m, d, set_points, steps, first, stop, advance, views, warnings, bad, tone,
+         t, q_m, qd_m, tau_m, applied_m, qacc_m):             # pragma: no cover - compiled
+    qpos, qvel, qacc, actuator, applied, ctrl = views
     dof = q_m.shape[1]
     for i in range(first, stop):
         _mj_getState(m, d, t.ctypes.data + _F8 * i, _TIME)
@@ -100,13 +96,7 @@ def _run(m, d, arm_m, arm_d, set_points, steps, first, stop, advance, views, war
             qd_m[i, j] = qvel[j]
             tau_m[i, j] = actuator[j]
             applied_m[i, j] = applied[j]
-            arm_qpos[j] = qpos[j]
-            arm_qvel[j] = qvel[j]
-            arm_qacc[j] = qacc[j]
-        _mj_kinematics(arm_m, arm_d)
-        _mj_comPos(arm_m, arm_d)
-        _mj_comVel(arm_m, arm_d)
-        _mj_rne(arm_m, arm_d, 1, rne.ctypes.data + _F8 * dof * i)
+            qacc_m[i, j] = qacc[j]
         if not advance:
             return i + 1, False
         for j in range(ctrl.shape[0]):
@@ -121,52 +111,34 @@ def _run(m, d, arm_m, arm_d, set_points, steps, first, stop, advance, views, war
     return stop, False
 
 
-@numba.njit(_WEIGHTS_SIG, cache=True)
-def _weights(arm_m, arm_d, arm_qpos, q, out):              # pragma: no cover - compiled
-    for i in range(q.shape[0]):
-        for j in range(q.shape[1]):
-            arm_qpos[j] = q[i, j]
-        _mj_kinematics(arm_m, arm_d)
-        _mj_comPos(arm_m, arm_d)
-        _mj_rne(arm_m, arm_d, 0, out.ctypes.data + _F8 * q.shape[1] * i)
-
-
 class BlockLoop:
-    """The compiled block loop bound to a twin's physics (``model``, ``data``), its arm-only
-    copy (``arm_model``, ``arm_data``), ``steps`` physics steps a period and the patient's tone
-    table ((r, 7) with :data:`TONE_COLUMNS`; r = 0 for a relaxed arm)."""
+    """The compiled block loop bound to a twin's physics (``model``, ``data``) with ``steps``
+    physics steps a period and the patient's tone table ((r, 7) with :data:`TONE_COLUMNS`;
+    r = 0 for a relaxed arm)."""
 
-    def __init__(self, model, data, arm_model, arm_data, *, steps: int, tone: np.ndarray):
-        self.dof = arm_model.nv
-        if model.nv != self.dof or model.nu != 2 * self.dof:
-            raise ValueError("the twin's model must have dof joints and 2 dof actuators")
+    def __init__(self, model, data, *, steps: int, tone: np.ndarray):
+        if model.nu != 2 * model.nv:
+            raise ValueError("the twin's model must have two actuators a joint")
+        self.dof = model.nv
         # Kept here, so the structures behind the addresses outlive every call.
-        self._owners = (model, data, arm_model, arm_data)
-        self._addresses = (model._address, data._address, arm_model._address, arm_data._address)
+        self._owners = (model, data)
+        self._addresses = (model._address, data._address)
         self._views = (data.qpos, data.qvel, data.qacc, data.qfrc_actuator, data.qfrc_applied,
-                       data.ctrl, arm_data.qpos, arm_data.qvel, arm_data.qacc)
+                       data.ctrl)
         self._warnings = data.warning.number
         self._steps = int(steps)
         self._tone = np.ascontiguousarray(tone, dtype=float).reshape(-1, len(TONE_COLUMNS))
 
     def run(self, set_points: np.ndarray, first: int, stop: int, out, *,
             advance: bool = True) -> tuple[int, bool]:
-        """Samples ``first``..``stop - 1`` into ``out`` (t (k,), q, qd, tau_motor, applied,
-        rne (k, dof), C-contiguous), each followed, with ``advance``, by its set-point row
-        (``set_points`` (k, 2 dof): q then qd) and one period of physics. Returns (the sample
-        after the last one taken, whether the physics diverged in the last period run)."""
-        m, d, arm_m, arm_d = self._addresses
-        return _run(m, d, arm_m, arm_d, set_points, self._steps, first, stop, advance,
-                    self._views, self._warnings, _BAD, self._tone, *out)
-
-
-def arm_weight(model, data, q: np.ndarray) -> np.ndarray:
-    """The arm's weight at each row of q ((n, dof) [rad]) -> (n, dof) [N·m]: the RNE of the
-    arm-only ``model`` without acceleration, ``data.qvel`` left at zero (:class:`ArmWeight`)."""
-    q = np.ascontiguousarray(q, dtype=float)
-    out = np.empty_like(q)
-    _weights(model._address, data._address, data.qpos, q, out)
-    return out
+        """Samples ``first``..``stop - 1`` into ``out`` (:func:`buffers`: t (k,); q, qd,
+        tau_motor, the applied patient torque, the last step's acceleration (k, dof)), each
+        followed, with ``advance``, by its set-point row (``set_points`` (k, 2 dof): q then qd)
+        and one period of physics. Returns (the sample after the last one taken, whether the
+        physics diverged in the last period run)."""
+        m, d = self._addresses
+        return _run(m, d, set_points, self._steps, first, stop, advance, self._views,
+                    self._warnings, _BAD, self._tone, *out)
 
 
 def buffers(k: int, dof: int) -> tuple[np.ndarray, ...]:

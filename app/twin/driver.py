@@ -95,8 +95,8 @@ class TwinDriver:
         self.arm = ArmDynamics(robot, **options)
         self._tone = PatientTorque(self.patient, robot)
         self._steps = steps
-        self._loop = block_loop.BlockLoop(self.model, self.data, self.arm.model, self.arm.data,
-                                          steps=steps, tone=self._tone.table())
+        self._loop = block_loop.BlockLoop(self.model, self.data, steps=steps,
+                                          tone=self._tone.table())
         self._pacer = WallClockPacer(self.period_s) if self.realtime else None
         if self.realtime and gil_switch_interval_s:
             sys.setswitchinterval(min(sys.getswitchinterval(), gil_switch_interval_s))
@@ -247,7 +247,9 @@ class TwinDriver:
                 taken, _ = self._loop.run(set_points, taken, taken + 1, out, advance=False)
         self._seq += applied
         self._state = None
-        t, q_m, qd_m, tau_m, applied_m, rne = (a[:taken] for a in out)
+        t, q_m, qd_m, tau_m, applied_m, qacc_m = (a[:taken] for a in out)
+        rne = np.empty_like(q_m)
+        self.arm.rne_rows(q_m, qd_m, qacc_m, rne)
         spastic = applied_m if self._tone.has_nonlinear else None
         return JointStates(t, np.arange(seq0, seq0 + taken), q_m, qd_m, tau_m,
                            self._interaction(rne, q_m, qd_m, spastic), self._fault)
