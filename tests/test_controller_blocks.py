@@ -138,7 +138,8 @@ def test_a_stop_request_during_a_block_run_is_seen_at_the_next_block_and_the_arm
     result = ctl.run(Motion(LIFT.q[:5000], LIFT.qd[:5000], LIFT.qdd[:5000]))
     rec = result.recording
     assert result.status == "stopped" and result.stop_reason == "therapist pressed Stop"
-    assert int((rec.phase == 1).sum()) == 512            # the block that held tick 500 ran out
+    block = ctl.block_ticks
+    assert int((rec.phase == 1).sum()) == (500 // block + 1) * block   # tick 500's block ran out
     assert result.stop_latency_s is not None and result.stop_latency_s < 0.05
     stopped = rec.phase == 2
     assert np.abs(rec.qd[stopped][-1]).max() < np.radians(0.5)

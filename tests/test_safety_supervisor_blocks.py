@@ -4,6 +4,7 @@ sample for the same reason: property-based, over sequences with every kind of fa
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -110,19 +111,29 @@ def test_blocks_and_ticks_stop_at_the_same_sample_for_the_same_reason(run):
         assert e2.value == np.float64(e1.value) or abs(e2.value - e1.value) <= 1e-9
 
 
-def test_an_acceleration_estimate_over_a_block_is_the_tick_by_tick_one():
+@pytest.mark.parametrize("n,steps_s,one_piece", [
+    (300, [0.0, 1e-3, 1e-3, 1e-3, 7e-3], True),     # repeats and late ticks
+    (3000, [1e-3], True),                           # a dry run's long block
+    (400, [1e-3, 1e-3, 2.0], False),                # gaps of 100 time constants: short chunks
+])
+def test_an_acceleration_estimate_over_a_block_is_the_tick_by_tick_one(n, steps_s, one_piece):
+    from app.safety import acceleration
     from app.safety.acceleration import MeasuredAcceleration
 
     rng = np.random.default_rng(3)
-    t = np.cumsum(rng.choice([0.0, 1e-3, 1e-3, 1e-3, 7e-3], 300))
-    qd = np.cumsum(rng.normal(0, 0.05, (300, N)), axis=0)
+    t = np.cumsum(rng.choice(steps_s, n))
+    qd = np.cumsum(rng.normal(0, 0.05, (n, N)), axis=0)
+    f = np.diff(t) / (0.02 + np.diff(t))
+    spanned = np.maximum(np.log1p(-f[f > 0]), -10.0).sum() >= acceleration._LOG_SPAN
+    assert spanned == one_piece                     # both ways of solving it are exercised
     block, tick = MeasuredAcceleration(N), MeasuredAcceleration(N)
     whole = block.update(t, qd)
-    one_by_one = np.vstack([tick.update(t[k:k + 1], qd[k:k + 1]) for k in range(300)])
+    one_by_one = np.vstack([tick.update(t[k:k + 1], qd[k:k + 1]) for k in range(n)])
+    assert np.all(np.isfinite(whole))
     assert np.allclose(whole, one_by_one, rtol=1e-9, atol=1e-9)
     # the filter itself: a <- (1 - f) a + f (qd - qd_prev) / dt over the accepted samples
     a, t_last, v_last = np.zeros(N), None, None
-    for k in range(300):
+    for k in range(n):
         if t_last is not None and t[k] > t_last:
             dt = t[k] - t_last
             f = dt / (0.02 + dt)

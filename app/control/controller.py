@@ -13,7 +13,8 @@ sensors or drive cannot be trusted. It never restarts by itself.
 On a fast-mode :class:`BlockDriver` (the twin's dry run) the loop runs ``block_ticks`` ticks a
 call and lets the supervisor check them together; when one trips, the driver is rewound to that
 tick and the stop starts there, so the run is the tick-by-tick run sample for sample (tested).
-Stop requests are then read once a block (a block takes well under a millisecond of wall time).
+Stop requests are then read once a block (a block of ``BLOCK_TICKS`` takes about 5 ms of wall
+time).
 """
 
 from __future__ import annotations
@@ -34,7 +35,9 @@ from app.safety import SafetyEvent, Supervisor
 from app.trajectory.quintic import Quintic
 
 APPROACH_TOLERANCE_RAD = math.radians(0.25)
-BLOCK_TICKS = 64       # ticks a fast block driver runs between supervisor checks
+# Ticks a fast block driver runs between supervisor checks: long enough that the supervisor's
+# per-block cost is small beside the physics, short enough that a block is ~5 ms of wall time.
+BLOCK_TICKS = 1024
 
 
 class Motion(NamedTuple):

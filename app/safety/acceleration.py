@@ -9,8 +9,11 @@ Over a block of samples the recurrence is solved in closed form, vectorised:
 ``a_i = D_i (a_prev + sum_{m <= i} f_m g_m / D_m)`` with ``D_i = prod_{j <= i} (1 - f_j)`` and
 ``g`` the finite differences. ``D`` is built in log space in chunks of ``_CHUNK`` samples, each
 step's decay floored at e^-10 (a gap of over 400 time constants; the past then weighs under 5e-5
-either way), so that ``1 / D`` stays finite. A non-finite sample spoils the estimate from itself
-on, never before it.
+either way), so that ``1 / D`` stays finite; a block whose decays add up to no less than
+``_LOG_SPAN`` (e^-600: ``1 / D`` far from overflow) is solved as one chunk, as a dry run's long
+blocks at the control rate are (1 ms steps of a 20 ms filter decay by e^-0.05 each). The
+solution is the recurrence's to rounding either way (tested against it sample by sample). A
+non-finite sample spoils the estimate from itself on, never before it.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 _CHUNK = 64                 # samples solved together: 64 steps of at most e^-10 stay finite
 _LOG_DECAY_FLOOR = -10.0
+_LOG_SPAN = -600.0          # decay a chunk may span: 1 / D <= e^600, far below overflow
 
 
 class MeasuredAcceleration:
@@ -61,8 +65,9 @@ class MeasuredAcceleration:
         log_decay = np.maximum(np.log1p(-f), _LOG_DECAY_FLOOR)
         a = np.empty_like(step)
         a_prev = self._a
-        for lo in range(0, len(f), _CHUNK):
-            chunk = slice(lo, lo + _CHUNK)
+        size = len(f) if log_decay.sum() >= _LOG_SPAN else _CHUNK      # NaN: small chunks
+        for lo in range(0, len(f), size):
+            chunk = slice(lo, lo + size)
             decay = np.exp(np.cumsum(log_decay[chunk]))[:, None]
             a[chunk] = decay * (a_prev + np.cumsum(step[chunk] / decay, axis=0))
             a_prev = a[chunk][-1]
