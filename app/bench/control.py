@@ -1,4 +1,5 @@
-"""Control timings: the dry run's speed (controller + supervisor + recording on the twin), the
+"""Control timings: the dry run's speed (controller + supervisor + recording on the twin; exo6's
+against raw ``mj_step`` in :mod:`app.bench.dry_run`), the
 stop (latency to the first braking tick on a real-time twin; time and travel to a measured rest
 at the acceleration caps) and the controller process's real-time period error while the web
 server is under load."""
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.bench import Timing
+from app.bench import Timing, dry_run
 from app.bench.clinician import seed_clinician, signed_in
 from app.control.controller import Controller, Heartbeat, Motion
 from app.control.rehearsal import rehearse
@@ -27,7 +28,8 @@ from app.twin import ArmWeight, TwinDriver
 
 
 def run(*, quick: bool) -> list[Timing]:
-    timings = [_dry_run(quick), _stop_latency(runs=2 if quick else 5)]
+    timings = dry_run.run(quick=quick)
+    timings += [_dry_run(quick), _stop_latency(runs=2 if quick else 5)]
     timings += [_stop_at_cap(cap) for cap in (40.0, 1.0)]
     timings += _realtime_under_api_load(seconds=3.0 if quick else 8.0,
                                         concurrency=50 if quick else 200)

@@ -105,6 +105,14 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
     r0 = np.empty((3, 3))
     ri = np.empty((3, 3))
     v = np.empty(3)
+    parent = np.empty(nb, np.int64)
+    joint = np.empty(nb, np.int64)
+    massive = np.empty(nb, np.bool_)
+    for b in range(nb):
+        parent[b], joint[b] = int(chain[b, _PARENT]), int(chain[b, _JOINT])
+        # a body without mass or inertia adds nothing (exactly): skip its dynamics
+        massive[b] = (chain[b, _MASS] != 0.0 or chain[b, _INERTIA] != 0.0
+                      or chain[b, _INERTIA + 1] != 0.0 or chain[b, _INERTIA + 2] != 0.0)
     for i in range(q.shape[0]):
         for a in range(3):
             for c in range(3):
@@ -116,8 +124,7 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
             f[0, a] = 0.0
             mo[0, a] = 0.0
         for b in range(1, nb):
-            p = int(chain[b, _PARENT])
-            j = int(chain[b, _JOINT])
+            p, j = parent[b], joint[b]
             for a in range(3):
                 for c in range(3):
                     r0[a, c] = (rot[p, a, 0] * chain[b, _ROT + c]
@@ -149,6 +156,11 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
                         rot[b, a, c] = r0[a, c]
                     w[b, a] = w[p, a]
                     al[b, a] = al[p, a]
+            if not massive[b]:
+                for a in range(3):
+                    f[b, a] = 0.0
+                    mo[b, a] = 0.0
+                continue
             # the centre of mass: its acceleration, the force and the moment about the world
             # origin that move it
             dx = (rot[b, 0, 0] * chain[b, _IPOS] + rot[b, 0, 1] * chain[b, _IPOS + 1]
@@ -176,7 +188,7 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
             mo[b, 2] = ia[2] + (wb0 * iw[1] - wb1 * iw[0]) + (cx * fy - cy * fx)
         # down the tree: each joint carries its subtree, projected on its axis
         for b in range(nb - 1, 0, -1):
-            j = int(chain[b, _JOINT])
+            j = joint[b]
             if j >= 0:
                 zx, zy, zz = rot[b, 0, 2], rot[b, 1, 2], rot[b, 2, 2]
                 xb0, xb1, xb2 = x[b, 0], x[b, 1], x[b, 2]
@@ -184,7 +196,7 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
                 m1 = mo[b, 1] - (xb2 * f[b, 0] - xb0 * f[b, 2])
                 m2 = mo[b, 2] - (xb0 * f[b, 1] - xb1 * f[b, 0])
                 out[i, j] = zx * m0 + zy * m1 + zz * m2
-            p = int(chain[b, _PARENT])
+            p = parent[b]
             for a in range(3):
                 f[p, a] += f[b, a]
                 mo[p, a] += mo[b, a]
