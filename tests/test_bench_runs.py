@@ -4,6 +4,8 @@ run of the benchmark code: the figures are read by people, never asserted on).""
 import json
 import math
 
+import pytest
+
 from app.cli import main
 
 
@@ -29,3 +31,15 @@ def test_the_control_bench_reports_the_stop_latency_and_the_stop_at_each_cap():
         stop = control._stop_at_cap(cap)
         assert stop.target_s == 0.15 and math.isfinite(stop.per_item_s)
         assert f"at the {cap:g}°/s² cap" in stop.name and "(target 1.5°)" in stop.name
+
+
+def test_the_dry_run_bench_measures_it_against_raw_mj_step_of_the_same_twin():
+    from app.bench import dry_run
+
+    held, replay, dry = dry_run.run(quick=True)
+    assert "pose held" in held.name and "set-points" in replay.name
+    assert all(math.isfinite(t.per_item_s) and t.per_item_s > 0 for t in (held, replay, dry))
+    # the ratios in the row's name, and its target: the set-point step's time over 0.7
+    assert f"{held.per_item_s / dry.per_item_s:.2f} of held" in dry.name
+    assert dry.target_s == pytest.approx(replay.per_item_s / dry_run.TARGET_RATIO)
+    assert isinstance(dry.meets_target, bool)
