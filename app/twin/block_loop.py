@@ -120,9 +120,8 @@ class BlockLoop:
         if model.nu != 2 * model.nv:
             raise ValueError("the twin's model must have two actuators a joint")
         self.dof = model.nv
-        # Kept here, so the structures behind the addresses outlive every call.
-        self._owners = (model, data)
-        self._addresses = (model._address, data._address)
+        # The structures themselves, their addresses taken at each call (never stored).
+        self._model, self._data = model, data
         self._views = (data.qpos, data.qvel, data.qacc, data.qfrc_actuator, data.qfrc_applied,
                        data.ctrl)
         self._warnings = data.warning.number
@@ -136,8 +135,13 @@ class BlockLoop:
         followed, with ``advance``, by its set-point row (``set_points`` (k, 2 dof): q then qd)
         and one period of physics. Returns (the sample after the last one taken, whether the
         physics diverged in the last period run)."""
-        m, d = self._addresses
-        return _run(m, d, set_points, self._steps, first, stop, advance, self._views,
+        # The compiled loop does not check bounds: every shape is checked here.
+        k = len(set_points)
+        if (set_points.shape != (k, 2 * self.dof) or not 0 <= first <= stop <= k
+                or out[0].shape != (k,) or any(a.shape != (k, self.dof) for a in out[1:])):
+            raise ValueError(f"set-points (k, {2 * self.dof}), buffers for k samples and "
+                             f"0 <= first <= stop <= k; got {set_points.shape}, {first}..{stop}")
+        return _run(self._model._address, self._data._address, set_points, self._steps, first, stop, advance, self._views,
                     self._warnings, _BAD, self._tone, *out)
 
 
