@@ -22,14 +22,16 @@ state MuJoCo had to reset, a non-finite set-point, ``inject_fault``) removes pow
 until ``reset_fault()``, after which the drive is unpowered until ``enable()``.
 
 In fast mode the twin is also a :class:`app.control.driver.BlockDriver`: ``run_block`` runs a
-block of periods in one call and returns every sample (the controller checks them with the
-supervisor afterwards), and ``rewind(k)`` puts the physics back at sample k exactly: the block's
-start state is restored (``mj_setState``) and its first k periods run again on the same
+block of periods in one call of a compiled loop (:mod:`app.twin.block_loop`: the tick path's
+C calls and arithmetic, bit for bit) and returns every sample (the controller checks them with
+the supervisor afterwards), and ``rewind(k)`` puts the physics back at sample k exactly: the
+block's start state is restored (``mj_setState``) and its first k periods run again on the same
 set-points (MuJoCo is deterministic).
 
-Only MuJoCo calls that keep the GIL are used (``mj_step1``/``mj_step2``, the arm's RNE, the
-state copies): ``mj_step`` and ``mj_inverse`` release it, and in a process with another busy
-Python thread each release costs up to a GIL switch interval to win it back.
+Only MuJoCo calls that keep the GIL are used (``mj_step1``/``mj_step2``, the state copies, and
+the compiled block loop and arm RNE, which hold it): ``mj_step`` and ``mj_inverse`` through the
+bindings release it, and in a process with another busy Python thread each release costs up to
+a GIL switch interval to win it back.
 """
 
 from __future__ import annotations
