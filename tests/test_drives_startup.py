@@ -62,7 +62,7 @@ def test_the_bus_carries_nmt_then_sdo_then_sync_at_the_control_rate():
         first = {kind: next(i for i, (_, cob, data) in enumerate(frames) if match(cob, data))
                  for kind, match in (
                      ("pre-operational", lambda c, d: c == 0 and d[0] == 0x80),
-                     ("sdo", lambda c, d: 0x600 < c < 0x680),
+                     ("sdo", lambda c, d: 0x600 < c < 0x680 and d[0] & 0xE0 == 0x20),  # writes
                      ("operational", lambda c, d: c == 0 and d[0] == 0x01),
                      ("sync", lambda c, d: c == SYNC_COB_ID))}
         assert first["pre-operational"] < first["sdo"] < first["operational"] < first["sync"]
@@ -85,7 +85,7 @@ def test_a_drive_in_fault_at_start_up_is_refused_and_not_reset():
 
 
 @in_fresh_process
-def test_the_software_limits_stop_a_target_beyond_them_at_the_drive():
+def test_a_target_beyond_the_software_limits_is_a_drive_fault_not_a_silent_clamp():
     with rig("exo6", q0_deg=[-150, 99.9, 0, -52.5, -90, 90]) as (robot, driver, drives, _):
         state = driver.enable()
         lo, hi = driver.limit_counts[:, 1]
@@ -96,4 +96,7 @@ def test_the_software_limits_stop_a_target_beyond_them_at_the_drive():
             driver.command(q, np.zeros(robot.dof))
             driver.sync()
         assert drives[1].target > hi                               # it was asked for more
-        assert hi - 2 <= drives[1].position_counts <= hi           # and stopped at the limit
+        assert drives[1].position_counts <= hi                     # did not go past the limit
+        assert drives[1].emcy_sent == [0x8612]                     # and said so: a fault
+        wait_until(lambda: "node 2 (shoulder_flexion): EMCY 0x8612 (reference limit)"
+                   in (driver.read().fault or ""))

@@ -24,6 +24,11 @@ VELOCITY_ACTUAL = 0x606C
 MAX_TORQUE = 0x6072
 MOTOR_RATED_TORQUE = 0x6076
 TORQUE_ACTUAL = 0x6077
+ERROR_BEHAVIOUR = 0x1029           # :01 communication error
+ABORT_CONNECTION_OPTION = 0x6007
+FAULT_REACTION_OPTION = 0x605E
+FOLLOWING_ERROR_WINDOW = 0x6065
+FOLLOWING_ERROR_TIMEOUT = 0x6066
 TARGET_POSITION = 0x607A
 SOFTWARE_POSITION_LIMIT = 0x607D
 QUICK_STOP_DECELERATION = 0x6085
@@ -35,6 +40,9 @@ CYCLIC_SYNCHRONOUS_POSITION = 8   # 0x6060 / 0x6061 mode
 CSP_SUPPORTED_BIT = 1 << 7        # in 0x6502
 QUICK_STOP_THEN_DISABLE = 2       # 0x605A: brake on the quick-stop ramp, then switch on disabled
 NMT_OPERATIONAL = 5               # heartbeat state byte
+ABORT_CONNECTION_FAULT = 1        # 0x6007: a lost console (heartbeat) is a fault
+FAULT_REACTION_QUICK_STOP_RAMP = 2   # 0x605E: a fault brakes on the quick-stop ramp first
+COMMUNICATION_ERROR_PRE_OPERATIONAL = 0   # 0x1029:01: NMT pre-operational on a bus error
 
 
 class State(enum.Enum):
@@ -83,6 +91,14 @@ def state_from_statusword(statusword: int) -> State:
         if statusword & mask == value:
             return state
     raise ValueError(f"statusword 0x{statusword:04X} matches no CiA 402 state")
+
+
+def state_or_none(statusword: int) -> State | None:
+    """The state of ``statusword``; None when it matches none."""
+    try:
+        return state_from_statusword(statusword)
+    except ValueError:
+        return None
 
 
 def describe_statusword(statusword: int) -> str:
@@ -134,13 +150,15 @@ def next_state(state: State, controlword: int, previous: int) -> State:
 
 def command_towards_enabled(state: State) -> Command | None:
     """The next controlword on the way to *operation enabled*; None when there or when the
-    drive must be waited for (not ready, fault reaction). A fault needs the explicit reset."""
+    drive must be waited for: not ready, fault reaction, and quick stop active, whose ramp is
+    let run to its end (option code 2 then drops to switch on disabled by itself; cutting the
+    ramp with disable voltage would leave the joint coasting). A fault needs the explicit
+    reset."""
     if state is State.FAULT:
         raise ValueError("a drive in fault needs the explicit fault reset")
     return {State.SWITCH_ON_DISABLED: Command.SHUTDOWN,
             State.READY_TO_SWITCH_ON: Command.SWITCH_ON,
-            State.SWITCHED_ON: Command.ENABLE_OPERATION,
-            State.QUICK_STOP_ACTIVE: Command.DISABLE_VOLTAGE}.get(state)
+            State.SWITCHED_ON: Command.ENABLE_OPERATION}.get(state)
 
 
 # EMCY error codes (CiA 301 / CiA 402) a servo drive commonly sends.

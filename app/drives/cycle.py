@@ -16,6 +16,14 @@ did not have its period. Heartbeats are judged at the same echo, against the SYN
 A drive that did not answer, a stale heartbeat, an EMCY, a drive not in *operation enabled* while
 it should be: each latches a fault (the first one is kept, the rest are in ``history``) and
 quick-stops the drives at once, without waiting for the controller.
+
+Every frame goes out through ``send``, which never raises: SocketCAN refuses a frame when the
+transmit queue is full, on bus-off or with the interface down, and one such error must neither
+end the SYNC thread nor go unnoticed. A refused frame latches "CAN transmit failed on <channel>"
+and quick-stops every drive; a quick stop that could not be sent is sent again every period
+until it goes out. The SYNC echo is the transmit path's watchdog: no echo of a SYNC two periods
+after it was sent latches a fault too (frames accepted but not reaching the bus). No target goes
+out before the drives' measured positions are known (``hold``).
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import collections
 import threading
 import time
 
+import can
 import numpy as np
 
 from app.control.driver import JointState
@@ -45,8 +54,10 @@ class BusCycle:
     """The SYNC schedule and watchdogs for ``nodes`` (canopen RemoteNodes, in joint order)."""
 
     def __init__(self, network, nodes, site: DriveSite, *, priority: int | None = None,
-                 missed_syncs_tolerated: int = 0):
+                 missed_syncs_tolerated: int = 0, channel=None):
         self.network, self.nodes, self.site = network, list(nodes), site
+        self.channel = channel if channel is not None else getattr(network.bus, "channel_info",
+                                                                   "the CAN bus")
         self.priority, self.missed_syncs_tolerated = priority, missed_syncs_tolerated
         self.names = [f"node {j.node_id} ({j.joint})" for j in site.joints]
         self.units = site.units
@@ -58,8 +69,10 @@ class BusCycle:
         self.status = [0] * n
         self.mode = [0] * n
         self._pos, self._vel, self._torque = [0] * n, [0] * n, [0] * n
-        self.targets = np.zeros(n, dtype=np.int64)
+        self.targets: np.ndarray | None = None      # None: nothing measured yet, none sent
         self._targets_lock = threading.Lock()
+        self._quick_stop_due: set[int] = set()       # joints whose quick stop is still unsent
+        self.transmit_errors = 0
         self._streamed = self._streaming = self._carried = False
         self._sent = self._sent_before = self.targets
         self._rpdo_ids = [cob_id(RPDO_LAYOUT[0][0], node.id) for node in self.nodes]
@@ -107,27 +120,77 @@ class BusCycle:
 
     def _run(self) -> None:
         use_realtime_priority(self.priority)
-        period, send = self.period_s, self.network.send_message
-        heartbeat_every = max(1, int(self.site.master_heartbeat_ms * 1e-3 / period))
-        heartbeat_id = 0x700 + self.site.master_node_id
         deadline = time.perf_counter()
         while not self._stop.is_set():
-            deadline += period
+            deadline += self.period_s
             stalled = _sleep_until(deadline)
-            for cob, target in zip(self._rpdo_ids, self._next_targets()):
-                send(cob, TARGET.pack(int(target)))
-            now = time.perf_counter()
-            late = now - deadline                # as the SYNC goes out
-            if late > _REBASE * period:
-                # Late: the next SYNC a full period after this one, not on the old schedule,
-                # whose next deadline is now close. A short period is the worse error: the
-                # drives interpolate over 0x60C2, and the controller could not keep up.
-                deadline = now
-            self._syncs.append((now - self._t0, late, stalled > _STALL_S))
-            send(SYNC_COB_ID, b"")
-            if self.cycles % heartbeat_every == 0:
-                send(heartbeat_id, bytes([cia402.NMT_OPERATIONAL]))
-            self.cycles += 1
+            try:
+                deadline = self.period(deadline, stalled > _STALL_S)
+            except Exception as exc:             # noqa: BLE001 - the schedule must go on
+                self.latch(f"the SYNC thread failed: {type(exc).__name__}: {exc}")
+
+    def period(self, deadline: float, stalled: bool = False, now: float | None = None) -> float:
+        """One period's frames: quick stops still due, targets, SYNC, every few periods the
+        heartbeat; the watchdog on the SYNC echo. The deadline of this SYNC in, the one the
+        next period counts from out (``now``: the clock, for a test that drives it)."""
+        period = self.period_s
+        for j in sorted(self._quick_stop_due):
+            self._quick_stop(j)
+        targets = self._next_targets()
+        if targets is not None:
+            for cob, target in zip(self._rpdo_ids, targets):
+                self.send(cob, TARGET.pack(int(target)))
+        now = time.perf_counter() if now is None else now
+        late = now - deadline                    # as the SYNC goes out
+        if late > _REBASE * period:
+            # Late: the next SYNC a full period after this one, not on the old schedule,
+            # whose next deadline is now close. A short period is the worse error: the
+            # drives interpolate over 0x60C2, and the controller could not keep up.
+            deadline = now
+        t = now - self._t0
+        with self._lock:
+            oldest = self._syncs[0][0] if self._syncs else None
+            echoed = self._echoes > 0
+        if echoed and oldest is not None and not stalled and t - oldest > 2 * period:
+            self.latch(f"no echo of the console's SYNC for {(t - oldest) * 1e3:.0f} ms on "
+                       f"{self.channel} (2 periods: {2 * period * 1e3:.0f} ms): frames are not "
+                       "reaching the bus")
+        with self._lock:
+            self._syncs.append((t, late, stalled))
+            if len(self._syncs) > _HISTORY:       # never echoed: keep the oldest ones
+                self._syncs.pop()
+        if not self.send(SYNC_COB_ID, b""):
+            with self._lock:
+                if self._syncs and self._syncs[-1][0] == t:
+                    self._syncs.pop()            # it never went out: no echo to wait for
+        if self.cycles % self._heartbeat_every == 0:
+            self.send(0x700 + self.site.master_node_id, bytes([cia402.NMT_OPERATIONAL]))
+        self.cycles += 1
+        return deadline
+
+    @property
+    def echoes(self) -> int:
+        """SYNC echoes read back so far."""
+        return self._echoes
+
+    @property
+    def _heartbeat_every(self) -> int:
+        return max(1, int(self.site.master_heartbeat_ms * 1e-3 / self.period_s))
+
+    def send(self, cob_id: int, data: bytes) -> bool:
+        """One frame; False (and a latched fault, a quick stop of every drive) when the bus
+        refused it. Never raises: every thread sends through here."""
+        try:
+            self.network.send_message(cob_id, data)
+            return True
+        except (can.CanError, OSError, RuntimeError) as exc:
+            self.transmit_errors += 1
+            self.latch(f"CAN transmit failed on {self.channel}: {exc}", transmit=True)
+            return False
+        except Exception as exc:                 # noqa: BLE001 - a bus reader's error, re-raised
+            # canopen re-raises a listener's exception in the next send; the frame went out.
+            self.latch(f"the CAN bus reader failed: {type(exc).__name__}: {exc}")
+            return True
 
     def stream(self, targets: np.ndarray) -> None:
         """The controller's targets for the next SYNC (a stream: one per period)."""
@@ -136,6 +199,7 @@ class BusCycle:
             self._streamed = True
 
     def hold(self, targets: np.ndarray) -> None:
+        # The first call starts the targets: the drives' measured positions (none before).
         """Targets to stay at (no stream: nothing is carried on)."""
         with self._targets_lock:
             self.targets = targets
@@ -150,7 +214,7 @@ class BusCycle:
             if streamed:
                 self.missed_commands += self._carried
                 self._carried = False
-            elif self._streaming:
+            elif self._streaming and self._sent_before is not None:
                 self.targets = 2 * self._sent - self._sent_before
                 self._carried = True
             self._streaming = streamed
@@ -175,6 +239,7 @@ class BusCycle:
         if self._late_run >= _LATE_LIMIT:
             self.latch(f"the console missed its SYNC schedule: {self._late_run} SYNCs in a row "
                        f"more than {half * 1e3:.0f} ms late")
+        self._check_heartbeats(timestamp)       # every period: a stall has no bearing on them
         if late > half or previous_late > half or stalled:
             self.unjudged += 1                   # the drives did not get their period
             return
@@ -187,6 +252,8 @@ class BusCycle:
             times = "" if self.missed_syncs_tolerated == 0 else f" {misses[silent[0]]} times"
             self.latch(", ".join(self.names[j] for j in silent) + ": no TPDO answered SYNC"
                        f"{times} within {self.period_s * 1e3:.0f} ms (drive silent)")
+
+    def _check_heartbeats(self, timestamp: float) -> None:
         timeout_s = self.site.drive_heartbeat_timeout_ms * 1e-3
         for j, node in enumerate(self.nodes):
             last = node.nmt.timestamp
@@ -217,11 +284,15 @@ class BusCycle:
 
     def _check_state(self, j: int) -> str | None:
         word = self.status[j]
+        try:
+            state = cia402.state_from_statusword(word)
+        except ValueError:
+            return f"{self.names[j]}: statusword 0x{word:04X} is no CiA 402 state"
         if word & 0x08:
             return f"{self.names[j]}: drive in fault, statusword {cia402.describe_statusword(word)}"
         if not self.expect_enabled:
             return None
-        if cia402.state_from_statusword(word) is not cia402.State.OPERATION_ENABLED:
+        if state is not cia402.State.OPERATION_ENABLED:
             return (f"{self.names[j]}: left operation enabled, statusword "
                     f"{cia402.describe_statusword(word)}")
         if self.mode[j] != cia402.CYCLIC_SYNCHRONOUS_POSITION:
@@ -257,9 +328,10 @@ class BusCycle:
         return on_heartbeat
 
     # -- faults and controlwords ----------------------------------------------------------------
-    def latch(self, message: str, *, amend: bool = False) -> None:
+    def latch(self, message: str, *, amend: bool = False, transmit: bool = False) -> None:
         """Record a fault; the first stays the fault until cleared (``amend``: add ``message``
-        to it). Quick-stops at once."""
+        to it). Quick-stops every drive at once when the drives may be powered (after start-up)
+        or the bus refused a frame (``transmit``)."""
         with self._lock:
             if len(self.history) < _HISTORY and all(m != message for _, m in self.history):
                 self.history.append((time.perf_counter() - self._t0, message))
@@ -269,9 +341,44 @@ class BusCycle:
             elif amend and message not in self.fault:
                 self.fault = f"{self.fault}; {message}"
             self.fresh.notify_all()
-        if first and self.expect_enabled:
+        if (first or transmit) and (self.expect_enabled or self.monitoring or transmit):
             self.expect_enabled = False
-            self.send_controlword(cia402.Command.QUICK_STOP)
+            self.quick_stop_all()
+
+    @property
+    def quick_stop_pending(self) -> bool:
+        """A quick stop the bus has not taken yet (sent again every period)."""
+        return bool(self._quick_stop_due)
+
+    def quick_stop_all(self) -> None:
+        """Quick stop (0x0002) to every drive that answers; one that cannot be sent now is
+        sent again every period until it goes out."""
+        with self._lock:
+            due = [j for j in range(len(self.nodes)) if j not in self.silent]
+            self._quick_stop_due.update(due)
+        for j in due:
+            self._quick_stop(j)
+
+    def _quick_stop(self, j: int) -> None:
+        with self._lock:
+            if j not in self._quick_stop_due:
+                return                            # sent already (another thread)
+            self._quick_stop_due.discard(j)
+        if not self._send_quietly(self._cw_ids[j], CONTROLWORD.pack(cia402.Command.QUICK_STOP)):
+            with self._lock:
+                self._quick_stop_due.add(j)
+
+    def _send_quietly(self, cob_id: int, data: bytes) -> bool:
+        """``send`` without a new quick stop of every drive (the failure is latched)."""
+        try:
+            self.network.send_message(cob_id, data)
+            return True
+        except (can.CanError, OSError, RuntimeError) as exc:
+            self.transmit_errors += 1
+            self.latch(f"CAN transmit failed on {self.channel}: {exc}")
+            return False
+        except Exception:                        # noqa: BLE001 - a reader's error: frame sent
+            return True
 
     def clear_fault(self) -> None:
         with self._lock:
@@ -280,12 +387,15 @@ class BusCycle:
             self._late_run = 0
             self._misses = [0] * len(self.nodes)
 
-    def send_controlword(self, word: int, joints=None) -> None:
-        """Controlword ``word`` on RPDO2 (event-driven: the drive applies it on reception)."""
+    def send_controlword(self, word: int, joints=None) -> bool:
+        """Controlword ``word`` on RPDO2 (event-driven: the drive applies it on reception),
+        whether or not the cycle runs. False when the bus refused one (a fault latched)."""
         payload = CONTROLWORD.pack(word)
+        ok = True
         for j in range(len(self.nodes)) if joints is None else joints:
             if j not in self.silent:
-                self.network.send_message(self._cw_ids[j], payload)
+                ok &= self.send(self._cw_ids[j], payload)
+        return ok
 
     def wait_fresh(self, after_seq: int, timeout_s: float, *, until_fault: bool = True) -> bool:
         """Wait until a sample newer than ``after_seq`` (or, ``until_fault``, a fault);

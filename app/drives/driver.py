@@ -9,22 +9,30 @@ through the CiA 402 state machine to *operation enabled* with its target set to 
 
 ``read`` never blocks: the latest complete sample. ``sync`` waits for the next one. Faults latch
 in ``JointState.fault`` and quick-stop the drives; only ``reset_fault`` sends the fault reset.
+
+A joint with an incremental encoder (site file ``encoder``) reads an arbitrary count at power-up:
+``enable`` refuses it until ``reference`` has been given the clinician-confirmed pose the arm
+stands in (before the first ``enable``: the software limits are written in referenced counts).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import time
 
+import can
 import numpy as np
 from canopen.sdo import SdoAbortedError, SdoCommunicationError
 
 from app.control.driver import DriverFault, JointState
 from app.drives import cia402
-from app.drives.bus import open_network, reader_threads, use_realtime_priority
+from app.drives.bus import (open_network, reader_threads, socketcan_problems,
+                            use_realtime_priority)
 from app.drives.cycle import BusCycle
 from app.drives.site import DriveSite, load_site
 from app.drives.startup import configure_drive
+from app.drives.units import DriveUnits
 from app.exceptions import InvalidInput
 
 _STATE_TIMEOUT_S = 1.0
@@ -41,12 +49,14 @@ class CanopenDriver:
             raise InvalidInput("site", site.source, f"a site file for {robot.id}")
         self.robot, self.site, self.network = robot, site, network
         self.dof, self.period_s = robot.dof, site.period_s
-        self.units = site.units
-        ends = self.units.counts_from_q(robot.q_limits)          # (2, dof); direction may flip
-        self.limit_counts = np.sort(ends, axis=0)
         self.nodes = [network.add_node(j.node_id, str(site.eds_path)) for j in site.joints]
         self._cycle = BusCycle(network, self.nodes, site, priority=priority,
                                missed_syncs_tolerated=missed_syncs_tolerated)
+        self._joint_units = [j.units for j in site.joints]
+        self._set_units()
+        # An incremental encoder's count means nothing until the joint is referenced.
+        self.referenced = [j.encoder == "absolute" for j in site.joints]
+        self.reference_offsets_counts: dict[str, int] = {}
         use_realtime_priority(priority, reader_threads(network))
         self._owns_network = owns_network
         self.owned: list = []                      # closed after the driver (simulated drives)
@@ -55,21 +65,61 @@ class CanopenDriver:
 
     @classmethod
     def connect(cls, robot, *, interface: str = "socketcan", channel="can0",
-                site: DriveSite | None = None, **options) -> CanopenDriver:
+                site: DriveSite | None = None, tx_queue_frames: int | None = None,
+                **options) -> CanopenDriver:
         """The driver of ``robot`` on a new bus: ``interface`` 'socketcan' (``channel`` can0,
         vcan0, ...) or 'virtual'; ``site`` defaults to models/drives/<robot>.toml. Options:
         ``priority``, the SCHED_FIFO priority of the SYNC and bus-reading threads (None:
         ordinary); ``missed_syncs_tolerated``, SYNCs in a row a drive may leave unanswered
-        before it is silent (0: the first one, a fault within two periods)."""
+        before it is silent (0: the first one, a fault within two periods);
+        ``tx_queue_frames``: the simulated transmit queue on 'virtual' (SocketCAN: the
+        interface's txqueuelen, checked here with its echo)."""
         site = site if site is not None else load_site(robot)
+        if interface == "socketcan":
+            problems = socketcan_problems(channel, frames_per_period=len(site.joints) + 3)
+            if problems:
+                raise DriverFault("; ".join(problems))
         return cls(robot, site, open_network(interface=interface, channel=channel,
-                                             receive_own_messages=True), **options)
+                                             receive_own_messages=True, bitrate=site.bitrate,
+                                             tx_queue_frames=tx_queue_frames),
+                   **options)
+
+    def reference(self, q_ref) -> dict[str, int]:
+        """The clinician confirms the arm stands at ``q_ref`` [rad] (dof,): every incremental
+        joint's present count becomes that angle. Before the first ``enable`` only. Returns the
+        referenced zero offsets [counts] by joint id (to store per station)."""
+        q_ref = np.asarray(q_ref, dtype=float)
+        if q_ref.shape != (self.dof,) or not np.all(np.isfinite(q_ref)):
+            raise InvalidInput("q_ref", q_ref.tolist(), f"{self.dof} finite angles [rad]")
+        if self._started:
+            raise DriverFault("reference the joints before the first enable (the software "
+                              "limits are written in referenced counts at start-up)")
+        for j, drive in enumerate(self.site.joints):
+            if drive.encoder != "incremental":
+                continue
+            try:
+                counts = self.nodes[j].sdo[cia402.POSITION_ACTUAL].raw
+            except (SdoCommunicationError, SdoAbortedError, can.CanError) as exc:
+                raise DriverFault(f"{self._cycle.names[j]}: position not readable for the "
+                                  f"reference: {exc}") from None
+            units = drive.units
+            zero = int(counts - round(units.direction * q_ref[j] * units.counts_per_rad))
+            self._joint_units[j] = dataclasses.replace(units, zero_offset_counts=zero)
+            self.reference_offsets_counts[drive.joint] = zero
+            self.referenced[j] = True
+        self._set_units()
+        return dict(self.reference_offsets_counts)
 
     # -- the protocol -----------------------------------------------------------------------------
     def enable(self) -> JointState:
         cycle = self._cycle
         if cycle.fault is not None:
             raise DriverFault(f"{cycle.fault}; resume (reset the fault) before enabling")
+        unreferenced = [cycle.names[j] for j, ok in enumerate(self.referenced) if not ok]
+        if unreferenced:
+            raise DriverFault(f"{', '.join(unreferenced)}: incremental encoder not referenced "
+                              "(unhomed); confirm the reference pose (driver.reference) before "
+                              "enabling")
         if not self._started:
             self._start_up()
         elif not self._cycle.monitoring:
@@ -78,7 +128,9 @@ class CanopenDriver:
         self._wait_samples(2, "before enabling")       # the drives hold their own position
         deadline = time.perf_counter() + _STATE_TIMEOUT_S
         while True:
-            states = [cia402.state_from_statusword(word) for word in cycle.status]
+            if cycle.fault is not None:
+                raise DriverFault(f"{cycle.fault}; while enabling")
+            states = [_state(cycle, j) for j in range(self.dof)]
             waiting = [j for j, s in enumerate(states) if s is not cia402.State.OPERATION_ENABLED]
             if not waiting:
                 break
@@ -88,8 +140,8 @@ class CanopenDriver:
                                       f"{cia402.describe_statusword(cycle.status[j])}; the "
                                       "explicit resume resets it")
                 command = cia402.command_towards_enabled(states[j])
-                if command is not None:
-                    cycle.send_controlword(command, [j])
+                if command is not None and not cycle.send_controlword(command, [j]):
+                    raise DriverFault(f"{cycle.fault}; while enabling")
             if time.perf_counter() > deadline:
                 raise DriverFault("; ".join(
                     f"{cycle.names[j]} did not reach operation enabled, statusword "
@@ -128,23 +180,30 @@ class CanopenDriver:
 
     def disable(self) -> None:
         """Quick stop on every drive (a category 1 stop: each brakes on its quick-stop ramp,
-        0x6085, then drops to switch on disabled, power off). Does not wait."""
+        0x6085, then drops to switch on disabled, power off), whether or not the bus cycle
+        runs; a frame the bus refuses is sent again every period. Does not wait."""
         cycle = self._cycle
         cycle.expect_enabled = False
-        if cycle.running:
-            cycle.send_controlword(cia402.Command.QUICK_STOP)
+        if self.network.bus is not None:             # None: closed, disconnected
+            cycle.quick_stop_all()
 
     def reset_fault(self) -> None:
-        """The explicit resume: fault reset (0x0080) to each drive in fault, then clear the
-        latch, only if every drive answers SYNC again, none is in fault and every heartbeat is
-        fresh; otherwise the fault stays, with the reason added to ``faults``."""
+        """The explicit resume: to each drive in fault, the fault reset as CiA 402 wants it, a
+        rising edge of bit 7 (0x0000, then 0x0080: a second reset after one that did not clear
+        works too), whether or not the cycle runs; then clear the latch, only if every drive
+        answers SYNC again, none is in fault, every heartbeat is fresh and the bus takes our
+        frames; otherwise the fault stays, with the reason added to ``faults``. ``enable``
+        then steps the drives up again."""
         cycle = self._cycle
         if cycle.fault is None:
             return
-        if cycle.running:
-            in_fault = [j for j, word in enumerate(cycle.status) if word & 0x08]
-            cycle.send_controlword(cia402.Command.FAULT_RESET, in_fault)
+        errors = cycle.transmit_errors
+        in_fault = [j for j, word in enumerate(cycle.status) if word & 0x08]
+        cycle.send_controlword(cia402.Command.DISABLE_VOLTAGE, in_fault)
+        cycle.send_controlword(cia402.Command.FAULT_RESET, in_fault)
         problem = self._recovery_problem()
+        if problem is None and (cycle.transmit_errors != errors or cycle.quick_stop_pending):
+            problem = f"CAN transmit still failing on {cycle.channel}"
         if problem is not None:
             cycle.latch(f"the fault reset did not clear it: {problem}", amend=True)
             return
@@ -161,18 +220,18 @@ class CanopenDriver:
             self.disable()
             deadline = time.perf_counter() + 0.5
             while time.perf_counter() < deadline and any(
-                    cia402.state_from_statusword(w) in (cia402.State.OPERATION_ENABLED,
-                                                        cia402.State.QUICK_STOP_ACTIVE)
+                    cia402.state_or_none(w) in (cia402.State.OPERATION_ENABLED,
+                                                cia402.State.QUICK_STOP_ACTIVE)
                     for j, w in enumerate(cycle.status) if j not in cycle.silent):
                 cycle.wait_fresh(cycle.seq, 2 * self.period_s, until_fault=False)
             cycle.monitoring = False
             for j, node in enumerate(self.nodes):
                 if j not in cycle.silent:
-                    node.nmt.state = "PRE-OPERATIONAL"
                     try:
+                        node.nmt.state = "PRE-OPERATIONAL"
                         node.sdo[cia402.HEARTBEAT_CONSUMER][1].raw = 0
-                    except (SdoCommunicationError, SdoAbortedError):
-                        pass
+                    except (SdoCommunicationError, SdoAbortedError, can.CanError, OSError):
+                        pass                   # the drive faults on the lost heartbeat itself
             cycle.stop()
         if self._owns_network:
             self.network.disconnect()
@@ -199,14 +258,25 @@ class CanopenDriver:
         return list(self._cycle.status)
 
     # -- internals --------------------------------------------------------------------------------
+    def _set_units(self) -> None:
+        self.units = self._cycle.units = DriveUnits(self._joint_units)
+        ends = self.units.counts_from_q(self.robot.q_limits)     # (2, dof); direction may flip
+        self.limit_counts = np.sort(ends, axis=0)
+
     def _start_up(self) -> None:
         cycle = self._cycle
-        for node, drive, lo, hi in zip(self.nodes, self.site.joints, *self.limit_counts):
+        found = []
+        for node, drive, units, lo, hi in zip(self.nodes, self.site.joints, self._joint_units,
+                                              *self.limit_counts):
             try:
-                configure_drive(node, drive, self.site, limit_counts=(int(lo), int(hi)))
-            except (SdoCommunicationError, SdoAbortedError) as exc:
+                found.append(configure_drive(node, dataclasses.replace(drive, units=units),
+                                             self.site, limit_counts=(int(lo), int(hi))))
+            except (SdoCommunicationError, SdoAbortedError, can.CanError, OSError) as exc:
                 raise DriverFault(f"node {drive.node_id} ({drive.joint}): start-up SDO failed: "
                                   f"{exc}") from None
+        found = [message for message in found if message]
+        if found:
+            raise DriverFault("; ".join(found) + "; start-up refused: enable again to start")
         # A full collection now, while nothing is cyclic yet, and what survives it frozen out
         # of later ones (until close): a full collection of a large process pauses every thread
         # for tens of ms, which the bus cycle cannot absorb.
@@ -218,6 +288,7 @@ class CanopenDriver:
             node.nmt.state = "OPERATIONAL"
         cycle.start()
         self._started = True
+        self._check_echo()
         self._wait_samples(1, "after NMT start")
         cycle.hold(self._measured_counts())
         deadline = time.perf_counter() + 3 * self.site.drive_heartbeat_timeout_ms * 1e-3
@@ -228,6 +299,18 @@ class CanopenDriver:
                 raise DriverFault(f"{', '.join(silent)}: no heartbeat after start-up")
             self._wait_samples(1, "waiting for heartbeats")
         cycle.monitoring = True
+
+    def _check_echo(self) -> None:
+        """The cycle judges by its own frames' echo: without one it cannot run."""
+        cycle = self._cycle
+        deadline = time.perf_counter() + 20 * self.period_s
+        while cycle.echoes < 2:
+            if time.perf_counter() > deadline:
+                raise DriverFault(f"no echo of the console's own SYNC on {cycle.channel} within "
+                                  f"{20 * self.period_s * 1e3:.0f} ms: the CAN adapter must echo "
+                                  "transmitted frames (SocketCAN IFF_ECHO, python-can "
+                                  f"receive_own_messages){'; ' + cycle.fault if cycle.fault else ''}")
+            time.sleep(self.period_s / 4)
 
     def _measured_counts(self) -> np.ndarray:
         return self.units.counts_from_q(self._cycle.snapshot.q)
@@ -260,3 +343,13 @@ class CanopenDriver:
                 faulted and f"still in fault: {', '.join(faulted)}",
                 stale and f"heartbeat lost: {', '.join(stale)}") if part)
         return problem
+
+
+def _state(cycle, j: int) -> cia402.State:
+    """Drive ``j``'s state from its last statusword; an unknown word is a DriverFault."""
+    word = cycle.status[j]
+    try:
+        return cia402.state_from_statusword(word)
+    except ValueError:
+        raise DriverFault(f"{cycle.names[j]}: statusword 0x{word:04X} is no CiA 402 state"
+                          ) from None

@@ -41,7 +41,8 @@ def canopen_driver_from_settings(robot, *, interface: str = "socketcan", channel
 def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
                              site: DriveSite | None = None, q0=None,
                              priority: int | None = BUS_PRIORITY,
-                             missed_syncs_tolerated: int = 0, **drive_options
+                             missed_syncs_tolerated: int = 0, reference: bool = True,
+                             tx_queue_frames: int | None = None, **drive_options
                              ) -> tuple[CanopenDriver, SimulatedDrives]:
     """Simulated drives for ``robot`` and a CanopenDriver on their bus, not yet enabled.
 
@@ -49,7 +50,9 @@ def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
     'socketcan' (e.g. channel 'vcan0'); site: defaults to models/drives/<robot>.toml; q0: the
     joints' start pose [rad] (dof,), default the middle of the device limits; priority: the
     SCHED_FIFO priority of the bus threads on both sides, where the OS grants it;
-    missed_syncs_tolerated: see CanopenDriver.connect. Close both:
+    missed_syncs_tolerated, tx_queue_frames: see CanopenDriver.connect; reference: the
+    incremental joints referenced at ``q0`` (the pose the simulated arm stands in, as a
+    clinician would confirm it; False: left unhomed). Close both:
     ``driver.close(); drives.close()``.
     """
     site = site if site is not None else load_site(robot)
@@ -61,9 +64,18 @@ def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
                              priority=priority, **drive_options)
     try:
         driver = CanopenDriver.connect(robot, interface=interface, channel=channel, site=site,
-                                       priority=priority,
+                                       priority=priority, tx_queue_frames=tx_queue_frames,
                                        missed_syncs_tolerated=missed_syncs_tolerated)
     except BaseException:
+        drives.close()
+        raise
+    try:
+        if reference:
+            driver.reference(q0)
+    except BaseException:
+        driver.close()
+        drives.close()
+        raise
         drives.close()
         raise
     return driver, drives

@@ -4,8 +4,10 @@ Counts and seconds throughout. In *operation enabled* the drive interpolates lin
 previous target to the one latched at SYNC over the interpolation period, and a PD loop with
 velocity feed-forward (natural frequency ``bandwidth_hz``, damping ``damping``) drives the load
 ``J q'' + b q' = tau``, torque saturated at the drive's max torque, integrated at ``substep_s``.
-In *quick stop active* it brakes at the quick-stop deceleration to rest. With the power stage
-off the joint's brake holds it where it is.
+In *quick stop active* (and *fault reaction active*) it brakes at the quick-stop deceleration to
+rest. With the power stage off the joint's brake holds it where it is; a joint without a brake
+falls under its load (``fall``). A jammed joint (``jammed``) does not move whatever the torque:
+its following error grows.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ class ServoAxis:
         omega = 2.0 * math.pi * bandwidth_hz
         self._kp, self._kd = omega * omega, 2.0 * damping * omega
         self._substep = substep_s
+        self.jammed = False
 
     def hold_here(self) -> None:
         """Take the present position as the interpolator's start and end (on enabling)."""
@@ -40,6 +43,9 @@ class ServoAxis:
         steps = max(1, round(period_s / self._substep))
         dt = period_s / steps
         slope = (self.end - self.start) / period_s
+        if self.jammed:
+            self.velocity, self.torque = 0.0, math.copysign(max_torque, slope or 1.0)
+            return
         x, v, tau = self.position, self.velocity, 0.0
         kp, kd, per_torque, friction = self._kp, self._kd, self._accel_per_torque, self._friction
         for i in range(1, steps + 1):
@@ -70,3 +76,24 @@ class ServoAxis:
         """The power stage is off: the brake holds the joint."""
         self.velocity, self.torque = 0.0, 0.0
         self.start = self.end = self.position
+
+    def fall(self, period_s: float, gravity_accel: float) -> None:
+        """One period unpowered and unbraked: the load's weight accelerates the joint at
+        ``gravity_accel`` [counts/s²] against the friction."""
+        if self.jammed:
+            self.power_off()
+            return
+        steps = max(1, round(period_s / self._substep))
+        dt = period_s / steps
+        damping = self._friction * self._accel_per_torque       # counts/s² per count/s
+        x, v = self.position, self.velocity
+        for _ in range(steps):
+            v += (gravity_accel - damping * v) * dt
+            x += v * dt
+        self.position, self.velocity, self.torque = x, v, 0.0
+        self.start = self.end = x
+
+    @property
+    def following_error(self) -> float:
+        """The interpolator's present target minus the position [counts]."""
+        return self.end - self.position

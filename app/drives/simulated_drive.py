@@ -7,12 +7,23 @@ SDO (read from the object dictionary when NMT starts the node; PDO parameters ar
 operational), SYNC handling (advance the motor one interpolation period, sample, send the
 synchronous TPDOs, latch the synchronous RPDOs), the master-heartbeat consumer (0x1016), EMCY on
 faults, software position limits (0x607D) and the quick-stop ramp (0x6085, option code 2).
+
+Where hardware is less kind than an ideal model, so is this drive: a state transition takes
+effect ``transition_s`` after its controlword (at the next SYNC or read after that); a fault goes
+through *fault reaction active* (braking on the quick-stop ramp, 0x605E = 2) before *fault*; a
+fault whose cause persists (``inject_fault(persist=True)``) is not cleared by a reset; the
+following error is monitored (0x6065 window, 0x6066 time: EMCY 0x8611); a target beyond the
+software limits is a fault (EMCY 0x8612), not a silent clamp; an incremental encoder counts from
+0 at power-up wherever the joint is; a joint without a brake falls under gravity when its power
+stage is off; an NMT command addressed to another node leaves this one alone.
 """
 
 from __future__ import annotations
 
+import math
 import struct
 import threading
+import time
 
 from canopen.sdo import SdoAbortedError
 
@@ -27,6 +38,7 @@ _PDO_PARAMETERS = range(0x1400, 0x1C00)
 _STRUCT_CODES = {0x02: "b", 0x03: "h", 0x04: "i", 0x05: "B", 0x06: "H", 0x07: "I"}
 _LIVE = (cia402.STATUSWORD, cia402.MODES_DISPLAY, cia402.POSITION_ACTUAL, cia402.VELOCITY_ACTUAL,
          cia402.TORQUE_ACTUAL, cia402.ERROR_REGISTER, cia402.TARGET_POSITION, cia402.CONTROLWORD)
+FOLLOWING_ERROR, REFERENCE_LIMIT = 0x8611, 0x8612          # EMCY codes (CiA 402)
 _ABORT_STATE = 0x08000022          # "data cannot be transferred: present device state"
 _ABORT_VALUE = 0x06090030          # "value range of parameter exceeded"
 
@@ -34,19 +46,36 @@ _ABORT_VALUE = 0x06090030          # "value range of parameter exceeded"
 class SimulatedDrive:
     """The drive of ``drive`` (a site JointDrive) on ``network``, its joint at ``q0`` [rad].
 
-    inertia_kgm2 and friction_nm_s_rad load the joint; bandwidth_hz is the position loop's."""
+    inertia_kgm2 and friction_nm_s_rad load the joint; bandwidth_hz is the position loop's;
+    gravity_nm the load's weight about the joint [N·m, joint coordinates] (felt only with the
+    power off: an unbraked joint falls); transition_s the time a state transition takes.
+    enabled_at_start_offset_counts: the drive is found in operation enabled (CSP) at power-up,
+    its target this far from where it stands (left so by an earlier run)."""
 
     def __init__(self, network, drive: JointDrive, eds_path, *, q0: float,
                  inertia_kgm2: float = 0.05, friction_nm_s_rad: float = 0.2,
-                 bandwidth_hz: float = 60.0):
+                 bandwidth_hz: float = 60.0, gravity_nm: float = 0.0,
+                 transition_s: float = 0.002, enabled_at_start_offset_counts: int | None = None):
         self.joint, self.node_id, self.network = drive.joint, drive.node_id, network
         self.node = network.create_node(drive.node_id, str(eds_path))
         units = drive.units
         self.node.data_store[cia402.MOTOR_RATED_TORQUE] = {
             0: round(units.rated_torque_nm * 1000).to_bytes(4, "little")}
         per_mille_nm = units.nm_per_per_mille
+        true_counts = float(DriveUnits([units]).counts_from_q([q0])[0])
+        # An incremental encoder starts counting at 0 wherever the joint stands.
+        self.power_up_offset_counts = true_counts if drive.encoder == "incremental" else 0.0
+        self.brake = drive.brake
+        self._gravity_accel = (gravity_nm / inertia_kgm2 * units.direction
+                               * units.counts_per_rad)
+        self._transition_s = transition_s
+        self._pending: tuple[State, float] | None = None
+        self._enabled_at_start = enabled_at_start_offset_counts
+        self.cause: int | None = None              # a fault cause that persists
+        self._window, self._window_s, self._beyond_s = math.inf, 0.0, 0.0
+        self._last_step = -math.inf
         self.axis = ServoAxis(
-            position=float(DriveUnits([units]).counts_from_q([q0])[0]),
+            position=true_counts - self.power_up_offset_counts,
             accel_per_torque=per_mille_nm * units.counts_per_rad / inertia_kgm2,
             friction_per_velocity=friction_nm_s_rad / (units.counts_per_rad * per_mille_nm),
             bandwidth_hz=bandwidth_hz)
@@ -68,29 +97,54 @@ class SimulatedDrive:
         network.subscribe(0, self._on_nmt)
 
     def boot(self) -> None:
-        """Power-up: boot-up message, NMT pre-operational, CiA 402 switch on disabled."""
+        """Power-up: boot-up message, NMT pre-operational, CiA 402 switch on disabled (or, left
+        enabled by an earlier run, operation enabled in CSP with a stale target)."""
         self.node.nmt.state = "INITIALISING"
         self.node.nmt.state = "PRE-OPERATIONAL"
         self._nmt = self.node.nmt.state
         with self._lock:
             self.state = State.SWITCH_ON_DISABLED
+            if self._enabled_at_start is not None:
+                self.state, self.mode = State.OPERATION_ENABLED, cia402.CYCLIC_SYNCHRONOUS_POSITION
+                self.controlword = cia402.Command.ENABLE_OPERATION
+                self.axis.hold_here()
+                self.target = self.position_counts + self._enabled_at_start
 
     # -- faults a test injects --------------------------------------------------------------------
-    def inject_fault(self, code: int = 0x2310) -> None:
-        """A drive fault: power off (fault state) and an EMCY with ``code``."""
+    def inject_fault(self, code: int = 0x2310, *, persist: bool = False) -> None:
+        """A drive fault and an EMCY with ``code``: fault reaction (the quick-stop ramp) when
+        moving, then fault, power off. ``persist``: the cause stays (a reset does not clear the
+        fault) until ``clear_cause``."""
         with self._lock:
-            self.state = State.FAULT
+            if persist:
+                self.cause = code
+            if self.state in (State.FAULT, State.FAULT_REACTION_ACTIVE):
+                return
+            self._pending = None
+            moving = self.state in (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE)
+            self.state = State.FAULT_REACTION_ACTIVE if moving else State.FAULT
+            if not moving:
+                self._power_off()
             self.error_register = cia402.error_register_from_emcy(code)
-            self.axis.power_off()
             if self.alive:
                 self.node.emcy.send(code, self.error_register)
                 self.emcy_sent.append(code)
 
+    def clear_cause(self) -> None:
+        """The fault's cause is gone: the next fault reset clears it."""
+        with self._lock:
+            self.cause = None
+
+    def jam(self, jammed: bool = True) -> None:
+        """The joint is blocked (or free again): it stops following its targets."""
+        with self._lock:
+            self.axis.jammed = jammed
+
     def lose_enable(self) -> None:
         """The drive's enable input (e.g. STO) opens: it drops to switch on disabled, no EMCY."""
         with self._lock:
-            self.state = State.SWITCH_ON_DISABLED
-            self.axis.power_off()
+            self.state, self._pending = State.SWITCH_ON_DISABLED, None
+            self._power_off()
 
     def stop_heartbeat(self) -> None:
         """Only the heartbeat stops; SDO and PDOs go on."""
@@ -113,14 +167,22 @@ class SimulatedDrive:
         with self._lock:
             if not self.alive or self._nmt != "OPERATIONAL":
                 return
-            axis = self.axis
+            self._settle()
+            self._last_step = time.perf_counter()
+            axis, period = self.axis, self._period_s
             if self.state is State.OPERATION_ENABLED:
-                axis.follow(self._period_s, self._max_torque)
+                axis.follow(period, self._max_torque)
+                self._monitor_following(period)
             elif self.state is State.QUICK_STOP_ACTIVE:
-                if axis.brake(self._period_s, self._quick_stop_decel):
+                if axis.brake(period, self._quick_stop_decel):
                     self.state = State.SWITCH_ON_DISABLED        # option code 2
-            else:
+            elif self.state is State.FAULT_REACTION_ACTIVE:
+                if axis.brake(period, self._quick_stop_decel):
+                    self.state = State.FAULT                     # 0x605E = 2, then power off
+            elif self.brake:
                 axis.power_off()
+            else:
+                axis.fall(period, self._gravity_accel)
             values = self._values()
             self._syncs += 1
             send = self.network.send_message
@@ -133,7 +195,31 @@ class SimulatedDrive:
                     self._receive(pdo)
             if self.state is State.OPERATION_ENABLED:
                 low, high = self._limits
+                if not low <= self.target <= high:
+                    self.inject_fault(REFERENCE_LIMIT)          # no silent clamp
                 axis.latch(min(max(self.target, low), high))
+
+    def _monitor_following(self, period_s: float) -> None:
+        """Following error beyond 0x6065 for longer than 0x6066: a fault, EMCY 0x8611."""
+        if abs(self.axis.following_error) > self._window:
+            self._beyond_s += period_s
+            if self._beyond_s > self._window_s:
+                self.inject_fault(FOLLOWING_ERROR)
+        else:
+            self._beyond_s = 0.0
+
+    def _power_off(self) -> None:
+        """The power stage off: the brake holds the joint, or it is left to fall."""
+        if self.brake:
+            self.axis.power_off()
+        else:
+            self.axis.torque = 0.0
+
+    def _settle(self) -> None:
+        """Under the lock: a requested transition takes effect once its time has passed."""
+        if self._pending is not None and time.perf_counter() >= self._pending[1]:
+            new, self._pending = self._pending[0], None
+            self._enter(new)
 
     def _values(self) -> dict[int, int]:
         axis = self.axis
@@ -158,15 +244,30 @@ class SimulatedDrive:
                 self._receive(pdo)
 
     def _apply_controlword(self, word: int) -> None:
-        new = cia402.next_state(self.state, word, self.controlword)
+        now_state = self._pending[0] if self._pending is not None else self.state
+        new = cia402.next_state(now_state, word, self.controlword)
         self.controlword = word
+        if self.state is State.FAULT and self.cause is not None:
+            return                                # the cause persists: the reset is refused
+        if new is now_state:
+            return
+        if new is State.QUICK_STOP_ACTIVE and self.axis.velocity == 0.0:
+            new = State.SWITCH_ON_DISABLED        # a ramp of no length (option code 2)
+        self._pending = (new, time.perf_counter() + self._transition_s)
+        if self._transition_s <= 0:
+            self._settle()
+
+    def _enter(self, new: State) -> None:
         if new is self.state:
             return
         if new is State.OPERATION_ENABLED:
             self.axis.hold_here()
+            self._beyond_s = 0.0
         if self.state is State.FAULT:
             self.error_register = 0
             self.node.emcy.reset()
+        if new not in (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE):
+            self._power_off()
         self.state = new
 
     def _on_nmt(self, can_id, data, timestamp) -> None:
@@ -176,8 +277,10 @@ class SimulatedDrive:
             before, self._nmt = self._nmt, self.node.nmt.state
             if self._nmt == "OPERATIONAL" and before != "OPERATIONAL":
                 self._start_pdos()
-            elif before == "OPERATIONAL" and self.state is State.OPERATION_ENABLED:
+            elif (before == "OPERATIONAL" and self._nmt != "OPERATIONAL"
+                  and self.state is State.OPERATION_ENABLED):
                 self.state = State.QUICK_STOP_ACTIVE     # lost its master: brake
+            # An NMT command to another node changes nothing here.
 
     def _start_pdos(self) -> None:
         """NMT start: take the PDO map, the interpolation period and the limits the master
@@ -201,10 +304,14 @@ class SimulatedDrive:
         self._limits = (sdo[cia402.SOFTWARE_POSITION_LIMIT][1].raw,
                         sdo[cia402.SOFTWARE_POSITION_LIMIT][2].raw)
         self._quick_stop_decel = float(sdo[cia402.QUICK_STOP_DECELERATION].raw)
+        window = sdo[cia402.FOLLOWING_ERROR_WINDOW].raw
+        self._window = math.inf if window == 0xFFFFFFFF else float(window)
+        self._window_s = sdo[cia402.FOLLOWING_ERROR_TIMEOUT].raw * 1e-3
 
     def _on_read(self, index, subindex, od):
         if index in _LIVE:
             with self._lock:
+                self._settle()
                 return self._values()[index]
         return None
 
@@ -237,6 +344,23 @@ class SimulatedDrive:
 
     def _on_master_heartbeat(self, can_id, data, timestamp) -> None:
         self._master_seen = timestamp
+
+    def free_run(self) -> None:
+        """Without SYNC a drive's own clock still runs its ramps: a quick stop or a fault
+        reaction brakes to its end (called by the drives' clock)."""
+        with self._lock:
+            now = time.perf_counter()
+            if not self.alive or now - self._last_step < 2 * self._period_s:
+                return
+            self._settle()
+            dt, self._last_step = (min(now - self._last_step, 0.01)
+                                   if math.isfinite(self._last_step) else self._period_s), now
+            if self.state is State.QUICK_STOP_ACTIVE:
+                if self.axis.brake(dt, self._quick_stop_decel):
+                    self.state = State.SWITCH_ON_DISABLED
+            elif self.state is State.FAULT_REACTION_ACTIVE:
+                if self.axis.brake(dt, self._quick_stop_decel):
+                    self.state = State.FAULT
 
     def check_master(self, now: float) -> None:
         """Heartbeat consumer: monitoring starts with the first heartbeat (CiA 301); a miss

@@ -22,7 +22,7 @@ class SimulatedDrives:
     def __init__(self, site: DriveSite, *, interface: str, channel, q0,
                  priority: int | None = None, **drive_options):
         self.site = site
-        self.network = open_network(interface=interface, channel=channel)
+        self.network = open_network(interface=interface, channel=channel, bitrate=site.bitrate)
         # Real drives are hardware of their own: the OS must not keep their stand-ins waiting.
         use_realtime_priority(priority, reader_threads(self.network))
         q0 = np.broadcast_to(np.asarray(q0, dtype=float), (len(site.joints),))
@@ -53,6 +53,7 @@ class SimulatedDrives:
             now = time.time()
             for drive in self.drives:
                 drive.check_master(now)
+                drive.free_run()
 
     def close(self) -> None:
         if self._stop.is_set():

@@ -20,9 +20,12 @@ DRIVES_DIR = Path(__file__).resolve().parents[2] / "models" / "drives"
 CAN_BITRATES = (10_000, 20_000, 50_000, 125_000, 250_000, 500_000, 800_000, 1_000_000)
 _TOP = ("robot", "eds", "sync_rate_hz", "bitrate", "master_node_id", "master_heartbeat_ms",
         "master_heartbeat_timeout_ms", "drive_heartbeat_ms", "drive_heartbeat_timeout_ms",
-        "quick_stop_decel_deg_s2", "joints")
-_JOINT = ("id", "node_id", "counts_per_rev", "gear_ratio", "direction", "zero_offset_counts",
-          "rated_torque_nm")
+        "quick_stop_decel_deg_s2", "following_error_window_deg", "following_error_timeout_ms",
+        "joints")
+_JOINT = ("id", "node_id", "encoder", "brake", "counts_per_rev", "gear_ratio", "direction",
+          "zero_offset_counts", "rated_torque_nm")
+_UNIT_FIELDS = _JOINT[4:]
+ENCODERS = ("absolute", "incremental")
 
 
 class SiteFileError(ModelFileError):
@@ -31,11 +34,16 @@ class SiteFileError(ModelFileError):
 
 @dataclass(frozen=True)
 class JointDrive:
-    """The drive of one joint: its CANopen node id and its units."""
+    """The drive of one joint: its CANopen node id and its units; ``encoder`` 'absolute' or
+    'incremental' (an incremental one reads an arbitrary count at power-up and must be
+    referenced before the joint may be enabled); ``brake``: a holding brake is fitted (without
+    one the joint falls under gravity when its power is removed)."""
 
     joint: str
     node_id: int
     units: JointUnits
+    encoder: str = "absolute"
+    brake: bool = True
 
 
 @dataclass(frozen=True)
@@ -55,6 +63,8 @@ class DriveSite:
     quick_stop_decel: float
     joints: tuple[JointDrive, ...]
     source: str
+    following_error_window: float = math.inf    # [rad] at the joint (0x6065)
+    following_error_timeout_ms: int = 0         # 0x6066
 
     @property
     def period_s(self) -> float:
@@ -117,10 +127,13 @@ def load_site(robot, path: str | Path | None = None) -> DriveSite:
             raise SiteFileError(source, timeout, f"got {heartbeats[timeout]} ms; must be longer "
                                 f"than {period} ({heartbeats[period]} ms)")
     decel = math.radians(field.number("quick_stop_decel_deg_s2", 1e-6, math.inf))
+    window = math.radians(field.number("following_error_window_deg", 0.01, 90.0))
+    window_ms = field.integer("following_error_timeout_ms", 0, 65535)
     joints = _joints(field, data.get("joints"), robot, master)
     return DriveSite(robot.id, eds_path, rate, bitrate, master, heartbeats["master_heartbeat_ms"],
                      heartbeats["master_heartbeat_timeout_ms"], heartbeats["drive_heartbeat_ms"],
-                     heartbeats["drive_heartbeat_timeout_ms"], decel, joints, source)
+                     heartbeats["drive_heartbeat_timeout_ms"], decel, joints, source,
+                     window, window_ms)
 
 
 def _joints(field: _Fields, rows, robot, master: int) -> tuple[JointDrive, ...]:
@@ -142,12 +155,19 @@ def _joints(field: _Fields, rows, robot, master: int) -> tuple[JointDrive, ...]:
             raise SiteFileError(field.source, where + "node_id",
                                 f"node {node_id} is already {other}; node ids must be unique")
         seen[node_id] = name
+        encoder = row_field.value("encoder")
+        if encoder not in ENCODERS:
+            raise SiteFileError(field.source, where + "encoder",
+                                f"got {encoder!r}; one of {', '.join(ENCODERS)}")
+        brake = row_field.value("brake")
+        if not isinstance(brake, bool):
+            raise SiteFileError(field.source, where + "brake", f"got {brake!r}; true or false")
         try:
-            units = JointUnits(**{n: row_field.value(n) for n in _JOINT[2:]})
+            units = JointUnits(**{n: row_field.value(n) for n in _UNIT_FIELDS})
         except InvalidInput as exc:
             raise SiteFileError(field.source, where + exc.field,
                                 f"got {exc.value!r}; allowed: {exc.allowed}") from None
-        joints.append(JointDrive(name, node_id, units))
+        joints.append(JointDrive(name, node_id, units, encoder, brake))
     return tuple(joints)
 
 
