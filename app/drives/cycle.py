@@ -341,7 +341,9 @@ class BusCycle:
             elif amend and message not in self.fault:
                 self.fault = f"{self.fault}; {message}"
             self.fresh.notify_all()
-        if (first or transmit) and (self.expect_enabled or self.monitoring or transmit):
+        # Only a new fault quick-stops: a frame refused while one is latched adds no burst of
+        # quick stops to a full queue (those due are sent again every period anyway).
+        if first and (self.expect_enabled or self.monitoring or transmit):
             self.expect_enabled = False
             self.quick_stop_all()
 

@@ -198,7 +198,7 @@ class CanopenDriver:
         if cycle.fault is None:
             return
         errors = cycle.transmit_errors
-        in_fault = [j for j, word in enumerate(cycle.status) if word & 0x08]
+        in_fault = [j for j, word in enumerate(self._statuswords_now()) if word & 0x08]
         cycle.send_controlword(cia402.Command.DISABLE_VOLTAGE, in_fault)
         cycle.send_controlword(cia402.Command.FAULT_RESET, in_fault)
         problem = self._recovery_problem()
@@ -311,6 +311,20 @@ class CanopenDriver:
                                   "transmitted frames (SocketCAN IFF_ECHO, python-can "
                                   f"receive_own_messages){'; ' + cycle.fault if cycle.fault else ''}")
             time.sleep(self.period_s / 4)
+
+    def _statuswords_now(self) -> list[int]:
+        """Every drive's statusword: from TPDO1 while the cycle runs, else over SDO (a drive
+        that does not answer counts as in fault: it gets the reset)."""
+        cycle = self._cycle
+        if cycle.running:
+            return list(cycle.status)
+        words = []
+        for j, node in enumerate(self.nodes):
+            try:
+                words.append(node.sdo[cia402.STATUSWORD].raw)
+            except (SdoCommunicationError, SdoAbortedError, can.CanError, OSError):
+                words.append(0x08)
+        return words
 
     def _measured_counts(self) -> np.ndarray:
         return self.units.counts_from_q(self._cycle.snapshot.q)

@@ -64,7 +64,9 @@ class SimulatedDrive:
         per_mille_nm = units.nm_per_per_mille
         true_counts = float(DriveUnits([units]).counts_from_q([q0])[0])
         # An incremental encoder starts counting at 0 wherever the joint stands.
-        self.power_up_offset_counts = true_counts if drive.encoder == "incremental" else 0.0
+        # (A drive left enabled never lost power: its count is the one it had.)
+        self.power_up_offset_counts = (true_counts if drive.encoder == "incremental"
+                                       and enabled_at_start_offset_counts is None else 0.0)
         self.brake = drive.brake
         self._gravity_accel = (gravity_nm / inertia_kgm2 * units.direction
                                * units.counts_per_rad)

@@ -72,8 +72,10 @@ class WireBus(VirtualBus):
         with wire.lock:
             now = wire.clock()
             for entry in self._fail:
-                if entry[1] > 0 and now >= entry[0]:
+                if now >= entry[0]:
                     entry[1] -= 1
+                    if entry[1] <= 0:
+                        self._fail.remove(entry)
                     self.refused += 1
                     raise can.CanOperationError("Failed to transmit: injected bus error "
                                                 f"({errno.errorcode[errno.ENETDOWN]})",
