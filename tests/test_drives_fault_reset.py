@@ -82,3 +82,24 @@ def test_a_drive_that_stays_silent_cannot_be_resumed():
             ctl.resume()
         assert "the fault reset did not clear it" in driver.read().fault
         wait_until(lambda: drives[0].state is cia402.State.SWITCH_ON_DISABLED)
+
+
+@in_fresh_process
+def test_two_fault_resets_in_a_row_the_first_while_the_cause_persists_the_second_clears():
+    with rig("exo6", q0_deg=ELBOW_P0_DEG, capture=True) as (robot, driver, drives, bus):
+        driver.enable()
+        drives[ELBOW].inject_fault(0x4310, persist=True)   # over-temperature: it stays a while
+        wait_until(lambda: driver.read().fault is not None)
+        wait_until(lambda: drives[ELBOW].state is cia402.State.FAULT)
+        driver.reset_fault()                               # the cause is still there
+        assert "the fault reset did not clear it: still in fault: node 4" in driver.read().fault
+        assert drives[ELBOW].state is cia402.State.FAULT
+        drives[ELBOW].clear_cause()                        # it cooled down
+        driver.reset_fault()                               # the second reset
+        assert driver.read().fault is None
+        wait_until(lambda: drives[ELBOW].state is cia402.State.SWITCH_ON_DISABLED)
+        words = [int.from_bytes(d, "little") for _, d in bus.of(0x300 + 4)]
+        resets = [k for k, w in enumerate(words) if w == cia402.Command.FAULT_RESET]
+        assert len(resets) == 2 and all(words[k - 1] == 0x0000 for k in resets)  # two edges
+        assert driver.enable().fault is None
+        assert drives[ELBOW].state is cia402.State.OPERATION_ENABLED

@@ -72,8 +72,10 @@ def test_a_bus_fault_is_a_protective_stop_with_the_reason(inject, reason, within
         latency = wall["last"] - wall["fault"]
         assert latency <= within_s + 0.001 + stalled * 0.004, \
             f"stopped {latency * 1e3:.1f} ms after the fault ({stalled} stalled periods)"
-        others = [d for j, d in enumerate(drives) if j != ELBOW]
+        others = [d for j, d in enumerate(drives) if j != ELBOW and d.brake]
         wait_until(lambda: all(d.state is cia402.State.SWITCH_ON_DISABLED for d in others))
+        unbraked = [d for d in drives if not d.brake]        # held powered: it would fall
+        assert unbraked and all(d.state is cia402.State.OPERATION_ENABLED for d in unbraked)
         time.sleep(0.1)
         assert driver.read().fault == result.stop_reason.removeprefix("driver fault: ")
 

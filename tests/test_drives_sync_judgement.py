@@ -127,3 +127,23 @@ def test_the_sample_is_published_only_when_every_drive_answered():
     assert bus.cycle.seq == 0
     bus.answer(skip={1, 2, 3, 4, 5})                    # node 1 late, before the next SYNC
     assert bus.cycle.seq == 1 and bus.cycle.snapshot.q.shape == (6,)
+
+
+def test_heartbeats_are_judged_in_a_period_the_console_was_stalled_in_too():
+    bus = Bus()
+    bus.sync()
+    bus.answer()
+    bus.t += PERIOD
+    bus.nodes[2].nmt.timestamp = bus.t - 0.060           # 60 ms old at this SYNC
+    bus.cycle._syncs.append((bus.t, 0.0, True))          # and the console was stalled
+    bus.cycle._on_sync_echo(0x80, b"", bus.t)
+    assert bus.cycle.unjudged == 1                       # the TPDOs are not judged ...
+    assert bus.cycle.fault == "node 3 (shoulder_rotation): heartbeat lost (none within 50 ms)"
+
+
+def test_a_statusword_of_no_cia402_state_is_a_fault_naming_it():
+    bus = Bus()
+    bus.sync()
+    bus.network.notify(cob_id(TPDO_LAYOUT[0][0], bus.nodes[1].id),
+                       bytearray(TPDO_STRUCTS[0].pack(0x0001, 8, 1000)), bus.t + 0.0002)
+    assert bus.cycle.fault == "node 2 (shoulder_flexion): statusword 0x0001 is no CiA 402 state"

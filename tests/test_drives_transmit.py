@@ -56,7 +56,7 @@ def test_disable_and_reset_fault_send_their_controlwords_when_the_cycle_is_not_r
         t0 = time.time()
         driver.disable()
         wait_until(lambda: all(QUICK_STOP in _controlwords_since(bus, j.node_id, t0)
-                               for j in driver.site.joints))
+                               for j in driver.site.joints if j.brake))
         # Without the console's heartbeat the drives fault by themselves (0x1016) ...
         wait_until(lambda: all(d.state is cia402.State.FAULT for d in drives), timeout_s=0.5)
         wait_until(lambda: driver.read().fault is not None)
@@ -79,7 +79,8 @@ def test_no_echo_of_the_sync_for_two_periods_is_a_fault():
         took = time.perf_counter() - lost
         assert "no echo of the console's SYNC for" in driver.read().fault
         assert took <= 4 * driver.period_s, f"{took * 1e3:.1f} ms"
-        wait_until(lambda: all(d.state is cia402.State.SWITCH_ON_DISABLED for d in drives))
+        wait_until(lambda: all(d.state is cia402.State.SWITCH_ON_DISABLED
+                               for d in drives if d.brake))
 
 
 @in_fresh_process

@@ -345,19 +345,34 @@ class BusCycle:
         # quick stops to a full queue (those due are sent again every period anyway).
         if first and (self.expect_enabled or self.monitoring or transmit):
             self.expect_enabled = False
-            self.quick_stop_all()
+            # A bus that refuses frames cannot keep an unbraked joint held for long (its drive
+            # faults when the console's heartbeat stops): every drive stops on its ramp now.
+            self.quick_stop_all(unbraked_too=transmit)
 
     @property
     def quick_stop_pending(self) -> bool:
         """A quick stop the bus has not taken yet (sent again every period)."""
         return bool(self._quick_stop_due)
 
-    def quick_stop_all(self) -> None:
+    def quick_stop_all(self, *, unbraked_too: bool = False) -> None:
         """Quick stop (0x0002) to every drive that answers; one that cannot be sent now is
-        sent again every period until it goes out."""
+        sent again every period until it goes out. A joint without a brake would fall once its
+        drive switched off: unless ``unbraked_too``, it is held powered where it is measured
+        (a category 2 stop for that joint; a drive in fault has no power to hold it with)."""
+        braked = [j.brake for j in self.site.joints]
         with self._lock:
-            due = [j for j in range(len(self.nodes)) if j not in self.silent]
+            due = [j for j in range(len(self.nodes))
+                   if j not in self.silent and (braked[j] or unbraked_too)]
+            held = [j for j in range(len(self.nodes)) if not braked[j] and j not in due]
             self._quick_stop_due.update(due)
+            positions = list(self._pos)
+        if held:
+            with self._targets_lock:
+                if self.targets is not None:
+                    targets = self.targets.copy()
+                    targets[held] = [positions[j] for j in held]
+                    self.targets = targets
+                self._streamed = self._streaming = False
         for j in due:
             self._quick_stop(j)
 

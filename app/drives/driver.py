@@ -181,11 +181,18 @@ class CanopenDriver:
     def disable(self) -> None:
         """Quick stop on every drive (a category 1 stop: each brakes on its quick-stop ramp,
         0x6085, then drops to switch on disabled, power off), whether or not the bus cycle
-        runs; a frame the bus refuses is sent again every period. Does not wait."""
+        runs; a frame the bus refuses is sent again every period. Does not wait. A joint
+        without a brake (site file ``brake = false``) would fall: its drive holds it powered
+        where it is measured instead (``unbraked_joints``); ``close`` switches it off."""
         cycle = self._cycle
         cycle.expect_enabled = False
         if self.network.bus is not None:             # None: closed, disconnected
             cycle.quick_stop_all()
+
+    @property
+    def unbraked_joints(self) -> tuple[str, ...]:
+        """Joints without a holding brake: they fall when their power is removed."""
+        return tuple(j.joint for j in self.site.joints if not j.brake)
 
     def reset_fault(self) -> None:
         """The explicit resume: to each drive in fault, the fault reset as CiA 402 wants it, a
@@ -217,7 +224,8 @@ class CanopenDriver:
         self._closed = True
         cycle = self._cycle
         if self._started:
-            self.disable()
+            cycle.expect_enabled = False
+            cycle.quick_stop_all(unbraked_too=True)     # the session is over: all power off
             deadline = time.perf_counter() + 0.5
             while time.perf_counter() < deadline and any(
                     cia402.state_or_none(w) in (cia402.State.OPERATION_ENABLED,

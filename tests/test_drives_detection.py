@@ -1,0 +1,89 @@
+"""How fast the drives' own faults reach ``JointState.fault``, in 20 of 20 runs: a following
+error beyond the window (0x6065) for longer than its time (0x6066), and an unplugged drive.
+And a joint without a brake: with its power removed it falls in the simulator, and the stop
+holds it powered instead."""
+
+import math
+import time
+
+import numpy as np
+
+from app.drives import cia402
+from tests.drives_rig import ELBOW, ELBOW_P0_DEG, in_fresh_process, rig, wait_until
+
+RUNS = 20
+WRIST = 5
+
+
+@in_fresh_process
+def test_a_following_error_beyond_the_window_shows_in_joint_fault_within_its_time_20_of_20():
+    with rig("exo6", q0_deg=ELBOW_P0_DEG) as (robot, driver, drives, _):
+        site, period = driver.site, driver.period_s
+        # The target goes out at the next SYNC (up to a period away) and is latched there; the
+        # drive judges the error once a period and faults in the first period beyond 0x6066
+        # (the 6th: 24 ms), sending EMCY at once; one period of margin: 32 ms.
+        beyond = math.floor(site.following_error_timeout_ms * 1e-3 / period + 1e-9) + 1
+        bound_s = (beyond + 2) * period
+        took = []
+        for run in range(RUNS):
+            state = driver.enable()
+            drives[ELBOW].jam()                                  # the elbow is blocked
+            q = state.q.copy()
+            q[ELBOW] += site.following_error_window * 1.5        # 3°: beyond the 2° window
+            driver.command(q, np.zeros(robot.dof))
+            start = time.perf_counter()
+            while driver.read().fault is None and time.perf_counter() - start < 1.0:
+                driver.command(q, np.zeros(robot.dof))
+                driver.sync()
+            took.append(time.perf_counter() - start)
+            assert "node 4 (elbow_flexion): EMCY 0x8611 (following error)" in \
+                driver.read().fault, driver.read().fault
+            drives[ELBOW].jam(False)
+            wait_until(lambda: drives[ELBOW].state is cia402.State.FAULT)
+            driver.reset_fault()
+            assert driver.read().fault is None, run
+        assert max(took) <= bound_s, [f"{t * 1e3:.0f}" for t in took]
+
+
+@in_fresh_process
+def test_an_unplugged_drive_shows_in_joint_fault_within_two_periods_20_of_20():
+    took, stalled = [], []
+    for run in range(RUNS):
+        with rig("exo6", q0_deg=ELBOW_P0_DEG, missed_syncs_tolerated=0) as (
+                robot, driver, drives, _):
+            driver.enable()
+            time.sleep(0.02)
+            assert driver.read().fault is None, driver.read().fault
+            unjudged = driver.statistics["unjudged_cycles"]
+            start = time.perf_counter()
+            drives[ELBOW].kill()                                 # the cable is pulled
+            wait_until(lambda: driver.read().fault is not None, timeout_s=0.5)
+            took.append(time.perf_counter() - start)
+            stalled.append(driver.statistics["unjudged_cycles"] - unjudged)
+            assert driver.read().fault.startswith("node 4 (elbow_flexion): no TPDO answered "
+                                                  "SYNC"), driver.read().fault
+    # Two periods, and the judging SYNC's own lateness (up to half a period: a later one is
+    # not judged); a period this process itself was stalled in is not judged and adds one.
+    late = [(t, s) for t, s in zip(took, stalled) if t > (2.5 + s) * 0.004]
+    assert not late, [f"{t * 1e3:.1f} ms ({s} stalled)" for t, s in late]
+
+
+@in_fresh_process
+def test_a_joint_without_a_brake_falls_with_its_power_removed_and_the_stop_holds_it():
+    with rig("exo6", q0_deg=ELBOW_P0_DEG, gravity_nm=-1.0) as (robot, driver, drives, _):
+        assert driver.unbraked_joints == ("wrist_flexion",)
+        driver.enable()
+        before = [d.position_counts for d in drives]
+        driver.disable()                                   # the end of a category 1 stop
+        time.sleep(0.3)
+        after = [d.position_counts for d in drives]
+        braked = [j for j, d in enumerate(drives) if d.brake]
+        assert drives[WRIST].state is cia402.State.OPERATION_ENABLED      # held powered
+        assert all(drives[j].state is cia402.State.SWITCH_ON_DISABLED for j in braked)
+        assert np.abs(np.subtract(after, before)).max() <= 1               # nothing moved
+        drives[WRIST].lose_enable()                        # its power goes anyway (STO)
+        time.sleep(0.2)
+        fell_deg = math.degrees(driver.units.q_from_counts(
+            [d.position_counts for d in drives])[WRIST] - driver.units.q_from_counts(after)[WRIST])
+        assert fell_deg < -5, fell_deg                      # 1 N·m on 0.05 kg·m²: it falls
+        assert all(abs(drives[j].position_counts - after[j]) <= 1 for j in braked)
