@@ -15,6 +15,12 @@ RUNS = 20
 WRIST = 5
 
 
+def _latched_at(driver) -> float:
+    """When the driver latched its last fault (perf_counter s): the time the fault was in
+    ``JointState.fault``, without the test's polling."""
+    return driver.faults[-1][0] + driver.time_origin
+
+
 @in_fresh_process
 def test_a_following_error_beyond_the_window_shows_in_joint_fault_within_its_time_20_of_20():
     with rig("exo6", q0_deg=ELBOW_P0_DEG) as (robot, driver, drives, _):
@@ -35,7 +41,7 @@ def test_a_following_error_beyond_the_window_shows_in_joint_fault_within_its_tim
             while driver.read().fault is None and time.perf_counter() - start < 1.0:
                 driver.command(q, np.zeros(robot.dof))
                 driver.sync()
-            took.append(time.perf_counter() - start)
+            took.append(_latched_at(driver) - start)
             assert "node 4 (elbow_flexion): EMCY 0x8611 (following error)" in \
                 driver.read().fault, driver.read().fault
             drives[ELBOW].jam(False)
@@ -58,7 +64,7 @@ def test_an_unplugged_drive_shows_in_joint_fault_within_two_periods_20_of_20():
             start = time.perf_counter()
             drives[ELBOW].kill()                                 # the cable is pulled
             wait_until(lambda: driver.read().fault is not None, timeout_s=0.5)
-            took.append(time.perf_counter() - start)
+            took.append(_latched_at(driver) - start)
             stalled.append(driver.statistics["unjudged_cycles"] - unjudged)
             assert driver.read().fault.startswith("node 4 (elbow_flexion): no TPDO answered "
                                                   "SYNC"), driver.read().fault
@@ -78,12 +84,13 @@ def test_a_joint_without_a_brake_falls_with_its_power_removed_and_the_stop_holds
         time.sleep(0.3)
         after = [d.position_counts for d in drives]
         braked = [j for j, d in enumerate(drives) if d.brake]
-        assert drives[WRIST].state is cia402.State.OPERATION_ENABLED      # held powered
-        assert all(drives[j].state is cia402.State.SWITCH_ON_DISABLED for j in braked)
-        assert np.abs(np.subtract(after, before)).max() <= 1               # nothing moved
+        states = [d.state for d in drives]
+        assert states[WRIST] is cia402.State.OPERATION_ENABLED, (states, driver.faults)
+        assert all(states[j] is cia402.State.SWITCH_ON_DISABLED for j in braked), states
+        assert np.abs(np.subtract(after, before)).max() <= 1, (before, after)   # none moved
         drives[WRIST].lose_enable()                        # its power goes anyway (STO)
         time.sleep(0.2)
         fell_deg = math.degrees(driver.units.q_from_counts(
             [d.position_counts for d in drives])[WRIST] - driver.units.q_from_counts(after)[WRIST])
         assert fell_deg < -5, fell_deg                      # 1 N·m on 0.05 kg·m²: it falls
-        assert all(abs(drives[j].position_counts - after[j]) <= 1 for j in braked)
+        assert all(abs(drives[j].position_counts - after[j]) <= 1 for j in braked), after

@@ -14,14 +14,17 @@ from app.control.braking import MAX_BACK_OFF_DEG, BackOff
 from app.cli.planning import add_plan_options, plan_from_args
 from app.control.controller import Motion
 from app.control.fault_injection import Fault, FaultInjection
+from app.control.driver import DriverFault
 from app.control.recording import recording_csv
 from app.control.rehearsal import rehearse
+from app.drives import dry_run_faults
 from app.exceptions import InvalidInput
 from app.safety import limits_for
 from app.safety.interaction import DEFAULT_INTERACTION_MAX_NM, interaction_limits_nm
 from app.sessions.runs import DriverSpec
 
-FAULT_KINDS = ("frozen_encoder", "stale_data", "torque_spike", "driver_fault", "heartbeat")
+FAULT_KINDS = ("frozen_encoder", "stale_data", "torque_spike", "driver_fault", "heartbeat",
+               *dry_run_faults.CANOPEN_FAULT_KINDS)
 
 
 def register(commands) -> None:
@@ -71,10 +74,15 @@ def _simulate(args: argparse.Namespace) -> Result:
             raise InvalidInput("--back-off-deg/--back-off-speed-fraction",
                                (args.back_off_deg, args.back_off_speed_fraction),
                                exc.allowed) from None
+    drive_fault = args.fault in dry_run_faults.CANOPEN_FAULT_KINDS
+    if drive_fault and args.driver != "canopen":
+        raise InvalidInput("--fault", args.fault, "with --driver canopen (a fault of the CAN "
+                           "bus or the drives)")
     robot, rom, plan = plan_from_args(args)
     thresholds = interaction_limits_nm(robot.joint_names, args.interaction_max_nm)
     limits = limits_for(robot, rom, interaction_max_nm=thresholds)
-    can = {"interface": "virtual", "channel": f"rehab-simulate-{uuid.uuid4().hex}"}
+    can = {"interface": "virtual", "channel": f"rehab-simulate-{uuid.uuid4().hex}",
+           **dry_run_faults.driver_options(args.fault)}
     spec = DriverSpec(kind=args.driver, robot_id=robot.id,
                       segments_m=dict(robot.model.segments_m), patient_model=args.patient_model,
                       body_mass_kg=args.body_mass_kg, realtime=args.realtime,
@@ -86,10 +94,21 @@ def _simulate(args: argparse.Namespace) -> Result:
     console_lost_at_s = np.inf
     if args.fault == "heartbeat":
         console_lost_at_s = args.fault_at_s
-    elif args.fault is not None:
+    elif args.fault is not None and not drive_fault:
         driver = FaultInjection(driver, Fault(args.fault, at_s=args.fault_at_s, joint=3,
                                               torque_nm=4 * max(thresholds)))
-    driver.enable()
+    try:
+        driver.enable()
+    except DriverFault as exc:                   # the drives refused to start: nothing moved
+        driver.close()
+        data = {"exercise": plan.exercise, "robot": robot.id, "driver": args.driver,
+                "patient_model": args.patient_model, "realtime": args.realtime,
+                "status": "refused", "stop_reason": str(exc), "samples": 0,
+                "realtime_factor": 0.0, "tracking_rms_deg": None, "tracking_max_deg": None,
+                "max_torque_nm": None}
+        return Result(_text(data), data)
+    if drive_fault:
+        dry_run_faults.arm(driver, args.fault, args.fault_at_s)
     try:
         summary = rehearse(driver, robot, limits, Motion(samples.q, samples.qd, samples.qdd),
                            console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,

@@ -250,6 +250,11 @@ class CanopenDriver:
 
     # -- diagnostics ----------------------------------------------------------------------------
     @property
+    def time_origin(self) -> float:
+        """The ``time.perf_counter()`` at which the driver's clock (``JointState.t_s``) is 0."""
+        return self._cycle._t0
+
+    @property
     def faults(self) -> list[tuple[float, str]]:
         """Every distinct fault message since start, (driver time [s], message)."""
         return list(self._cycle.history)

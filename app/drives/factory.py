@@ -23,17 +23,21 @@ SIMULATED_MISSES_TOLERATED = 2
 
 def canopen_driver_from_settings(robot, *, interface: str = "socketcan", channel="can0",
                                  site: DriveSite | None = None,
-                                 priority: int | None = BUS_PRIORITY, q0=None) -> CanopenDriver:
+                                 priority: int | None = BUS_PRIORITY, q0=None,
+                                 reference: bool = True, **drive_options) -> CanopenDriver:
     """The driver for ``robot`` as the settings say: ``interface`` 'socketcan' (``channel``
-    can0, vcan0, ...: the drives on that bus) or 'virtual' (simulated drives started on
-    ``channel``, joints at ``q0``, closed with the driver; silent after 3 unanswered SYNCs).
-    The bus threads run under SCHED_FIFO at ``priority`` where permitted. Not yet enabled."""
+    can0, vcan0, ...: the drives on that bus; incremental joints must then be referenced,
+    ``driver.reference``) or 'virtual' (simulated drives started on ``channel``, joints at
+    ``q0`` and referenced there unless ``reference`` is False, ``drive_options`` to each,
+    closed with the driver; silent after 3 unanswered SYNCs). The bus threads run under
+    SCHED_FIFO at ``priority`` where permitted. Not yet enabled."""
     if interface != "virtual":
         return CanopenDriver.connect(robot, interface=interface, channel=channel, site=site,
                                      priority=priority)
     driver, drives = simulated_canopen_driver(robot, channel=channel, site=site, q0=q0,
-                                              priority=priority,
-                                              missed_syncs_tolerated=SIMULATED_MISSES_TOLERATED)
+                                              priority=priority, reference=reference,
+                                              missed_syncs_tolerated=SIMULATED_MISSES_TOLERATED,
+                                              **drive_options)
     driver.owned.append(drives)
     return driver
 

@@ -76,6 +76,7 @@ class SimulatedDrive:
         self.cause: int | None = None              # a fault cause that persists
         self._window, self._window_s, self._beyond_s = math.inf, 0.0, 0.0
         self._last_step = -math.inf
+        self._weak: float | None = None
         self.axis = ServoAxis(
             position=true_counts - self.power_up_offset_counts,
             accel_per_torque=per_mille_nm * units.counts_per_rad / inertia_kgm2,
@@ -137,6 +138,12 @@ class SimulatedDrive:
         with self._lock:
             self.cause = None
 
+    def weaken(self, max_torque_per_mille: float | None = 2.0) -> None:
+        """The power stage delivers at most this torque (a current limit, a failing motor
+        phase; None: its configured 0x6072 again): the joint lags its targets."""
+        with self._lock:
+            self._weak = max_torque_per_mille
+
     def jam(self, jammed: bool = True) -> None:
         """The joint is blocked (or free again): it stops following its targets."""
         with self._lock:
@@ -173,7 +180,7 @@ class SimulatedDrive:
             self._last_step = time.perf_counter()
             axis, period = self.axis, self._period_s
             if self.state is State.OPERATION_ENABLED:
-                axis.follow(period, self._max_torque)
+                axis.follow(period, self._max_torque if self._weak is None else self._weak)
                 self._monitor_following(period)
             elif self.state is State.QUICK_STOP_ACTIVE:
                 if axis.brake(period, self._quick_stop_decel):
