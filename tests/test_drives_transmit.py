@@ -16,7 +16,6 @@ from app.drives import cia402
 from app.drives.bus import socketcan_problems
 from app.drives.cycle import BusCycle
 from app.drives.site import load_site
-from app.drives.startup import SYNC_COB_ID
 from app.drives.wire import WireBus
 from app.kinematics import load_robot
 from tests.drives_rig import in_fresh_process, rig, wait_until

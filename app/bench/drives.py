@@ -1,10 +1,14 @@
 """CANopen timings: the SYNC the driver produces for exo7's 7 simulated drives on the virtual bus,
-measured from the SYNC frames' bus timestamps on a listener of its own, while a control loop
-streams CSP targets (as the session worker runs it: under SCHED_FIFO where permitted); and how
-long a killed drive takes to show in ``JointState.fault``."""
+measured from the SYNC frames' bus timestamps on a listener of its own, under the console's load
+(the real controller and supervisor streaming CSP targets, the live view's snapshots serialised
+as the dashboard's WebSocket does; under SCHED_FIFO where permitted), for 10 minutes (``--quick``:
+2 s); the longest gap between the console's heartbeats on the bus, which the drives' consumer
+timeout (0x1016) must exceed; and how long a killed drive takes to show in ``JointState.fault``.
+"""
 
 from __future__ import annotations
 
+import json
 import math
 import time
 import uuid
@@ -13,62 +17,102 @@ import can
 import numpy as np
 
 from app.bench import Timing
+from app.control.controller import Controller, Heartbeat, Motion
 from app.drives import simulated_canopen_driver
 from app.drives.startup import SYNC_COB_ID
 from app.kinematics import load_robot
+from app.safety import SafetyLimits, Supervisor
 from app.twin.pacing import realtime_priority
 
+DURATION_S, QUICK_S = 600.0, 2.0
 
-class _SyncTimes(can.Listener):
-    def __init__(self):
-        self.stamps: list[float] = []
+
+class _BusTimes(can.Listener):
+    def __init__(self, heartbeat_id: int):
+        self.syncs: list[float] = []
+        self.heartbeats: list[float] = []
+        self._heartbeat_id = heartbeat_id
 
     def on_message_received(self, msg) -> None:
         if msg.arbitration_id == SYNC_COB_ID:
-            self.stamps.append(msg.timestamp)
+            self.syncs.append(msg.timestamp)
+        elif msg.arbitration_id == self._heartbeat_id:
+            self.heartbeats.append(msg.timestamp)
 
 
 def run(*, quick: bool) -> list[Timing]:
     robot = load_robot("exo7")
-    duration_s = 2.0 if quick else 20.0
+    duration_s = QUICK_S if quick else DURATION_S
     channel = f"bench-drives-{uuid.uuid4().hex}"
-    sync_times = _SyncTimes()
-    listener = can.Bus(interface="virtual", channel=channel)
-    notifier = can.Notifier(listener, [sync_times], timeout=0.05)
     driver, drives = simulated_canopen_driver(robot, channel=channel)
+    times = _BusTimes(0x700 + driver.site.master_node_id)
+    listener = can.Bus(interface="virtual", channel=channel)
+    notifier = can.Notifier(listener, [times], timeout=0.05)
     try:
         state = driver.enable()
         period = driver.period_s
-        amplitude = np.full(robot.dof, math.radians(5.0))
-        first = len(sync_times.stamps)
+        first_sync, first_beat = len(times.syncs), len(times.heartbeats)
         with realtime_priority():
-            for k in range(round(duration_s / period)):
-                if driver.read().fault is not None:      # a stall long enough to be a fault
-                    break
-                driver.command(state.q + amplitude * math.sin(2 * math.pi * 0.5 * k * period),
-                               np.zeros(robot.dof))
-                driver.sync()
-        stamps = np.array(sync_times.stamps[first:])
+            result = _console_load(driver, robot, state.q, duration_s)
+        syncs = np.array(times.syncs[first_sync:])
+        beats = np.array(times.heartbeats[first_beat:])
         fault = driver.read().fault
         detection_s = _kill_to_fault(driver, drives[3])
+        timeout_ms = driver.site.master_heartbeat_timeout_ms
     finally:
         driver.close()
         drives.close()
         notifier.stop()
         listener.shutdown()
-    intervals = np.diff(stamps)
+    intervals = np.diff(syncs)
     jitter = np.abs(intervals - period)
     n = len(intervals)
     p50, p99 = np.percentile(jitter, [50, 99])
-    name = f"{len(drives)} drives, 250 Hz" + ("" if fault is None else ", cut short by a fault")
+    gap = float(np.diff(beats).max()) if len(beats) > 1 else math.nan
+    cut = "" if fault is None and result.startswith("completed") else f", run {result}"
+    name = f"{len(drives)} drives, 250 Hz, {duration_s:g} s{cut}"
     return [
         Timing("drives", f"SYNC period, {name}", n, "period", float(intervals.mean())),
         Timing("drives", f"SYNC jitter p50, {name}", n, "period", float(p50)),
         Timing("drives", f"SYNC jitter p99, {name}", n, "period", float(p99), 1e-3),
         Timing("drives", f"SYNC jitter max, {name}", n, "period", float(jitter.max())),
+        # The drives fault when the console's heartbeat is older than 0x1016's timeout: the
+        # longest gap measured must stay below it (with room).
+        Timing("drives", "console heartbeat, longest gap", len(beats), "gap", gap,
+               timeout_ms * 1e-3 / 2),
         Timing("drives", "killed drive to JointState.fault", 1, "fault", detection_s,
                2 * period),     # NaN: a fault (a stall of this process) came first
     ]
+
+
+def _console_load(driver, robot, q0, duration_s: float) -> str:
+    """The controller and supervisor run a ±5° sine on every joint for ``duration_s``, the live
+    view's snapshots serialised every 10 ticks; the run's status."""
+    period, dof = driver.period_s, robot.dof
+    t = np.arange(round(duration_s / period) + 1) * period
+    w = 2 * math.pi * 0.25
+    amplitude = math.radians(5.0)
+    ramp = np.minimum(t / 2.0, 1.0)[:, None]          # in over 2 s: starts at rest
+    q = q0 + amplitude * ramp * np.sin(w * t)[:, None] * np.ones(dof)
+    qd = np.gradient(q, period, axis=0)
+    qdd = np.gradient(qd, period, axis=0)
+    limits = SafetyLimits(q_lo=robot.q_limits[0], q_hi=robot.q_limits[1],
+                          qd_max=np.full(dof, math.radians(30)),
+                          qdd_max=np.full(dof, math.radians(60)),
+                          interaction_max=np.full(dof, 40.0))
+    heartbeat = Heartbeat()
+
+    def publish(snapshot: dict) -> None:
+        json.dumps(snapshot, default=_plain)          # what the live view sends
+
+    controller = Controller(driver, Supervisor(limits, robot.joint_names, period),
+                            heartbeat=heartbeat, publish=publish)
+    result = controller.run(Motion(q, qd, qdd), on_tick=lambda tick, t_s: heartbeat.beat())
+    return result.status if result.status == "completed" else f"{result.status}: {result.stop_reason}"
+
+
+def _plain(value):
+    return value.tolist() if isinstance(value, np.ndarray) else str(value)
 
 
 def _kill_to_fault(driver, drive) -> float:

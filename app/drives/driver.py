@@ -30,6 +30,7 @@ from app.drives import cia402
 from app.drives.bus import (open_network, reader_threads, socketcan_problems,
                             use_realtime_priority)
 from app.drives.cycle import BusCycle
+from app.drives.recovery import recovery_problem, referenced_offsets, statuswords_now
 from app.drives.site import DriveSite, load_site
 from app.drives.startup import configure_drive
 from app.drives.units import DriveUnits
@@ -84,33 +85,24 @@ class CanopenDriver:
                                              tx_queue_frames=tx_queue_frames),
                    **options)
 
+    # -- the protocol -----------------------------------------------------------------------------
     def reference(self, q_ref) -> dict[str, int]:
         """The clinician confirms the arm stands at ``q_ref`` [rad] (dof,): every incremental
         joint's present count becomes that angle. Before the first ``enable`` only. Returns the
         referenced zero offsets [counts] by joint id (to store per station)."""
-        q_ref = np.asarray(q_ref, dtype=float)
-        if q_ref.shape != (self.dof,) or not np.all(np.isfinite(q_ref)):
-            raise InvalidInput("q_ref", q_ref.tolist(), f"{self.dof} finite angles [rad]")
         if self._started:
             raise DriverFault("reference the joints before the first enable (the software "
                               "limits are written in referenced counts at start-up)")
+        offsets = referenced_offsets(self.nodes, self.site, q_ref, self._cycle.names)
         for j, drive in enumerate(self.site.joints):
-            if drive.encoder != "incremental":
-                continue
-            try:
-                counts = self.nodes[j].sdo[cia402.POSITION_ACTUAL].raw
-            except (SdoCommunicationError, SdoAbortedError, can.CanError) as exc:
-                raise DriverFault(f"{self._cycle.names[j]}: position not readable for the "
-                                  f"reference: {exc}") from None
-            units = drive.units
-            zero = int(counts - round(units.direction * q_ref[j] * units.counts_per_rad))
-            self._joint_units[j] = dataclasses.replace(units, zero_offset_counts=zero)
-            self.reference_offsets_counts[drive.joint] = zero
-            self.referenced[j] = True
+            if drive.joint in offsets:
+                self._joint_units[j] = dataclasses.replace(
+                    drive.units, zero_offset_counts=offsets[drive.joint])
+                self.referenced[j] = True
+        self.reference_offsets_counts.update(offsets)
         self._set_units()
         return dict(self.reference_offsets_counts)
 
-    # -- the protocol -----------------------------------------------------------------------------
     def enable(self) -> JointState:
         cycle = self._cycle
         if cycle.fault is not None:
@@ -205,10 +197,11 @@ class CanopenDriver:
         if cycle.fault is None:
             return
         errors = cycle.transmit_errors
-        in_fault = [j for j, word in enumerate(self._statuswords_now()) if word & 0x08]
+        in_fault = [j for j, word in enumerate(statuswords_now(cycle, self.nodes))
+                    if word & 0x08]
         cycle.send_controlword(cia402.Command.DISABLE_VOLTAGE, in_fault)
         cycle.send_controlword(cia402.Command.FAULT_RESET, in_fault)
-        problem = self._recovery_problem()
+        problem = recovery_problem(cycle, self.nodes, self.site)
         if problem is None and (cycle.transmit_errors != errors or cycle.quick_stop_pending):
             problem = f"CAN transmit still failing on {cycle.channel}"
         if problem is not None:
@@ -325,20 +318,6 @@ class CanopenDriver:
                                   f"receive_own_messages){'; ' + cycle.fault if cycle.fault else ''}")
             time.sleep(self.period_s / 4)
 
-    def _statuswords_now(self) -> list[int]:
-        """Every drive's statusword: from TPDO1 while the cycle runs, else over SDO (a drive
-        that does not answer counts as in fault: it gets the reset)."""
-        cycle = self._cycle
-        if cycle.running:
-            return list(cycle.status)
-        words = []
-        for j, node in enumerate(self.nodes):
-            try:
-                words.append(node.sdo[cia402.STATUSWORD].raw)
-            except (SdoCommunicationError, SdoAbortedError, can.CanError, OSError):
-                words.append(0x08)
-        return words
-
     def _measured_counts(self) -> np.ndarray:
         return self.units.counts_from_q(self._cycle.snapshot.q)
 
@@ -349,27 +328,6 @@ class CanopenDriver:
                 raise DriverFault(f"no complete sample from the drives {what}: "
                                   f"{cycle.fault or 'a drive does not answer SYNC'}")
 
-    def _recovery_problem(self) -> str | None:
-        """Wait a few periods for the drives to recover; the remaining problem, if any."""
-        cycle = self._cycle
-        deadline = time.perf_counter() + 10 * self.period_s
-        problem = "no sample"
-        while time.perf_counter() < deadline:
-            seq = cycle.seq
-            if not cycle.wait_fresh(seq, 2 * self.period_s, until_fault=False):
-                problem = "a drive does not answer SYNC (" + ", ".join(
-                    cycle.names[j] for j in sorted(cycle.silent)) + ")"
-                continue
-            faulted = [cycle.names[j] for j, w in enumerate(cycle.status) if w & 0x08]
-            stale = [cycle.names[j] for j, node in enumerate(self.nodes)
-                     if node.nmt.timestamp is None or time.time() - node.nmt.timestamp
-                     > self.site.drive_heartbeat_timeout_ms * 1e-3]
-            if not faulted and not stale:
-                return None
-            problem = "; ".join(part for part in (
-                faulted and f"still in fault: {', '.join(faulted)}",
-                stale and f"heartbeat lost: {', '.join(stale)}") if part)
-        return problem
 
 
 def _state(cycle, j: int) -> cia402.State:
