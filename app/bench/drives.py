@@ -49,14 +49,13 @@ def run(*, quick: bool) -> list[Timing]:
     listener = can.Bus(interface="virtual", channel=channel)
     notifier = can.Notifier(listener, [times], timeout=0.05)
     try:
-        state = driver.enable()
+        driver.enable()
         period = driver.period_s
         first_sync, first_beat = len(times.syncs), len(times.heartbeats)
         with realtime_priority():
-            result = _console_load(driver, robot, state.q, duration_s)
+            faults = _console_load(driver, robot, duration_s)
         syncs = np.array(times.syncs[first_sync:])
         beats = np.array(times.heartbeats[first_beat:])
-        fault = driver.read().fault
         detection_s = _kill_to_fault(driver, drives[3])
         timeout_ms = driver.site.master_heartbeat_timeout_ms
     finally:
@@ -69,8 +68,7 @@ def run(*, quick: bool) -> list[Timing]:
     n = len(intervals)
     p50, p99 = np.percentile(jitter, [50, 99])
     gap = float(np.diff(beats).max()) if len(beats) > 1 else math.nan
-    cut = "" if fault is None and result.startswith("completed") else f", run {result}"
-    name = f"{len(drives)} drives, 250 Hz, {duration_s:g} s{cut}"
+    name = f"{len(drives)} drives, 250 Hz, {duration_s:g} s"
     return [
         Timing("drives", f"SYNC period, {name}", n, "period", float(intervals.mean())),
         Timing("drives", f"SYNC jitter p50, {name}", n, "period", float(p50)),
@@ -82,20 +80,16 @@ def run(*, quick: bool) -> list[Timing]:
                timeout_ms * 1e-3 / 2),
         Timing("drives", "killed drive to JointState.fault", 1, "fault", detection_s,
                2 * period),     # NaN: a fault (a stall of this process) came first
-    ]
+    ] + [Timing("drives", f"fault in the run, resumed: {reason[:60]}", count, "fault", 0.0)
+         for reason, count in faults.items()]
 
 
-def _console_load(driver, robot, q0, duration_s: float) -> str:
-    """The controller and supervisor run a ±5° sine on every joint for ``duration_s``, the live
-    view's snapshots serialised every 10 ticks; the run's status."""
+def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
+    """The controller and supervisor run a ±5° sine on every joint for ``duration_s`` (in runs
+    of at most a minute), the live view's snapshots serialised every 10 ticks. A fault (on a
+    loaded machine: this process stalled beyond a timeout) is counted, resumed and the run goes
+    on. The faults by reason."""
     period, dof = driver.period_s, robot.dof
-    t = np.arange(round(duration_s / period) + 1) * period
-    w = 2 * math.pi * 0.25
-    amplitude = math.radians(5.0)
-    ramp = np.minimum(t / 2.0, 1.0)[:, None]          # in over 2 s: starts at rest
-    q = q0 + amplitude * ramp * np.sin(w * t)[:, None] * np.ones(dof)
-    qd = np.gradient(q, period, axis=0)
-    qdd = np.gradient(qd, period, axis=0)
     limits = SafetyLimits(q_lo=robot.q_limits[0], q_hi=robot.q_limits[1],
                           qd_max=np.full(dof, math.radians(30)),
                           qdd_max=np.full(dof, math.radians(60)),
@@ -107,8 +101,40 @@ def _console_load(driver, robot, q0, duration_s: float) -> str:
 
     controller = Controller(driver, Supervisor(limits, robot.joint_names, period),
                             heartbeat=heartbeat, publish=publish)
-    result = controller.run(Motion(q, qd, qdd), on_tick=lambda tick, t_s: heartbeat.beat())
-    return result.status if result.status == "completed" else f"{result.status}: {result.stop_reason}"
+    faults: dict[str, int] = {}
+    end = time.perf_counter() + duration_s
+    while (left := end - time.perf_counter()) > period:
+        result = controller.run(_sine(driver.read().q, min(left, 60.0), period),
+                                on_tick=lambda tick, t_s: heartbeat.beat())
+        if result.status != "completed":
+            reason = result.stop_reason or result.status
+            faults[reason] = faults.get(reason, 0) + 1
+            if not _resumed(controller, driver, heartbeat):
+                faults["not resumable: the run ended early"] = 1
+                break
+    return faults
+
+
+def _resumed(controller, driver, heartbeat, tries: int = 5) -> bool:
+    for _ in range(tries):
+        time.sleep(0.2)
+        heartbeat.beat()
+        try:
+            controller.resume()
+            driver.enable()
+            return True
+        except Exception:                       # noqa: BLE001 - a resume refused: try again
+            continue
+    return False
+
+
+def _sine(q0, duration_s: float, period: float) -> Motion:
+    """±5° at 0.25 Hz on every joint around ``q0``, faded in over 2 s (it starts at rest)."""
+    t = np.arange(round(duration_s / period) + 1) * period
+    ramp = np.minimum(t / 2.0, 1.0)[:, None]
+    q = q0 + math.radians(5.0) * ramp * np.sin(2 * math.pi * 0.25 * t)[:, None]
+    qd = np.gradient(q, period, axis=0)
+    return Motion(q, qd, np.gradient(qd, period, axis=0))
 
 
 def _plain(value):
