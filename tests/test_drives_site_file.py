@@ -20,6 +20,16 @@ def test_the_shipped_site_files_load_for_their_robots(robot_id):
     assert site.period_s == pytest.approx(0.004)
     assert site.eds_path.name == "cia402_servo.eds" and site.eds_path.is_file()
     assert site.quick_stop_decel == pytest.approx(math.radians(360))
+    assert {j.encoder for j in site.joints} == {"incremental"}      # the shipped motors'
+    assert [j.joint for j in site.joints if not j.brake] == [
+        j for j in robot.joint_names if j.startswith("wrist_")]
+
+
+def test_the_drives_quick_stop_ramp_is_the_emergency_stops_deceleration():
+    for robot_id in ("exo6", "exo7"):
+        robot = load_robot(robot_id)
+        decel = {j.emergency_decel_deg_s2 for j in robot.model.joints}
+        assert decel == {math.degrees(load_site(robot).quick_stop_decel)}, robot_id
 
 
 def _write(tmp_path, robot_id="exo6", edit=lambda text: text):
@@ -50,6 +60,11 @@ def _sub(pattern, replacement, count=1):
     (_sub(r'^eds = .*$', 'eds = "nowhere.eds"'), "eds", "no file"),
     (_sub(r'^robot = "exo6"', 'robot = "exo7"'), "robot", "for robot 'exo6'"),
     (lambda t: "sync_rate = 100\n" + t, "sync_rate", "unknown field"),
+    (_sub(r'^encoder = "incremental"$', 'encoder = "optical"'), "joints[0].encoder",
+     "one of absolute, incremental"),
+    (_sub(r"^brake = true$", 'brake = "yes"'), "joints[0].brake", "true or false"),
+    (_sub(r"^following_error_window_deg = .*$", "following_error_window_deg = 0"),
+     "following_error_window_deg", "finite number in 0.01..90"),
     (lambda t: t.split("[[joints]]")[0] + "[[joints]]" + t.split("[[joints]]")[1], "joints",
      "one [[joints]] table per joint"),
     (lambda t: t.replace("bitrate = 1000000", "bitrate = 1000000\n[[joints"), "(file)",
