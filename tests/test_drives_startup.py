@@ -47,7 +47,8 @@ def test_start_up_writes_limits_heartbeats_interpolation_period_and_the_pdo_map(
             assert [sdo[0x1A00][k].raw for k in range(4)] == [3, 0x60410010, 0x60610008,
                                                                0x60640020]
             assert [sdo[0x1A01][k].raw for k in range(3)] == [2, 0x606C0020, 0x60770010]
-            assert [sdo[0x1600][k].raw for k in range(2)] == [1, 0x607A0020]
+            assert [sdo[0x1600][k].raw for k in range(4)] == [3, 0x607A0020, 0x60B20010,
+                                                               0x60710010]
             assert [sdo[0x1601][k].raw for k in range(2)] == [1, 0x60400010]
             assert sdo[0x1800][1].raw == 0x40000180 + node.id        # valid, no RTR
             assert (sdo[0x1800][2].raw, sdo[0x1400][2].raw, sdo[0x1401][2].raw) == (1, 1, 255)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 import uuid
 
@@ -80,8 +81,8 @@ def run(*, quick: bool) -> list[Timing]:
                timeout_ms * 1e-3 / 2),
         Timing("drives", "killed drive to JointState.fault", 1, "fault", detection_s,
                2 * period),     # NaN: a fault (a stall of this process) came first
-    ] + [Timing("drives", f"fault in the run, resumed: {reason[:60]}", count, "fault", 0.0)
-         for reason, count in faults.items()]
+    ] + [Timing("drives", f"faults resumed in the run (n): {reason}", count, "fault", 0.0)
+         for reason, count in sorted(faults.items(), key=lambda kv: -kv[1])]
 
 
 def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
@@ -107,7 +108,8 @@ def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
         result = controller.run(_sine(driver.read().q, min(left, 60.0), period),
                                 on_tick=lambda tick, t_s: heartbeat.beat())
         if result.status != "completed":
-            reason = result.stop_reason or result.status
+            # One row per kind of fault: the numbers in a reason vary from one to the next.
+            reason = re.sub(r"-?\d[\d.]*", "#", result.stop_reason or result.status)[:70]
             faults[reason] = faults.get(reason, 0) + 1
             if not _resumed(controller, driver, heartbeat):
                 faults["not resumable: the run ended early"] = 1

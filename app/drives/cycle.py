@@ -68,6 +68,10 @@ class BusCycle(TransmitPath):
         self.targets: np.ndarray | None = None      # None: nothing measured yet, none sent
         self._targets_lock = threading.Lock()
         self._quick_stop_due: set[int] = set()       # joints whose quick stop is still unsent
+        # Per mille of rated torque: the CSP feed-forward (0x60B2) and the CST target (0x6071).
+        self.torque_offsets = np.zeros(n, dtype=np.int64)
+        self.target_torques = np.zeros(n, dtype=np.int64)
+        self.expected_mode = cia402.CYCLIC_SYNCHRONOUS_POSITION
         self.transmit_errors = 0
         self._streamed = self._streaming = self._carried = False
         self._sent = self._sent_before = self.targets
@@ -134,8 +138,9 @@ class BusCycle(TransmitPath):
             self._quick_stop(j)
         targets = self._next_targets()
         if targets is not None:
-            for cob, target in zip(self._rpdo_ids, targets):
-                self.send(cob, TARGET.pack(int(target)))
+            offsets, torques = self.torque_offsets, self.target_torques
+            for j, (cob, target) in enumerate(zip(self._rpdo_ids, targets)):
+                self.send(cob, TARGET.pack(int(target), int(offsets[j]), int(torques[j])))
         now = time.perf_counter() if now is None else now
         late = now - deadline                    # as the SYNC goes out
         if late > _REBASE * period:
@@ -276,8 +281,9 @@ class BusCycle(TransmitPath):
         if state is not cia402.State.OPERATION_ENABLED:
             return (f"{self.names[j]}: left operation enabled, statusword "
                     f"{cia402.describe_statusword(word)}")
-        if self.mode[j] != cia402.CYCLIC_SYNCHRONOUS_POSITION:
-            return f"{self.names[j]}: mode of operation {self.mode[j]}, not CSP (8)"
+        if self.mode[j] != self.expected_mode:
+            return (f"{self.names[j]}: mode of operation {self.mode[j]}, not "
+                    f"{self.expected_mode} as set")
         return None
 
     def _publish(self) -> None:

@@ -37,6 +37,7 @@ from app.drives.units import DriveUnits
 from app.exceptions import InvalidInput
 
 _STATE_TIMEOUT_S = 1.0
+_REST_RAD_S = np.radians(0.5)          # a joint this slow is at rest (as the stop's REST_SPEED)
 
 
 class CanopenDriver:
@@ -116,6 +117,8 @@ class CanopenDriver:
             self._start_up()
         elif not self._cycle.monitoring:
             raise DriverFault("the start-up did not finish; close the driver and start again")
+        if cycle.expected_mode != cia402.CYCLIC_SYNCHRONOUS_POSITION:
+            self._back_to_csp()                         # enabling always starts in CSP
         cycle.hold(self._measured_counts())
         self._wait_samples(2, "before enabling")       # the drives hold their own position
         deadline = time.perf_counter() + _STATE_TIMEOUT_S
@@ -164,6 +167,59 @@ class CanopenDriver:
         cycle = self._cycle
         cycle.wait_fresh(max(self._read_seq, self._synced_seq), 5 * self.period_s)
         self._synced_seq = cycle.seq
+
+    # -- torque modes, for interaction control ----------------------------------------------------
+    MODES = {"csp": cia402.CYCLIC_SYNCHRONOUS_POSITION, "cst": cia402.CYCLIC_SYNCHRONOUS_TORQUE}
+
+    def set_mode(self, mode: str) -> None:
+        """Switch every drive to ``mode``: 'csp' (cyclic synchronous position, the default) or
+        'cst' (cyclic synchronous torque, 0x6071), only with the arm at rest (every joint
+        measured at most 0.5°/s): a switch in motion would step the torque. Into CST the
+        target torque starts at the measured one; back to CSP the target is where the joint
+        stands. Raises DriverFault naming the joint that moves, or a drive that refuses."""
+        if mode not in self.MODES:
+            raise InvalidInput("mode", mode, ", ".join(self.MODES))
+        cycle, state = self._cycle, self.read()
+        if not cycle.expect_enabled or state.fault is not None:
+            raise DriverFault(f"switch modes enabled and unfaulted ({state.fault or 'not enabled'})")
+        moving = [f"{cycle.names[j]} at {np.degrees(abs(v)):.2f}°/s"
+                  for j, v in enumerate(state.qd) if not abs(v) <= _REST_RAD_S]
+        if moving:
+            raise DriverFault("mode switch only at rest (≤ 0.5°/s): " + ", ".join(moving))
+        wanted = self.MODES[mode]
+        cycle.hold(self._measured_counts())
+        cycle.target_torques = self.units.per_mille_from_tau(state.tau_motor)
+        cycle.expected_mode = wanted
+        for j, node in enumerate(self.nodes):
+            try:
+                node.sdo[cia402.MODES_OF_OPERATION].raw = wanted
+            except (SdoCommunicationError, SdoAbortedError, can.CanError) as exc:
+                cycle.latch(f"{cycle.names[j]}: mode {wanted} refused: {exc}")
+                raise DriverFault(cycle.fault) from None
+        self._wait_samples(2, "after the mode switch")
+
+    def _back_to_csp(self) -> None:
+        cycle = self._cycle
+        for j, node in enumerate(self.nodes):
+            try:
+                node.sdo[cia402.MODES_OF_OPERATION].raw = cia402.CYCLIC_SYNCHRONOUS_POSITION
+            except (SdoCommunicationError, SdoAbortedError, can.CanError) as exc:
+                raise DriverFault(f"{cycle.names[j]}: CSP refused: {exc}") from None
+        cycle.target_torques = cycle.target_torques * 0
+        cycle.expected_mode = cia402.CYCLIC_SYNCHRONOUS_POSITION
+
+    def command_torque(self, tau_nm: np.ndarray) -> None:
+        """CST: joint torques [N·m] (dof,) for the next SYNC (0x6071). Ignored unless enabled
+        in 'cst' and unfaulted."""
+        cycle = self._cycle
+        if (cycle.expect_enabled and cycle.fault is None
+                and cycle.expected_mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE):
+            cycle.target_torques = self.units.per_mille_from_tau(tau_nm)
+
+    def set_torque_offset(self, tau_nm: np.ndarray) -> None:
+        """CSP: a torque feed-forward [N·m] (dof,) added to the drives' position loop (0x60B2),
+        e.g. the arm's weight or an assistance; zero by default."""
+        self._cycle.torque_offsets = self.units.per_mille_from_tau(tau_nm)
 
     def hold(self) -> None:
         cycle = self._cycle

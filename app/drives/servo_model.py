@@ -38,8 +38,9 @@ class ServoAxis:
         """A new target at SYNC: the next segment runs from the last target to this one."""
         self.start, self.end = self.end, float(target)
 
-    def follow(self, period_s: float, max_torque: float) -> None:
-        """One interpolation period in operation enabled."""
+    def follow(self, period_s: float, max_torque: float, offset: float = 0.0) -> None:
+        """One interpolation period in operation enabled (CSP); ``offset``: the torque
+        feed-forward [per mille] added to the loop's (0x60B2)."""
         steps = max(1, round(period_s / self._substep))
         dt = period_s / steps
         slope = (self.end - self.start) / period_s
@@ -51,7 +52,7 @@ class ServoAxis:
         for i in range(1, steps + 1):
             reference = self.start + slope * (i - 1) * dt     # at the start of the step
             accel = kp * (reference - x) + kd * (slope - v)
-            tau = min(max(accel / per_torque + friction * v, -max_torque), max_torque)
+            tau = min(max(accel / per_torque + friction * v + offset, -max_torque), max_torque)
             v += (tau - friction * v) * per_torque * dt
             x += v * dt
         self.position, self.velocity, self.torque = x, v, tau
@@ -76,6 +77,21 @@ class ServoAxis:
         """The power stage is off: the brake holds the joint."""
         self.velocity, self.torque = 0.0, 0.0
         self.start = self.end = self.position
+
+    def drive_torque(self, period_s: float, torque: float, max_torque: float) -> None:
+        """One period of cyclic synchronous torque: ``torque`` [per mille] on the load."""
+        tau = min(max(torque, -max_torque), max_torque)
+        if self.jammed:
+            self.velocity, self.torque = 0.0, tau
+            return
+        steps = max(1, round(period_s / self._substep))
+        dt = period_s / steps
+        x, v = self.position, self.velocity
+        for _ in range(steps):
+            v += (tau - self._friction * v) * self._accel_per_torque * dt
+            x += v * dt
+        self.position, self.velocity, self.torque = x, v, tau
+        self.start = self.end = x              # back to CSP: from where it stands
 
     def fall(self, period_s: float, gravity_accel: float) -> None:
         """One period unpowered and unbraked: the load's weight accelerates the joint at

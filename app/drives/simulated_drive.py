@@ -42,6 +42,7 @@ _LIVE = (cia402.STATUSWORD, cia402.MODES_DISPLAY, cia402.POSITION_ACTUAL, cia402
 FOLLOWING_ERROR, REFERENCE_LIMIT = 0x8611, 0x8612          # EMCY codes (CiA 402)
 _ABORT_STATE = 0x08000022          # "data cannot be transferred: present device state"
 _ABORT_VALUE = 0x06090030          # "value range of parameter exceeded"
+_REST_COUNTS_S = 1000.0            # slower than this a joint is at rest (0.14-0.44°/s here)
 
 
 class SimulatedDrive(DriveFaults):
@@ -85,6 +86,7 @@ class SimulatedDrive(DriveFaults):
             bandwidth_hz=bandwidth_hz)
         self.state = State.NOT_READY_TO_SWITCH_ON
         self.controlword, self.mode, self.target, self.error_register = 0, 0, 0, 0
+        self.torque_offset = self.target_torque = 0         # per mille (0x60B2, 0x6071)
         self.alive = True
         self.emcy_sent: list[int] = []
         self._lock = threading.RLock()
@@ -126,8 +128,11 @@ class SimulatedDrive(DriveFaults):
             self._settle()
             self._last_step = time.perf_counter()
             axis, period = self.axis, self._period_s
-            if self.state is State.OPERATION_ENABLED:
-                axis.follow(period, self._max_torque if self._weak is None else self._weak)
+            limit = self._max_torque if self._weak is None else self._weak
+            if self.state is State.OPERATION_ENABLED and self.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE:
+                axis.drive_torque(period, self.target_torque, limit)
+            elif self.state is State.OPERATION_ENABLED:
+                axis.follow(period, limit, self.torque_offset)
                 self._monitor_following(period)
             elif self.state is State.QUICK_STOP_ACTIVE:
                 if axis.brake(period, self._quick_stop_decel):
@@ -149,7 +154,10 @@ class SimulatedDrive(DriveFaults):
                 if pdo.timestamp != self._applied.get(pdo.cob_id):
                     self._applied[pdo.cob_id] = pdo.timestamp
                     self._receive(pdo)
-            if self.state is State.OPERATION_ENABLED:
+            if self.state is State.OPERATION_ENABLED and self.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE:
+                if not self._limits[0] <= axis.position <= self._limits[1]:
+                    self.inject_fault(REFERENCE_LIMIT)          # torque mode: the position
+            elif self.state is State.OPERATION_ENABLED:
                 low, high = self._limits
                 if not low <= self.target <= high:
                     self.inject_fault(REFERENCE_LIMIT)          # no silent clamp
@@ -191,6 +199,10 @@ class SimulatedDrive(DriveFaults):
         for var in pdo.map:
             if var.index == cia402.TARGET_POSITION:
                 self.target = var.raw
+            elif var.index == cia402.TORQUE_OFFSET:
+                self.torque_offset = var.raw
+            elif var.index == cia402.TARGET_TORQUE:
+                self.target_torque = var.raw
             elif var.index == cia402.CONTROLWORD:
                 self._apply_controlword(var.raw)
 
@@ -275,9 +287,15 @@ class SimulatedDrive(DriveFaults):
         if index in _PDO_PARAMETERS and self._nmt == "OPERATIONAL":
             raise SdoAbortedError(_ABORT_STATE)
         if index == cia402.MODES_OF_OPERATION:
-            if od.decode_raw(data) != cia402.CYCLIC_SYNCHRONOUS_POSITION:
-                raise SdoAbortedError(_ABORT_VALUE)          # the only mode this drive has
-            self.mode = cia402.CYCLIC_SYNCHRONOUS_POSITION
+            mode = od.decode_raw(data)
+            if mode not in (cia402.CYCLIC_SYNCHRONOUS_POSITION, cia402.CYCLIC_SYNCHRONOUS_TORQUE):
+                raise SdoAbortedError(_ABORT_VALUE)          # the modes this drive has
+            with self._lock:
+                if mode != self.mode and abs(self.axis.velocity) > _REST_COUNTS_S and \
+                        self.state is State.OPERATION_ENABLED:
+                    raise SdoAbortedError(_ABORT_STATE)      # a switch only at rest
+                self.axis.hold_here()
+                self.mode = mode
         elif index == cia402.CONTROLWORD:
             with self._lock:
                 self._apply_controlword(od.decode_raw(data))

@@ -4,7 +4,7 @@ The PDO map (COB-IDs of the pre-defined connection set):
 
 | PDO | COB-ID | transmission | content |
 |---|---|---|---|
-| RPDO1 | 0x200 + node | synchronous (applied at the next SYNC) | 0x607A target position |
+| RPDO1 | 0x200 + node | synchronous (applied at the next SYNC) | 0x607A target position, 0x60B2 torque offset, 0x6071 target torque |
 | RPDO2 | 0x300 + node | event (applied on reception) | 0x6040 controlword |
 | TPDO1 | 0x180 + node | every SYNC | 0x6041 statusword, 0x6061 mode display, 0x6064 position |
 | TPDO2 | 0x280 + node | every SYNC | 0x606C velocity actual, 0x6077 torque actual |
@@ -25,11 +25,11 @@ from app.drives.site import DriveSite, JointDrive, interpolation_period
 
 SYNC_COB_ID = 0x80
 SYNCHRONOUS, EVENT = 1, 255
-RPDO_LAYOUT = ((0x200, SYNCHRONOUS, (od.TARGET_POSITION,)),
+RPDO_LAYOUT = ((0x200, SYNCHRONOUS, (od.TARGET_POSITION, od.TORQUE_OFFSET, od.TARGET_TORQUE)),
                (0x300, EVENT, (od.CONTROLWORD,)))
 TPDO_LAYOUT = ((0x180, SYNCHRONOUS, (od.STATUSWORD, od.MODES_DISPLAY, od.POSITION_ACTUAL)),
                (0x280, SYNCHRONOUS, (od.VELOCITY_ACTUAL, od.TORQUE_ACTUAL)))
-TARGET = struct.Struct("<i")
+TARGET = struct.Struct("<ihh")        # counts; per mille of rated torque (offset, target)
 CONTROLWORD = struct.Struct("<H")
 TPDO_STRUCTS = (struct.Struct("<Hbi"), struct.Struct("<ih"))
 

@@ -49,6 +49,9 @@ class TransmitPath:
         sent again every period until it goes out. A joint without a brake would fall once its
         drive switched off: unless ``unbraked_too``, it is held powered where it is measured
         (a category 2 stop for that joint; a drive in fault has no power to hold it with)."""
+        if self.expected_mode != cia402.CYCLIC_SYNCHRONOUS_POSITION:
+            unbraked_too = True              # a held position needs CSP: stop them all
+            self.target_torques = self.target_torques * 0
         braked = [j.brake for j in self.site.joints]
         with self._lock:
             due = [j for j in range(len(self.nodes))

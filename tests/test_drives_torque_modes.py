@@ -1,0 +1,56 @@
+"""Torque modes for interaction control: cyclic synchronous torque (mode 10, 0x6071) and a
+torque offset in CSP (0x60B2), on the real frames of the virtual bus; modes switch only at
+rest, and enabling always starts in CSP."""
+
+import numpy as np
+import pytest
+
+from app.control.driver import DriverFault
+from app.drives import cia402
+from tests.drives_rig import ELBOW, ELBOW_P0_DEG, in_fresh_process, rig
+
+
+def _periods(driver, n):
+    for _ in range(n):
+        driver.sync()
+    return driver.read()
+
+
+@in_fresh_process
+def test_cyclic_synchronous_torque_moves_the_joint_by_the_commanded_torque_and_switches_at_rest():
+    with rig("exo6", q0_deg=ELBOW_P0_DEG) as (robot, driver, drives, _):
+        start = driver.enable()
+        driver.set_mode("cst")
+        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)
+        tau = np.zeros(robot.dof)
+        tau[ELBOW] = 0.5                                    # N·m at the joint
+        driver.command_torque(tau)
+        state = _periods(driver, 50)
+        assert state.fault is None, state.fault
+        assert state.tau_motor[ELBOW] == pytest.approx(0.5, abs=0.02)      # measured torque
+        assert state.qd[ELBOW] > np.radians(1)              # the elbow accelerates with it
+        others = [j for j in range(robot.dof) if j != ELBOW]
+        assert np.abs(state.q[others] - start.q[others]).max() < np.radians(0.01)
+        with pytest.raises(DriverFault, match=r"only at rest .*node 4 \(elbow_flexion\) at"):
+            driver.set_mode("csp")                          # moving: refused
+        driver.disable()                                    # quick stop, from torque mode too
+        _periods(driver, 100)
+        assert drives[ELBOW].state is cia402.State.SWITCH_ON_DISABLED
+        state = driver.enable()                             # back in CSP, holding
+        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_POSITION for d in drives)
+        assert _periods(driver, 10).fault is None
+
+
+@in_fresh_process
+def test_a_torque_offset_in_csp_reaches_the_drive_and_the_position_loop_still_holds():
+    with rig("exo6", q0_deg=ELBOW_P0_DEG) as (robot, driver, drives, _):
+        start = driver.enable()
+        offset = np.zeros(robot.dof)
+        offset[ELBOW] = 0.4
+        driver.set_torque_offset(offset)
+        driver.hold()
+        state = _periods(driver, 50)
+        assert drives[ELBOW].torque_offset == driver.units.per_mille_from_tau(offset)[ELBOW] != 0
+        moved = state.q[ELBOW] - start.q[ELBOW]
+        assert 0 < moved < np.radians(0.5)                  # pushed its way, and held
+        assert state.fault is None
