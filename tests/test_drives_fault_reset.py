@@ -92,14 +92,16 @@ def test_two_fault_resets_in_a_row_the_first_while_the_cause_persists_the_second
         wait_until(lambda: driver.read().fault is not None)
         wait_until(lambda: drives[ELBOW].state is cia402.State.FAULT)
         driver.reset_fault()                               # the cause is still there
-        assert "the fault reset did not clear it: still in fault: node 4" in driver.read().fault
-        assert drives[ELBOW].state is cia402.State.FAULT
+        fault = driver.read().fault
+        assert "the fault reset did not clear it: still in fault: node 4" in fault, fault
+        assert drives[ELBOW].state is cia402.State.FAULT, drives[ELBOW].state
         drives[ELBOW].clear_cause()                        # it cooled down
         driver.reset_fault()                               # the second reset
-        assert driver.read().fault is None
+        assert driver.read().fault is None, (driver.read().fault, driver.faults)
         wait_until(lambda: drives[ELBOW].state is cia402.State.SWITCH_ON_DISABLED)
+        wait_until(lambda: len(_fault_resets(bus, 4)) >= 2)    # the listener has its thread
         words = [int.from_bytes(d, "little") for _, d in bus.of(0x300 + 4)]
         resets = [k for k, w in enumerate(words) if w == cia402.Command.FAULT_RESET]
-        assert len(resets) == 2 and all(words[k - 1] == 0x0000 for k in resets)  # two edges
+        assert len(resets) == 2 and all(words[k - 1] == 0x0000 for k in resets), words
         assert driver.enable().fault is None
-        assert drives[ELBOW].state is cia402.State.OPERATION_ENABLED
+        assert drives[ELBOW].state is cia402.State.OPERATION_ENABLED, drives[ELBOW].state

@@ -38,9 +38,11 @@ def referenced_offsets(nodes, site, q_ref, names) -> dict[str, int]:
 
 
 def statuswords_now(cycle, nodes) -> list[int]:
-    """Every drive's statusword: from TPDO1 while the cycle runs, else over SDO (a drive that
-    does not answer counts as in fault: it gets the reset)."""
+    """Every drive's statusword: from the next TPDO1 while the cycle runs (the last one may
+    predate a fault that is latched already), else over SDO (a drive that does not answer
+    counts as in fault: it gets the reset)."""
     if cycle.running:
+        cycle.wait_fresh(cycle.seq, 3 * cycle.period_s, until_fault=False)
         return list(cycle.status)
     words = []
     for node in nodes:
