@@ -47,7 +47,8 @@ def test_start_up_writes_limits_heartbeats_interpolation_period_and_the_pdo_map(
             assert [sdo[0x1A00][k].raw for k in range(4)] == [3, 0x60410010, 0x60610008,
                                                                0x60640020]
             assert [sdo[0x1A01][k].raw for k in range(3)] == [2, 0x606C0020, 0x60770010]
-            assert [sdo[0x1600][k].raw for k in range(2)] == [1, 0x607A0020]
+            assert [sdo[0x1600][k].raw for k in range(4)] == [3, 0x607A0020, 0x60B20010,
+                                                               0x60710010]
             assert [sdo[0x1601][k].raw for k in range(2)] == [1, 0x60400010]
             assert sdo[0x1800][1].raw == 0x40000180 + node.id        # valid, no RTR
             assert (sdo[0x1800][2].raw, sdo[0x1400][2].raw, sdo[0x1401][2].raw) == (1, 1, 255)
@@ -62,7 +63,7 @@ def test_the_bus_carries_nmt_then_sdo_then_sync_at_the_control_rate():
         first = {kind: next(i for i, (_, cob, data) in enumerate(frames) if match(cob, data))
                  for kind, match in (
                      ("pre-operational", lambda c, d: c == 0 and d[0] == 0x80),
-                     ("sdo", lambda c, d: 0x600 < c < 0x680),
+                     ("sdo", lambda c, d: 0x600 < c < 0x680 and d[0] & 0xE0 == 0x20),  # writes
                      ("operational", lambda c, d: c == 0 and d[0] == 0x01),
                      ("sync", lambda c, d: c == SYNC_COB_ID))}
         assert first["pre-operational"] < first["sdo"] < first["operational"] < first["sync"]
@@ -85,7 +86,7 @@ def test_a_drive_in_fault_at_start_up_is_refused_and_not_reset():
 
 
 @in_fresh_process
-def test_the_software_limits_stop_a_target_beyond_them_at_the_drive():
+def test_a_target_beyond_the_software_limits_is_a_drive_fault_not_a_silent_clamp():
     with rig("exo6", q0_deg=[-150, 99.9, 0, -52.5, -90, 90]) as (robot, driver, drives, _):
         state = driver.enable()
         lo, hi = driver.limit_counts[:, 1]
@@ -96,4 +97,7 @@ def test_the_software_limits_stop_a_target_beyond_them_at_the_drive():
             driver.command(q, np.zeros(robot.dof))
             driver.sync()
         assert drives[1].target > hi                               # it was asked for more
-        assert hi - 2 <= drives[1].position_counts <= hi           # and stopped at the limit
+        assert drives[1].position_counts <= hi                     # did not go past the limit
+        assert drives[1].emcy_sent == [0x8612]                     # and said so: a fault
+        wait_until(lambda: "node 2 (shoulder_flexion): EMCY 0x8612 (reference limit)"
+                   in (driver.read().fault or ""))

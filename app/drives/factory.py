@@ -23,17 +23,21 @@ SIMULATED_MISSES_TOLERATED = 2
 
 def canopen_driver_from_settings(robot, *, interface: str = "socketcan", channel="can0",
                                  site: DriveSite | None = None,
-                                 priority: int | None = BUS_PRIORITY, q0=None) -> CanopenDriver:
+                                 priority: int | None = BUS_PRIORITY, q0=None,
+                                 reference: bool = True, **drive_options) -> CanopenDriver:
     """The driver for ``robot`` as the settings say: ``interface`` 'socketcan' (``channel``
-    can0, vcan0, ...: the drives on that bus) or 'virtual' (simulated drives started on
-    ``channel``, joints at ``q0``, closed with the driver; silent after 3 unanswered SYNCs).
-    The bus threads run under SCHED_FIFO at ``priority`` where permitted. Not yet enabled."""
+    can0, vcan0, ...: the drives on that bus; incremental joints must then be referenced,
+    ``driver.reference``) or 'virtual' (simulated drives started on ``channel``, joints at
+    ``q0`` and referenced there unless ``reference`` is False, ``drive_options`` to each,
+    closed with the driver; silent after 3 unanswered SYNCs). The bus threads run under
+    SCHED_FIFO at ``priority`` where permitted. Not yet enabled."""
     if interface != "virtual":
         return CanopenDriver.connect(robot, interface=interface, channel=channel, site=site,
                                      priority=priority)
     driver, drives = simulated_canopen_driver(robot, channel=channel, site=site, q0=q0,
-                                              priority=priority,
-                                              missed_syncs_tolerated=SIMULATED_MISSES_TOLERATED)
+                                              priority=priority, reference=reference,
+                                              missed_syncs_tolerated=SIMULATED_MISSES_TOLERATED,
+                                              **drive_options)
     driver.owned.append(drives)
     return driver
 
@@ -41,7 +45,8 @@ def canopen_driver_from_settings(robot, *, interface: str = "socketcan", channel
 def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
                              site: DriveSite | None = None, q0=None,
                              priority: int | None = BUS_PRIORITY,
-                             missed_syncs_tolerated: int = 0, **drive_options
+                             missed_syncs_tolerated: int = 0, reference: bool = True,
+                             tx_queue_frames: int | None = None, **drive_options
                              ) -> tuple[CanopenDriver, SimulatedDrives]:
     """Simulated drives for ``robot`` and a CanopenDriver on their bus, not yet enabled.
 
@@ -49,7 +54,9 @@ def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
     'socketcan' (e.g. channel 'vcan0'); site: defaults to models/drives/<robot>.toml; q0: the
     joints' start pose [rad] (dof,), default the middle of the device limits; priority: the
     SCHED_FIFO priority of the bus threads on both sides, where the OS grants it;
-    missed_syncs_tolerated: see CanopenDriver.connect. Close both:
+    missed_syncs_tolerated, tx_queue_frames: see CanopenDriver.connect; reference: the
+    incremental joints referenced at ``q0`` (the pose the simulated arm stands in, as a
+    clinician would confirm it; False: left unhomed). Close both:
     ``driver.close(); drives.close()``.
     """
     site = site if site is not None else load_site(robot)
@@ -61,9 +68,18 @@ def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
                              priority=priority, **drive_options)
     try:
         driver = CanopenDriver.connect(robot, interface=interface, channel=channel, site=site,
-                                       priority=priority,
+                                       priority=priority, tx_queue_frames=tx_queue_frames,
                                        missed_syncs_tolerated=missed_syncs_tolerated)
     except BaseException:
+        drives.close()
+        raise
+    try:
+        if reference:
+            driver.reference(q0)
+    except BaseException:
+        driver.close()
+        drives.close()
+        raise
         drives.close()
         raise
     return driver, drives
