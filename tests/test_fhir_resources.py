@@ -89,17 +89,35 @@ def test_metric_observations_have_local_codes_ucum_units_and_the_stored_values(m
         assert observation["status"] == "final"
 
 
-def test_the_diagnostic_report_carries_the_session_pdf(made, ehr):
+def test_the_diagnostic_report_references_the_session_pdf_served_as_a_binary(made, ehr):
     sid = made.sessions[-1]
     report = valid(ehr.get(f"/fhir/DiagnosticReport/{sid}").json())
-    form = report["presentedForm"][0]
-    pdf = base64.b64decode(form["data"])
-    assert form["contentType"] == "application/pdf" and form["size"] == len(pdf)
-    assert base64.b64decode(form["hash"]) == hashlib.sha1(pdf).digest()
+    [form] = report["presentedForm"]
+    assert "data" not in form and form["contentType"] == "application/pdf"
+    assert form["url"] == f"{made.server.url}/fhir/Binary/{sid}-report"
+    raw = ehr.get(form["url"])
+    assert raw.status_code == 200 and raw.headers["content-type"] == "application/pdf"
+    pdf = raw.content
     assert len(pypdf.PdfReader(io.BytesIO(pdf)).pages) == 4
     assert pdf == client_for(made.server, "viewer").get(
         f"/api/v1/sessions/{sid}/report.pdf").content
+    binary = valid(ehr.get(form["url"], headers={"Accept": FHIR_JSON}).json())
+    assert binary["resourceType"] == "Binary" and binary["contentType"] == "application/pdf"
+    assert base64.b64decode(binary["data"]) == pdf
+    stored = valid(ehr.get(f"/fhir/DiagnosticReport/{sid}").json())["presentedForm"][0]
+    assert stored["size"] == len(pdf)                   # once stored, its size is known
     assert {r["reference"] for r in report["result"]} >= {f"Observation/{sid}-sparc"}
+
+
+@pytest.mark.parametrize("rid, status, words", [
+    ("999999-report", 404, "Binary/{session id}-report"), ("1-pdf", 404, "-report"),
+    ("x", 404, "-report")])
+def test_a_binary_that_is_no_report_is_an_operation_outcome(ehr, rid, status, words):
+    reply = ehr.get(f"/fhir/Binary/{rid}")
+    assert reply.status_code == status
+    outcome = valid(reply.json())
+    assert outcome["resourceType"] == "OperationOutcome"
+    assert words in outcome["issue"][0]["diagnostics"]
 
 
 def test_searches_filter_by_patient_date_and_code(made, ehr):

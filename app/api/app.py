@@ -2,7 +2,8 @@
 
 The lifespan migrates the database, marks sessions a crash left running as ``interrupted``
 (motion never resumes by itself), and, with ``settings.start_controller``, starts the session
-runtime (``app.sessions.manager.SessionManager``) and shuts it down on exit. Every route is under
+runtime (``app.sessions.manager.SessionManager``) and shuts it down on exit; report PDFs are
+drawn in worker processes (``app.state.reports``, :mod:`app.reports.renderer`). Every route is under
 ``/api/v1`` and needs credentials except ``POST /api/v1/auth/login``; the OpenAPI document and
 ``/docs`` too. ``web/`` (the dashboard) is served at ``/`` when it has an ``index.html``.
 """
@@ -29,6 +30,7 @@ from app.api.security import (SECURITY_SCHEMES, Reader, RequireCredentials,
                               security_requirement)
 from app.api.settings import Settings
 from app.api.throttle import LoginThrottle
+from app.reports.renderer import ReportRenderer
 from app.storage import Storage
 from app.storage.sessions import interrupt_running
 
@@ -59,6 +61,8 @@ async def _lifespan(app: FastAPI):
         db.close()
     if interrupted:
         log.warning("sessions %s were left running and are now interrupted", interrupted)
+    app.state.reports = ReportRenderer(storage.path, workers=settings.report_workers,
+                                       attempts=settings.report_render_attempts)
     app.state.sessions = None
     if settings.start_controller:
         if not _has_module("app.sessions.manager"):
@@ -68,6 +72,7 @@ async def _lifespan(app: FastAPI):
         ahead_of_ordinary_work()           # this is the event loop's thread: stops are served here
         app.state.sessions = SessionManager(settings=settings, storage=storage)
         app.state.sessions.start()
+        _render_reports_at_the_end(app)
     app.state.viewer = None
     if settings.start_viewer:              # the live 3D view (app/viewer): a subscriber only
         from app.viewer import start_viewer
@@ -81,6 +86,24 @@ async def _lifespan(app: FastAPI):
             app.state.viewer.stop()
         if app.state.sessions is not None:
             app.state.sessions.shutdown()
+        app.state.reports.close()
+
+
+def _render_reports_at_the_end(app: FastAPI) -> None:
+    """Report PDFs in the report workers: every session's as it ends (and those a stopped
+    console left undrawn), and a push's (:mod:`app.reports.renderer`)."""
+    sessions, reports = app.state.sessions, app.state.reports
+    if sessions.pusher is not None:
+        sessions.pusher.pdf_of = reports.pdf
+    if app.state.settings.report_render_on_finish:
+        sessions.add_listener(reports.listener)
+        db = app.state.storage.connect()
+        try:
+            queued = reports.backfill(db)
+        finally:
+            db.close()
+        if queued:
+            log.info("reports of sessions %s queued (finished without one)", queued)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

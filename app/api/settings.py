@@ -42,6 +42,13 @@ class Settings(BaseModel):
     controller_restarts: int = Field(3, ge=0, le=100)
     sample_exports_max: int = Field(4, ge=1, le=64, description=(
         "sample downloads encoded at once, each in its own process; more wait their turn"))
+    report_workers: int = Field(1, ge=1, le=8, description=(
+        "processes that draw report PDFs (at nice +10), off the server's event loop and GIL"))
+    report_render_on_finish: bool = Field(True, description=(
+        "draw and store each session's report as soon as it finishes (queued), and at start-up "
+        "those of finished sessions that have none"))
+    report_render_attempts: int = Field(3, ge=1, le=10, description=(
+        "tries per report before it is given up (failures are retried after 1 s, doubling)"))
     start_viewer: bool = True
     start_controller: bool = True
     secure_cookies: bool = False

@@ -18,6 +18,7 @@ from pathlib import Path
 import httpx
 
 from app.bench import Timing, best_of
+from app.bench.clinician import seed_clinician, signed_in
 
 TARGET_PDF_S = 1.5
 TARGET_EVERYTHING_S = 0.5
@@ -32,14 +33,16 @@ def run(*, quick: bool) -> list[Timing]:
     with tempfile.TemporaryDirectory(prefix="rehab-bench-reports-") as folder:
         settings = Settings(db_path=Path(folder) / "console.db", start_controller=True,
                             start_viewer=False)
-        token = _token(settings)
+        token, password = _token(settings)
         server = serve_in_thread(settings)
         try:
             if not server.app.state.sessions.ready.wait(60):
                 raise RuntimeError("the controller process did not start")
             client = httpx.Client(base_url=server.url, timeout=600,
                                   headers={"Authorization": f"Bearer {token}"})
-            pid, sid, motion_s = _one_session(client)
+            clinician = signed_in(server.url, password, timeout_s=600)
+            pid, sid, motion_s = _one_session(client, clinician)
+            clinician.close()
             timings = [_pdf(settings, sid, motion_s)]
             _copies(settings, sid, sessions - 1)
             path = f"/fhir/Patient/{pid}/$everything"
@@ -58,7 +61,9 @@ def run(*, quick: bool) -> list[Timing]:
     return timings
 
 
-def _token(settings) -> str:
+def _token(settings) -> tuple[str, str]:
+    """A console token (scopes write, fhir) and the bench clinician's password (only a person
+    signed in may start motion)."""
     from app.api.passwords import new_bearer_token, secret_hash
     from app.storage import Storage
     from app.storage import users
@@ -68,12 +73,13 @@ def _token(settings) -> str:
     db = storage.connect()
     users.create_token(db, name="bench", token_hash=secret_hash(token),
                        scopes=["write", "fhir"], created_by="bench")
+    password = seed_clinician(db)
     db.commit()
     db.close()
-    return token
+    return token, password
 
 
-def _one_session(client: httpx.Client) -> tuple[int, int, float]:
+def _one_session(client: httpx.Client, clinician: httpx.Client) -> tuple[int, int, float]:
     """A patient, a ~20 s elbow-flexion prescription and its session run to completed."""
     pid = client.post("/api/v1/patients", json={"mrn": "BENCH-1", "name": "Bench Patient",
                                                 "side": "right", "mass_kg": 70}).json()["id"]
@@ -86,12 +92,12 @@ def _one_session(client: httpx.Client) -> tuple[int, int, float]:
         plans.append(reply.json())
     rx = min(plans, key=lambda p: abs(p["planned_duration_s"] - 20.0))
     for _ in range(3):                 # a loaded machine can miss the console heartbeat: retry
-        sid = client.post(f"/api/v1/prescriptions/{rx['id']}/sessions",
+        sid = clinician.post(f"/api/v1/prescriptions/{rx['id']}/sessions",
                           json={"driver": "twin", "realtime": False}).json()["id"]
         session = _finished(client, sid)
         if session["status"] == "completed":
             break
-        client.post("/api/v1/controller/resume")      # a supervisor stop latches until then
+        clinician.post("/api/v1/controller/resume")      # a supervisor stop latches until then
     else:
         raise RuntimeError(f"the bench session ended {session['status']}: "
                            f"{session['stop_reason']}")

@@ -4,7 +4,8 @@ The kick-off records a job (:mod:`app.storage.fhir_exports`) and starts :func:`r
 spawned process: the server's event loop and its GIL stay free for stops and reads while the
 export reads every patient and writes one NDJSON file per resource type, a line per resource,
 streamed to disk as it goes (never the whole population in memory). Progress ("7/20
-patients") is stored after each patient; the manifest when done. Files are deleted, with the
+patients") is stored after each patient; the manifest when done. DiagnosticReports reference
+their PDFs (``Binary/{sid}-report`` under the job's base URL), so no PDF is drawn here. Files are deleted, with the
 job, once ``expires_unix`` has passed (:func:`remove_expired`, called on every export request).
 
 ``_since`` keeps the resources whose ``meta.lastUpdated`` is at or after it; Practitioner and
@@ -89,13 +90,12 @@ def _write_files(db, job: dict, directory: Path) -> list[dict]:
     directory.mkdir(parents=True, exist_ok=True)
     types = set(job["types"])
     since = instant(job["since"]) if job["since"] else None
-    reports = None if "DiagnosticReport" in types else set()
     shared: dict[str, dict[str, dict]] = {"Practitioner": {}, "Device": {}}
     writers = _Writers(directory)
     try:
         pids = patient_store.patient_ids(db)
         for done, pid in enumerate(pids, start=1):
-            found = PatientResources(db, pid, reports=reports)
+            found = PatientResources(db, pid, base_url=job["base_url"])     # PDFs by reference
             for resource_type in PATIENT_COMPARTMENT:
                 if resource_type in types:
                     for resource in found.by_type[resource_type]:

@@ -38,6 +38,12 @@ def capability_statement(base_url: str) -> dict:
                 {"name": "export", "definition": _PATIENT_EXPORT, "documentation":
                  "Bulk Data of " + ", ".join(PATIENT_COMPARTMENT) + "; _type, _since"}]
         rest_resources.append(entry)
+    rest_resources.append({"type": "Binary", "interaction": [{"code": "read"}],
+                           "documentation": "Binary/{session id}-report: a session report's PDF "
+                           "(its DiagnosticReport's presentedForm.url; drawn on the first read "
+                           "when not stored yet). application/pdf, or the Binary resource for "
+                           "Accept: application/fhir+json. Needs read access to "
+                           "DiagnosticReport."})
     return {"resourceType": "CapabilityStatement", "status": "active", "date": RELEASE_DATE,
             "publisher": "rehab console", "kind": "instance", "fhirVersion": "4.0.1",
             "format": ["application/fhir+json"],

@@ -18,6 +18,7 @@ from app.exceptions import InvalidInput
 from app.fhir.bundles import transaction
 from app.fhir.service import PatientResources
 from app.reports.record import FINISHED
+from app.reports.service import session_report
 from app.storage import reports as report_store
 from app.storage import sessions as session_store
 from app.storage import utc_now, write_transaction
@@ -27,14 +28,17 @@ MAX_WAIT_S = 30.0
 MAX_BODY_CHARS = 65536
 
 
-def session_resources(db, sid: int) -> list[dict]:
+def session_resources(db, sid: int, pdf_of: Callable[[int], bytes] | None = None) -> list[dict]:
     """The resources a push of session ``sid`` carries: its patient, prescription, procedure,
-    observations and report, and the practitioners and device they reference."""
+    observations and report (its PDF inline: the receiver may not reach this console), and the
+    practitioners and device they reference. ``pdf_of(sid)`` gives the PDF (the server's report
+    workers); without it the PDF is read or drawn here."""
     session = session_store.require_session(db, sid)
     if session["status"] not in FINISHED:
         raise InvalidInput("session", f"{sid} ({session['status']})",
                            "a finished session: " + ", ".join(FINISHED))
-    everything = PatientResources(db, session["patient_id"], reports={sid})
+    pdf = pdf_of(sid) if pdf_of is not None else session_report(db, sid)
+    everything = PatientResources(db, session["patient_id"], base_url=None, inline={sid: pdf})
     procedure = f"Procedure/{sid}"
     chosen = [r for r in everything.everything() if
               (r["resourceType"] == "ServiceRequest" and r["id"] == str(session["prescription_id"]))
@@ -83,11 +87,12 @@ def post_with_retries(url: str, body: bytes, *, attempts: int, backoff_s: float,
 
 
 def push_session(db, sid: int, *, url: str, created_by: str, attempts: int = 4,
-                 backoff_s: float = 0.5, timeout_s: float = 10.0) -> dict:
+                 backoff_s: float = 0.5, timeout_s: float = 10.0,
+                 pdf_of: Callable[[int], bytes] | None = None) -> dict:
     """Push session ``sid`` to the FHIR server at ``url`` (its base) and store the record."""
-    if attempts < 1:
+    if not attempts >= 1:
         raise InvalidInput("attempts", attempts, "at least 1")
-    bundle = transaction(session_resources(db, sid))
+    bundle = transaction(session_resources(db, sid, pdf_of))
     created_at = utc_now()
     log, status, text = post_with_retries(url, json.dumps(bundle).encode("utf-8"),
                                           attempts=attempts, backoff_s=backoff_s,
@@ -102,12 +107,13 @@ def push_session(db, sid: int, *, url: str, created_by: str, attempts: int = 4,
 
 class PushOnFinish:
     """Pushes every session that finishes to ``settings.fhir_push_url``, one at a time, in a
-    background thread (building the Bundle renders the report PDF, and the retries wait), with
-    its record in ``fhir_pushes`` and a row in the audit log by the console itself."""
+    background thread (the retries wait), with its record in ``fhir_pushes`` and a row in the
+    audit log by the console itself. ``pdf_of`` (set by the console: its report workers) gives
+    the report PDFs, so none is drawn in the server's process."""
 
-    def __init__(self, storage, settings):
+    def __init__(self, storage, settings, pdf_of: Callable[[int], bytes] | None = None):
         from concurrent.futures import ThreadPoolExecutor
-        self.storage, self.settings = storage, settings
+        self.storage, self.settings, self.pdf_of = storage, settings, pdf_of
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fhir-push")
 
     def submit(self, sid: int):
@@ -125,7 +131,7 @@ class PushOnFinish:
         try:
             record = push_session(db, sid, url=s.fhir_push_url, created_by="console (on finish)",
                                   attempts=s.fhir_push_attempts, backoff_s=s.fhir_push_backoff_s,
-                                  timeout_s=s.fhir_push_timeout_s)
+                                  timeout_s=s.fhir_push_timeout_s, pdf_of=self.pdf_of)
             patient_id = session_store.require_session(db, sid)["patient_id"]
             with write_transaction(db):
                 record_audit(db, principal=None, action="session.fhir_push", method="AUTO",

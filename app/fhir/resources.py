@@ -118,7 +118,32 @@ def procedure(record, *, performer: dict) -> dict:
     return resource
 
 
-def diagnostic_report(record, *, pdf: bytes, performer: dict, observation_ids: list[str],
+def binary_id(session_id) -> str:
+    """The FHIR id of a session report's PDF, served as ``Binary/{id}``."""
+    return f"{session_id}-report"
+
+
+def report_form(record, *, base_url: str | None, pdf: bytes | None = None,
+                size: int | None = None) -> dict:
+    """The report's ``presentedForm``: the PDF by reference (``Binary/{sid}-report`` under
+    ``base_url``, drawn on the first read if it is not stored yet) and, for a push, inline
+    (``pdf``). ``size`` is that of the stored PDF when known; ``hash`` needs the bytes."""
+    s = record.session
+    form = {"contentType": "application/pdf"}
+    if pdf is not None:
+        form["data"] = base64.b64encode(pdf).decode("ascii")
+        size = len(pdf)
+        form["hash"] = base64.b64encode(hashlib.sha1(pdf).digest()).decode()
+    if base_url is not None:
+        form["url"] = f"{base_url}/Binary/{binary_id(s['id'])}"
+    if size is not None:
+        form["size"] = size
+    form.update(title=f"session-{s['id']}-report.pdf",
+                creation=s.get("ended_at") or s["created_at"])
+    return form
+
+
+def diagnostic_report(record, *, form: dict, performer: dict, observation_ids: list[str],
                       conclusion: str) -> dict:
     s = record.session
     issued = s.get("ended_at") or s["created_at"]
@@ -132,13 +157,7 @@ def diagnostic_report(record, *, pdf: bytes, performer: dict, observation_ids: l
                 "subject": ref("Patient", s["patient_id"]), "issued": issued,
                 "performer": [performer_ref(performer)],
                 "result": [ref("Observation", oid) for oid in observation_ids],
-                "conclusion": conclusion,
-                "presentedForm": [{"contentType": "application/pdf",
-                                   "data": base64.b64encode(pdf).decode("ascii"),
-                                   "size": len(pdf),
-                                   "hash": base64.b64encode(hashlib.sha1(pdf).digest()).decode(),
-                                   "title": f"session-{s['id']}-report.pdf",
-                                   "creation": issued}]}
+                "conclusion": conclusion, "presentedForm": [form]}
     if s.get("started_at"):
         resource["effectivePeriod"] = {"start": s["started_at"], "end": issued}
     else:

@@ -3,7 +3,10 @@
 A patient's resources are built together (``PatientResources``), since they share the
 session records and outcome metrics: a Procedure per session, a DiagnosticReport and the
 Observations per finished session, a ServiceRequest per prescription, and the Practitioners and
-Devices they reference. DiagnosticReports carry the session report PDF (stored, or made once).
+Devices they reference. A DiagnosticReport references its session's report PDF (``Binary``
+under the facade's base URL, drawn by the report workers on its first read): building these
+resources never draws a PDF, so ``$everything``, searches and exports answer in a time bounded
+by the stored data, whatever has been drawn yet.
 """
 
 from __future__ import annotations
@@ -15,8 +18,9 @@ from app.fhir.observations import session_observations
 from app.fhir.outcome import FhirError
 from app.fhir.search import (code_filters, code_matches, date_filters, date_matches,
                              last_updated_matches)
-from app.reports.record import clinician_of, outcomes_for, patient_records, user_index
-from app.reports.service import reports_for
+from app.reports.record import (FINISHED, clinician_of, outcomes_for, patient_records,
+                                user_index)
+from app.reports.service import stored_sizes
 from app.storage import NotFound
 from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
@@ -48,15 +52,18 @@ def _period(resource: dict) -> tuple[str, str] | None:
 
 
 class PatientResources:
-    """All FHIR resources of one patient; DiagnosticReports (with their PDFs) of every finished
-    session, or of the sessions in ``reports`` only when given."""
+    """All FHIR resources of one patient. Each finished session's DiagnosticReport references
+    its PDF as ``{base_url}/Binary/{sid}-report``; the PDFs in ``inline`` ({session id: PDF},
+    for a push) are carried in the resource too."""
 
-    def __init__(self, db, patient_id: int, *, reports: set[int] | None = None):
+    def __init__(self, db, patient_id: int, *, base_url: str | None,
+                 inline: dict[int, bytes] | None = None):
         self.patient = patient_store.require_patient(db, patient_id)
         users = user_index(db)
         history = patient_records(db, patient_id)
         metrics = outcomes_for(db, [r for r in history if r.finished])
-        pdfs = reports_for(db, history, only=reports)
+        sizes = stored_sizes(db, history)
+        inline = inline or {}
         self.by_type: dict[str, list[dict]] = {t: [] for t in READABLE}
         self.by_type["Patient"].append(resources.patient(self.patient))
         practitioners, devices = set(), set()
@@ -77,11 +84,12 @@ class PatientResources:
             observations = session_observations(record, metrics[record.id],
                                                 performer=resources.performer_ref(performer))
             self.by_type["Observation"].extend(observations)
-            if record.id in pdfs:
-                self.by_type["DiagnosticReport"].append(resources.diagnostic_report(
-                    record, pdf=pdfs[record.id], performer=performer,
-                    observation_ids=[o["id"] for o in observations],
-                    conclusion=_conclusion(record, metrics[record.id])))
+            form = resources.report_form(record, base_url=base_url, pdf=inline.get(record.id),
+                                         size=sizes.get(record.id))
+            self.by_type["DiagnosticReport"].append(resources.diagnostic_report(
+                record, form=form, performer=performer,
+                observation_ids=[o["id"] for o in observations],
+                conclusion=_conclusion(record, metrics[record.id])))
         self.by_type["Practitioner"] = [resources.practitioner(user_store.require_user(db, uid))
                                         for uid in sorted(u for u in practitioners if u)]
         self.by_type["Device"] = [resources.device(d) for d in sorted(devices)]
@@ -106,18 +114,18 @@ class PatientResources:
 
 
 def search(db, resource_type: str, params: dict[str, list[str]], *,
-           patient: int | None) -> list[dict]:
+           patient: int | None, base_url: str | None) -> list[dict]:
     """``GET /fhir/{type}?...``: of one patient, or of every patient (in id order) without
-    ``patient``. DiagnosticReports carry their PDFs."""
+    ``patient``."""
     date_filters(params.get("date", []))                  # bad values: 400 before any work
     date_filters(params.get("_lastUpdated", []), name="_lastUpdated")
     code_filters(params.get("code", []))
-    reports = None if resource_type == "DiagnosticReport" else set()
     pids = [patient] if patient is not None else patient_store.patient_ids(db)
     found: list[dict] = []
     for pid in pids:
         try:
-            found.extend(PatientResources(db, pid, reports=reports).search(resource_type, params))
+            found.extend(PatientResources(db, pid, base_url=base_url).search(resource_type,
+                                                                             params))
         except NotFound:
             continue
     return found
@@ -142,6 +150,22 @@ def _check_id(resource_type: str, rid: str) -> None:
                              "'-' or '.'")
 
 
+def report_session(db, rid: str) -> int:
+    """The finished session whose report PDF is ``Binary/rid`` (``{sid}-report``); FhirError
+    404 naming the form of the id otherwise."""
+    _check_id("Binary", rid)
+    head, _, tail = rid.partition("-")
+    session = session_store.get_session(db, int(head)) if head.isdigit() and \
+        tail == "report" else None
+    if session is None:
+        raise FhirError(404, f"no Binary/{rid}; a report's PDF is Binary/{{session id}}-report "
+                             "(its DiagnosticReport's presentedForm.url)")
+    if session["status"] not in FINISHED:
+        raise FhirError(404, f"no Binary/{rid}: session {head} is {session['status']}; a report "
+                             "exists once the session has finished (" + ", ".join(FINISHED) + ")")
+    return session["id"]
+
+
 def patient_of(db, resource_type: str, rid: str) -> int:
     """The patient whose resources contain ``resource_type/rid`` (FhirError 404 if none)."""
     _check_id(resource_type, rid)
@@ -162,7 +186,7 @@ def patient_of(db, resource_type: str, rid: str) -> int:
     return row["id"]
 
 
-def read(db, resource_type: str, rid: str) -> dict:
+def read(db, resource_type: str, rid: str, *, base_url: str | None) -> dict:
     """``GET /fhir/{type}/{id}``."""
     if resource_type not in READABLE:
         raise FhirError(404, f"{resource_type!r} is not served here; resource types: "
@@ -180,8 +204,7 @@ def read(db, resource_type: str, rid: str) -> dict:
     pid = patient_of(db, resource_type, rid)
     if resource_type == "Patient":
         return resources.patient(patient_store.require_patient(db, pid))
-    bundle = PatientResources(db, pid, reports={int(rid)} if rid.isdigit() and
-                              resource_type == "DiagnosticReport" else set())
+    bundle = PatientResources(db, pid, base_url=base_url)
     match = next((r for r in bundle.by_type[resource_type] if r["id"] == rid), None)
     if match is None:
         raise FhirError(404, f"no {resource_type}/{rid}")

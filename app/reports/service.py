@@ -1,9 +1,13 @@
-"""Session reports on demand: made from stored data, stored with a fingerprint of their inputs.
+"""Session reports: made from stored data, stored with a fingerprint of their inputs.
 
 A report depends on the patient's record, the session and its prescription, the clinician, the
 patient's sessions up to this one and the metric and report versions; the fingerprint is a hash
 of those, so a stored PDF is served while they are unchanged and made again (identically, from
 the same data) when one changes, e.g. the patient's record is corrected.
+
+:func:`session_report` and :func:`reports_for` *draw* missing PDFs, so the server calls them only
+in its report workers (:mod:`app.reports.renderer`); :func:`stored_session_report` and
+:func:`stored_sizes` only read.
 """
 
 from __future__ import annotations
@@ -52,14 +56,35 @@ def session_report(db, sid: int) -> bytes:
     return reports_for(db, history, only={sid})[sid]
 
 
+def fingerprints(db, history: list[SessionRecord], *,
+                 only: set[int] | None = None) -> dict[int, str]:
+    """{session id: report fingerprint} of the finished sessions of ``history`` (one patient's
+    sessions in id order; those in ``only`` when given)."""
+    users = user_index(db)
+    return {r.id: fingerprint(db, r, history[:i + 1], users) for i, r in enumerate(history)
+            if r.finished and (only is None or r.id in only)}
+
+
+def stored_session_report(db, sid: int) -> bytes | None:
+    """The session's stored PDF while its inputs are unchanged, else None (nothing is drawn)."""
+    record = load_record(db, sid)
+    if not record.finished:
+        return None
+    keys = fingerprints(db, history_of(db, record), only={sid})
+    return report_store.stored_reports(db, keys).get(sid)
+
+
+def stored_sizes(db, history: list[SessionRecord]) -> dict[int, int]:
+    """{session id: size [bytes]} of the current stored PDFs of ``history``'s sessions."""
+    return report_store.stored_report_sizes(db, fingerprints(db, history))
+
+
 def reports_for(db, history: list[SessionRecord], *,
                 only: set[int] | None = None) -> dict[int, bytes]:
     """{session id: report PDF} for the finished sessions of ``history`` (one patient's
     sessions in id order; those in ``only`` when given): stored ones read in one query,
     missing ones made and stored."""
-    users = user_index(db)
-    keys = {r.id: fingerprint(db, r, history[:i + 1], users) for i, r in enumerate(history)
-            if r.finished and (only is None or r.id in only)}
+    keys = fingerprints(db, history, only=only)
     pdfs = report_store.stored_reports(db, keys)
     made = {}
     for i, r in enumerate(history):

@@ -64,6 +64,17 @@ def stored_reports(db, fingerprints: dict[int, str]) -> dict[int, bytes]:
     return {sid: bytes(pdf) for sid, fingerprint, pdf in rows if fingerprints[sid] == fingerprint}
 
 
+def stored_report_sizes(db, fingerprints: dict[int, str]) -> dict[int, int]:
+    """{session id: PDF size [bytes]} of those sessions whose stored report matches its
+    fingerprint, without reading the PDFs."""
+    if not fingerprints:
+        return {}
+    marks = ", ".join("?" for _ in fingerprints)
+    rows = db.execute(f"SELECT session_id, fingerprint, length(pdf) FROM session_reports WHERE "
+                      f"session_id IN ({marks})", tuple(fingerprints)).fetchall()
+    return {sid: size for sid, fingerprint, size in rows if fingerprints[sid] == fingerprint}
+
+
 def store_report(db, session_id: int, fingerprint: str, pdf: bytes) -> None:
     db.execute("INSERT OR REPLACE INTO session_reports (session_id, fingerprint, pdf, sha256, "
                "generated_at) VALUES (?, ?, ?, ?, ?)",

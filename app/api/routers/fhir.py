@@ -8,6 +8,7 @@ endpoint and Bulk Data export are in :mod:`app.api.routers.fhir_smart` and
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
 
@@ -23,7 +24,9 @@ from app.fhir.capability import capability_statement
 from app.fhir.outcome import FhirError
 from app.fhir.scopes import READ, SEARCH
 from app.fhir.search import patient_id
-from app.fhir.service import READABLE, SEARCHABLE, PatientResources, read, search
+from app.api.routers.reports import report_pdf_of
+from app.fhir.service import READABLE, SEARCHABLE, PatientResources, read, report_session, search
+from app.reports.renderer import ReportUnavailable
 
 FORMATS = ("json", "application/json", "application/fhir+json")
 DEFAULT_COUNT, MAX_COUNT = 100, 1000
@@ -97,8 +100,8 @@ async def everything(pid: str, request: Request, principal: FhirCaller):
         require(principal, resource_type, READ)
     key = patient_id(pid, name="id")
 
-    def build():
-        return PatientResources(_storage_db(request), key).everything()
+    def build():              # reports by reference: no PDF is drawn here (bounded time)
+        return PatientResources(_storage_db(request), key, base_url=base_url(request)).everything()
 
     return FhirResponse(bundles.searchset(base_url(request), await in_thread(build),
                                           str(request.url)))
@@ -118,7 +121,7 @@ async def search_type(resource_type: str, request: Request, principal: FhirCalle
     params, paging = _params(request, resource_type)
     key = patient_id(params.pop("patient")[0]) if "patient" in params else None
     found = await in_thread(lambda: search(_storage_db(request), resource_type, params,
-                                           patient=key))
+                                           patient=key, base_url=base_url(request)))
     if paging["summary"] == "count":
         return FhirResponse(bundles.searchset(base_url(request), [], str(request.url),
                                               total=len(found)))
@@ -140,12 +143,42 @@ def etag(resource: dict) -> str:
     return 'W/"' + hashlib.sha256(text.encode()).hexdigest()[:32] + '"'
 
 
+@router.get("/Binary/{rid}", summary="A session report's PDF (Binary/{sid}-report, its "
+            "DiagnosticReport's presentedForm.url): the PDF, or a Binary resource when Accept "
+            "or _format asks for FHIR JSON", responses={
+                **_RESPONSES, 200: {"content": {"application/pdf": {}, FHIR_JSON: {}},
+                                    "description": "the PDF, or the Binary resource"},
+                503: {"description": "OperationOutcome: the report could not be made now"}})
+async def read_binary(rid: str, request: Request, principal: FhirCaller):
+    # The PDF is the content of DiagnosticReport/{sid}: reading either needs the same scope.
+    require(principal, "DiagnosticReport", READ)
+    fmt = request.query_params.get("_format")
+    if fmt not in (None, *FORMATS, "application/pdf"):
+        raise FhirError(406, f"_format: got {fmt!r}; allowed: "
+                             + ", ".join((*FORMATS, "application/pdf")), code="not-supported",
+                        expression="_format")
+    accept = request.headers.get("accept", "")
+    as_resource = fmt in FORMATS or (fmt is None and any(
+        kind in accept for kind in ("application/fhir+json", "application/json")))
+    sid = await in_thread(lambda: report_session(_storage_db(request), rid))
+    try:
+        pdf = await report_pdf_of(request, sid)
+    except ReportUnavailable as exc:
+        raise FhirError(503, f"{exc}; try again later", code="transient") from None
+    if as_resource:
+        return FhirResponse({"resourceType": "Binary", "id": rid, "contentType": "application/pdf",
+                             "data": base64.b64encode(pdf).decode("ascii")})
+    return Response(pdf, media_type="application/pdf", headers={
+        "Content-Disposition": f'inline; filename="session-{sid}-report.pdf"'})
+
+
 @router.get("/{resource_type}/{rid}", summary="Read a resource: " + ", ".join(READABLE),
             responses=_RESPONSES)
 async def read_resource(resource_type: str, rid: str, request: Request,
                         principal: FhirCaller):
     require(principal, resource_type if resource_type in READABLE else "*", READ)
-    resource = await in_thread(lambda: read(_storage_db(request), resource_type, rid))
+    resource = await in_thread(lambda: read(_storage_db(request), resource_type, rid,
+                                            base_url=base_url(request)))
     tag = etag(resource)
     wanted = [t.strip() for t in request.headers.get("if-none-match", "").split(",")]
     if tag in wanted or "*" in wanted:

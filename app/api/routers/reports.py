@@ -1,6 +1,7 @@
 """Session reports and exports, and the push of a session to a hospital FHIR server.
 
-``GET /sessions/{sid}/report.pdf`` (made from stored data, stored once finished),
+``GET /sessions/{sid}/report.pdf`` (the stored PDF; one not drawn yet is drawn by the report
+workers, ahead of their queue, while the event loop serves others: :func:`report_pdf_of`),
 ``GET /sessions/{sid}/metrics`` (JSON, or CSV with ``?format=csv`` / ``Accept: text/csv``),
 ``POST /sessions/{sid}/fhir-push`` (a transaction Bundle to ``settings.fhir_push_url``, with
 retries; answers the stored record) and ``GET /sessions/{sid}/fhir-pushes``.
@@ -8,7 +9,9 @@ retries; answers the stored record) and ``GET /sessions/{sid}/fhir-pushes``.
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+import asyncio
+
+from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import Response
 
 from app.api.context import Db, audit, in_thread
@@ -19,7 +22,8 @@ from app.exceptions import InvalidInput
 from app.fhir.push import push_session
 from app.reports.exports import metrics_csv
 from app.reports.record import load_record, outcomes
-from app.reports.service import session_report
+from app.reports.renderer import ReportUnavailable
+from app.reports.service import stored_session_report
 from app.storage import reports as report_store
 from app.storage import sessions as session_store
 from app.storage import write_transaction
@@ -32,9 +36,28 @@ SessionId = PathId("session")
             responses={200: {"content": {"application/pdf": {}}, "description": "the PDF"}})
 async def report_pdf(sid: SessionId, request: Request, db: Db, principal: Reader):
     session_store.require_session(db, sid)
-    pdf = await in_thread(lambda: session_report(request.app.state.storage.thread_db(), sid))
+    try:
+        pdf = await report_pdf_of(request, sid)
+    except ReportUnavailable as exc:
+        raise HTTPException(503, f"{exc}; try again later", headers={"Retry-After": "5"}) from None
     return Response(pdf, media_type="application/pdf", headers={
         "Content-Disposition": f'inline; filename="session-{sid}-report.pdf"'})
+
+
+async def report_pdf_of(request: Request, sid: int) -> bytes:
+    """Session ``sid``'s report PDF: the stored one (read in a worker thread), else drawn by
+    the report workers, ahead of the queued ones, awaited without blocking the event loop.
+    ReportUnavailable (naming why) when they cannot make it."""
+    stored = await in_thread(lambda: stored_session_report(
+        request.app.state.storage.thread_db(), sid))
+    if stored is not None:
+        return stored
+    renderer = request.app.state.reports
+    try:
+        return await asyncio.wait_for(asyncio.wrap_future(renderer.render(sid)),
+                                      renderer.timeout_s * renderer.attempts + 5)
+    except asyncio.TimeoutError:
+        raise ReportUnavailable(f"the report of session {sid} was not made in time") from None
 
 
 @router.get("/sessions/{sid}/metrics", summary="The session's outcome metrics (JSON, or CSV "
@@ -73,7 +96,7 @@ async def fhir_push(sid: SessionId, request: Request, db: Db, principal: Clinici
     record = await in_thread(lambda: push_session(
         request.app.state.storage.thread_db(), sid, url=url, created_by=principal.label,
         attempts=settings.fhir_push_attempts, backoff_s=settings.fhir_push_backoff_s,
-        timeout_s=settings.fhir_push_timeout_s))
+        timeout_s=settings.fhir_push_timeout_s, pdf_of=request.app.state.reports.pdf))
     with write_transaction(db):
         audit(request, db, principal, "session.fhir_push", patient_id=session["patient_id"],
               after={"push": record["id"], "status": record["status"], "url": url})

@@ -1,0 +1,284 @@
+"""Report PDFs rendered off the server: a few worker processes, a queue, retries, stored results.
+
+Drawing a report (matplotlib, fpdf2) takes 0.3-1.5 s of CPU. In a thread of the server it holds
+the GIL, and the event loop that answers stops and reads waits behind it; so every PDF is drawn
+in a worker process of its own (spawned, at ``nice`` +10: the controller and the server come
+first on a 2-core machine), which stores it (``session_reports``, keyed by the report's
+fingerprint) together with the session's outcome metrics.
+
+Work arrives two ways. A session that ends is *queued* (:meth:`ReportRenderer.queue`, from the
+session manager's listener); finished sessions with no stored report are queued when the console
+starts (:meth:`backfill`). A request for one report (``GET …/report.pdf``, a FHIR ``Binary``
+read, a push) is *urgent* (:meth:`render`): it goes ahead of every queued one and shares the job
+of its session when one is already queued or running. A job that fails (an exception, the worker
+dying, no answer within ``timeout_s``) is retried after ``retry_delay_s`` (doubling), at most
+``attempts`` times; a queued job of a session whose end is not committed yet fails the same way
+and is retried. Nothing here runs on the event loop: callers get a ``concurrent.futures.Future``.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import threading
+import time
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+
+log = logging.getLogger(__name__)
+
+WORKER_NICE = 10
+URGENT, QUEUED = 0, 1
+
+
+class ReportUnavailable(RuntimeError):
+    """The workers could not make a report (every attempt failed, or the console is stopping);
+    the message names why."""
+
+
+class NotFinishedYet(Exception):
+    """A queued session's end is not in the database yet (the recorder commits it): retry."""
+
+
+@dataclass
+class _Job:
+    sid: int
+    priority: int
+    seq: int
+    future: Future = field(default_factory=Future)
+    attempts: int = 0
+    not_before: float = 0.0
+    errors: list[str] = field(default_factory=list)
+
+
+def render_in_worker(db, sid: int, *, queued: bool) -> bytes:
+    """The worker's job: session ``sid``'s outcome metrics and report PDF, stored when it has
+    finished (a running session's report is drawn but not stored). A queued job of a session
+    that has not finished raises :class:`NotFinishedYet`."""
+    from app.reports.record import load_record, outcomes
+    from app.reports.service import session_report
+    record = load_record(db, sid)
+    if queued and not record.finished:
+        raise NotFinishedYet(f"session {sid} is {record.session['status']}, not finished")
+    outcomes(db, record)                    # stored first: $everything reads them
+    return session_report(db, sid)
+
+
+def _worker_main(connection, db_path: str) -> None:
+    """A worker process: answers ``(sid, queued)`` with ``("ok", pdf)`` or ``("error", text)``."""
+    try:
+        os.nice(WORKER_NICE)
+    except (AttributeError, OSError):
+        pass
+    from app.storage import Storage
+    import app.reports.service  # noqa: F401  (matplotlib and fpdf2 loaded before the first job)
+    storage = Storage(db_path)
+    db = storage.connect()
+    connection.send(("ready", None))
+    while True:
+        try:
+            message = connection.recv()
+        except (EOFError, OSError):          # the server has gone
+            return
+        if message is None:
+            return
+        sid, queued = message
+        try:
+            connection.send(("ok", render_in_worker(db, sid, queued=queued)))
+        except Exception as exc:             # the answer names it; the server retries
+            connection.send(("error", f"{type(exc).__name__}: {exc}"))
+            db.close()
+            db = storage.connect()           # a fresh connection after any failure
+
+
+class _Worker:
+    """One worker process and its pipe; restarted by its slot thread when it dies."""
+
+    def __init__(self, db_path: str, name: str):
+        ctx = mp.get_context("spawn")
+        self.connection, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(child, db_path), name=name,
+                                   daemon=True)
+        self.process.start()
+        child.close()
+
+    def ask(self, sid: int, queued: bool, timeout_s: float) -> bytes:
+        """The PDF, or RuntimeError naming why not (the process is killed when it is silent)."""
+        self.connection.send((sid, queued))
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if self.connection.poll(0.1):
+                kind, value = self.connection.recv()
+                if kind == "ready":
+                    continue
+                if kind == "ok":
+                    return value
+                raise RuntimeError(value)
+            if not self.process.is_alive():
+                raise RuntimeError(f"the report worker died (exit code {self.process.exitcode})")
+            if not time.monotonic() < deadline:        # NaN-proof: only a real "in time" waits
+                self.kill()
+                raise RuntimeError(f"the report worker gave no answer in {timeout_s:g} s")
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(5)
+        self.connection.close()
+
+    def close(self) -> None:
+        try:
+            self.connection.send(None)
+        except (OSError, ValueError):
+            pass
+        self.process.join(2)
+        self.kill()
+
+
+class ReportRenderer:
+    """The console's report workers (started on the first job) and their queue."""
+
+    def __init__(self, db_path, *, workers: int = 1, attempts: int = 3,
+                 retry_delay_s: float = 1.0, timeout_s: float = 120.0):
+        if not (isinstance(workers, int) and 1 <= workers <= 8):
+            raise ValueError(f"workers: got {workers!r}; allowed: a whole number 1..8")
+        if not (isinstance(attempts, int) and 1 <= attempts <= 10):
+            raise ValueError(f"attempts: got {attempts!r}; allowed: a whole number 1..10")
+        if not (0 <= retry_delay_s <= 60 and 0 < timeout_s <= 3600):
+            raise ValueError(f"retry_delay_s {retry_delay_s!r}, timeout_s {timeout_s!r}: "
+                             "allowed 0..60 s and (0, 3600] s")
+        self.db_path, self.workers, self.attempts = str(db_path), workers, attempts
+        self.retry_delay_s, self.timeout_s = retry_delay_s, timeout_s
+        self._jobs: dict[int, _Job] = {}           # waiting or running, by session
+        self._waiting: list[_Job] = []
+        self._changed = threading.Condition()
+        self._seq = 0
+        self._threads: list[threading.Thread] = []
+        self._closing = False
+        self.stats = {"rendered": 0, "retried": 0, "failed": 0, "urgent": 0, "queued": 0}
+
+    # -- what callers use ----------------------------------------------------------------------
+    def queue(self, sid: int) -> Future:
+        """Render and store session ``sid``'s report in the background (it has ended)."""
+        return self._submit(sid, QUEUED)
+
+    def render(self, sid: int) -> Future:
+        """Session ``sid``'s report, ahead of every queued one (a caller waits for it)."""
+        return self._submit(sid, URGENT)
+
+    def pdf(self, sid: int) -> bytes:
+        """:meth:`render` and wait (for worker threads, never the event loop)."""
+        return self.render(sid).result(self.timeout_s * self.attempts + 5)
+
+    def listener(self, sid: int, message: dict) -> None:
+        """For ``SessionManager.add_listener``: queue a session the moment it ends. Called on
+        the recorder's thread for every live message, so it only looks at the status."""
+        from app.reports.record import FINISHED
+        if message.get("status") in FINISHED:
+            self.queue(sid)
+
+    def backfill(self, db) -> list[int]:
+        """Queue every finished session with no stored report (the console was stopped before
+        it was drawn, or the session predates the workers); the ids queued."""
+        from app.reports.record import FINISHED
+        marks = ", ".join("?" for _ in FINISHED)
+        sids = [row[0] for row in db.execute(
+            f"SELECT id FROM sessions WHERE status IN ({marks}) AND id NOT IN "
+            "(SELECT session_id FROM session_reports) ORDER BY id", FINISHED).fetchall()]
+        for sid in sids:
+            self.queue(sid)
+        return sids
+
+    def pending(self) -> int:
+        with self._changed:
+            return len(self._jobs)
+
+    def close(self) -> None:
+        """Stop the workers; jobs not finished fail (a queued one is backfilled next start)."""
+        with self._changed:
+            self._closing = True
+            dropped = list(self._waiting)
+            self._waiting.clear()
+            self._changed.notify_all()
+        for job in dropped:
+            self._jobs.pop(job.sid, None)
+            job.future.set_exception(ReportUnavailable("the console is stopping"))
+        for thread in self._threads:
+            thread.join(10)
+
+    # -- the queue ---------------------------------------------------------------------------
+    def _submit(self, sid: int, priority: int) -> Future:
+        with self._changed:
+            if self._closing:
+                future: Future = Future()
+                future.set_exception(ReportUnavailable("the console is stopping"))
+                return future
+            self.stats["urgent" if priority == URGENT else "queued"] += 1
+            job = self._jobs.get(sid)
+            if job is None:
+                self._seq += 1
+                job = self._jobs[sid] = _Job(sid, priority, self._seq)
+                self._waiting.append(job)
+            elif priority < job.priority:           # a caller now waits for a queued job
+                job.priority = priority
+            if len(self._threads) < self.workers:
+                self._start_slot()
+            self._changed.notify()
+            return job.future
+
+    def _start_slot(self) -> None:
+        thread = threading.Thread(target=self._slot, args=(len(self._threads),), daemon=True,
+                                  name=f"report-slot-{len(self._threads)}")
+        self._threads.append(thread)
+        thread.start()
+
+    def _next(self) -> _Job | None:
+        """The most urgent job that may run now (None when closing); waits for one."""
+        with self._changed:
+            while not self._closing:
+                now = time.monotonic()
+                ready = [j for j in self._waiting if j.not_before <= now]
+                if ready:
+                    job = min(ready, key=lambda j: (j.priority, j.seq))
+                    self._waiting.remove(job)
+                    return job
+                later = [j.not_before - now for j in self._waiting]
+                self._changed.wait(min(later) if later else None)
+            return None
+
+    def _slot(self, index: int) -> None:
+        worker = None
+        try:
+            while (job := self._next()) is not None:
+                if worker is None or not worker.process.is_alive():
+                    worker = _Worker(self.db_path, f"rehab-report-{index}")
+                job.attempts += 1
+                try:
+                    pdf = worker.ask(job.sid, job.priority == QUEUED, self.timeout_s)
+                except (RuntimeError, OSError, EOFError) as exc:
+                    self._failed(job, str(exc))
+                    continue
+                with self._changed:
+                    self._jobs.pop(job.sid, None)
+                    self.stats["rendered"] += 1
+                job.future.set_result(pdf)
+        finally:
+            if worker is not None:
+                worker.close()
+
+    def _failed(self, job: _Job, error: str) -> None:
+        job.errors.append(error)
+        with self._changed:
+            if job.attempts < self.attempts and not self._closing:
+                self.stats["retried"] += 1
+                job.not_before = time.monotonic() + self.retry_delay_s * 2 ** (job.attempts - 1)
+                self._waiting.append(job)
+                self._changed.notify()
+                return
+            self._jobs.pop(job.sid, None)
+            self.stats["failed"] += 1
+        log.warning("report of session %s failed after %d attempt(s): %s", job.sid,
+                    job.attempts, "; ".join(job.errors))
+        job.future.set_exception(ReportUnavailable(
+            f"the report of session {job.sid} failed {job.attempts} time(s): {job.errors[-1]}"))
