@@ -65,10 +65,10 @@ def render_in_worker(db, sid: int, *, queued: bool) -> bytes:
     return session_report(db, sid)
 
 
-def _worker_main(connection, db_path: str) -> None:
+def _worker_main(connection, db_path: str, nice: int) -> None:
     """A worker process: answers ``(sid, queued)`` with ``("ok", pdf)`` or ``("error", text)``."""
-    try:
-        os.nice(WORKER_NICE)
+    try:                # absolute: the spawning thread's own niceness (-5 on the stop path) aside
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
     except (AttributeError, OSError):
         pass
     from app.storage import Storage
@@ -92,14 +92,31 @@ def _worker_main(connection, db_path: str) -> None:
             db = storage.connect()           # a fresh connection after any failure
 
 
+def _base_nice() -> int:
+    """The server's ordinary niceness: its main thread's (a Linux thread id is a process id)."""
+    try:
+        return os.getpriority(os.PRIO_PROCESS, os.getpid())
+    except (AttributeError, OSError):
+        return 0
+
+
+def _ordinary_priority() -> None:
+    """The calling slot thread at the server's ordinary niceness: it inherits its creator's, and
+    the first job may come from the recorder's thread (nice -5, the stop path)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), _base_nice())
+    except (AttributeError, OSError):
+        pass
+
+
 class _Worker:
     """One worker process and its pipe; restarted by its slot thread when it dies."""
 
     def __init__(self, db_path: str, name: str):
         ctx = mp.get_context("spawn")
         self.connection, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_main, args=(child, db_path), name=name,
-                                   daemon=True)
+        self.process = ctx.Process(target=_worker_main, name=name, daemon=True,
+                                   args=(child, db_path, _base_nice() + WORKER_NICE))
         self.process.start()
         child.close()
 
@@ -155,6 +172,7 @@ class ReportRenderer:
         self._changed = threading.Condition()
         self._seq = 0
         self._threads: list[threading.Thread] = []
+        self._workers: dict[int, _Worker] = {}      # by slot
         self._closing = False
         self.stats = {"rendered": 0, "retried": 0, "failed": 0, "urgent": 0, "queued": 0}
 
@@ -189,6 +207,10 @@ class ReportRenderer:
         for sid in sids:
             self.queue(sid)
         return sids
+
+    def worker_pids(self) -> list[int]:
+        """The process ids of the live workers."""
+        return [w.process.pid for w in list(self._workers.values()) if w.process.is_alive()]
 
     def pending(self) -> int:
         with self._changed:
@@ -248,11 +270,15 @@ class ReportRenderer:
             return None
 
     def _slot(self, index: int) -> None:
+        _ordinary_priority()
         worker = None
         try:
             while (job := self._next()) is not None:
                 if worker is None or not worker.process.is_alive():
-                    worker = _Worker(self.db_path, f"rehab-report-{index}")
+                    if worker is not None:
+                        worker.kill()
+                    worker = self._workers[index] = _Worker(self.db_path,
+                                                            f"rehab-report-{index}")
                 job.attempts += 1
                 try:
                     pdf = worker.ask(job.sid, job.priority == QUEUED, self.timeout_s)
