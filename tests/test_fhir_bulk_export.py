@@ -125,6 +125,22 @@ def test_every_observation_body_site_is_snomed_with_laterality_and_sex_is_gender
                 assert quantity["system"] == "http://unitsofmeasure.org"
 
 
+def test_the_export_references_each_report_pdf_and_draws_none(population, ehr, full_export):
+    by_type = {o["type"]: o["url"] for o in full_export[0]["output"]}
+    reports = lines(ehr, by_type["DiagnosticReport"])
+    base = f"{population.server.url}/fhir"
+    for report in reports:
+        [form] = report["presentedForm"]
+        assert "data" not in form and form["url"] == f"{base}/Binary/{report['id']}-report"
+    db = population.server.storage.connect()
+    drawn = db.execute("SELECT count(*) FROM session_reports").fetchone()[0]
+    db.close()
+    assert drawn < len(reports)        # the copied sessions' reports were never drawn
+    first = reports[-1]["presentedForm"][0]["url"]
+    pdf = ehr.get(first)                # drawn on its first read, by the report workers
+    assert pdf.status_code == 200 and pdf.content[:5] == b"%PDF-"
+
+
 def test_type_and_since_narrow_a_patient_level_export(population, ehr, full_export):
     manifest, _ = export(ehr, "/fhir/Patient/$export", _type="Patient,Procedure")
     assert {o["type"] for o in manifest["output"]} == {"Patient", "Procedure"}
