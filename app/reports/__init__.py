@@ -2,7 +2,8 @@
 
 :func:`session_report` gives a session's PDF (stored once made, keyed by a fingerprint of its
 inputs); :func:`outcomes` its metrics (stored per metrics version); :mod:`app.reports.exports`
-the CSV and JSON exports.
+the CSV and JSON exports. The server draws PDFs only in its report workers
+(:mod:`app.reports.renderer`, :mod:`app.reports.render_worker`).
 """
 
 from app.reports.record import SessionRecord, load_record, outcomes, outcomes_for

@@ -19,26 +19,22 @@ and is retried. Nothing here runs on the event loop: callers get a ``concurrent.
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 import os
 import threading
 import time
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 
+from app.reports.render_worker import Worker, base_nice
+
 log = logging.getLogger(__name__)
 
-WORKER_NICE = 10
 URGENT, QUEUED = 0, 1
 
 
 class ReportUnavailable(RuntimeError):
     """The workers could not make a report (every attempt failed, or the console is stopping);
     the message names why."""
-
-
-class NotFinishedYet(Exception):
-    """A queued session's end is not in the database yet (the recorder commits it): retry."""
 
 
 @dataclass
@@ -49,108 +45,18 @@ class _Job:
     future: Future = field(default_factory=Future)
     attempts: int = 0
     not_before: float = 0.0
+    running: bool = False
+    again: bool = False         # queued while running: draw once more after (it may have ended)
     errors: list[str] = field(default_factory=list)
-
-
-def render_in_worker(db, sid: int, *, queued: bool) -> bytes:
-    """The worker's job: session ``sid``'s outcome metrics and report PDF, stored when it has
-    finished (a running session's report is drawn but not stored). A queued job of a session
-    that has not finished raises :class:`NotFinishedYet`."""
-    from app.reports.record import load_record, outcomes
-    from app.reports.service import session_report
-    record = load_record(db, sid)
-    if queued and not record.finished:
-        raise NotFinishedYet(f"session {sid} is {record.session['status']}, not finished")
-    outcomes(db, record)                    # stored first: $everything reads them
-    return session_report(db, sid)
-
-
-def _worker_main(connection, db_path: str, nice: int) -> None:
-    """A worker process: answers ``(sid, queued)`` with ``("ok", pdf)`` or ``("error", text)``."""
-    try:                # absolute: the spawning thread's own niceness (-5 on the stop path) aside
-        os.setpriority(os.PRIO_PROCESS, 0, nice)
-    except (AttributeError, OSError):
-        pass
-    from app.storage import Storage
-    import app.reports.service  # noqa: F401  (matplotlib and fpdf2 loaded before the first job)
-    storage = Storage(db_path)
-    db = storage.connect()
-    connection.send(("ready", None))
-    while True:
-        try:
-            message = connection.recv()
-        except (EOFError, OSError):          # the server has gone
-            return
-        if message is None:
-            return
-        sid, queued = message
-        try:
-            connection.send(("ok", render_in_worker(db, sid, queued=queued)))
-        except Exception as exc:             # the answer names it; the server retries
-            connection.send(("error", f"{type(exc).__name__}: {exc}"))
-            db.close()
-            db = storage.connect()           # a fresh connection after any failure
-
-
-def _base_nice() -> int:
-    """The server's ordinary niceness: its main thread's (a Linux thread id is a process id)."""
-    try:
-        return os.getpriority(os.PRIO_PROCESS, os.getpid())
-    except (AttributeError, OSError):
-        return 0
 
 
 def _ordinary_priority() -> None:
     """The calling slot thread at the server's ordinary niceness: it inherits its creator's, and
     the first job may come from the recorder's thread (nice -5, the stop path)."""
     try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), _base_nice())
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), base_nice())
     except (AttributeError, OSError):
         pass
-
-
-class _Worker:
-    """One worker process and its pipe; restarted by its slot thread when it dies."""
-
-    def __init__(self, db_path: str, name: str):
-        ctx = mp.get_context("spawn")
-        self.connection, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_main, name=name, daemon=True,
-                                   args=(child, db_path, _base_nice() + WORKER_NICE))
-        self.process.start()
-        child.close()
-
-    def ask(self, sid: int, queued: bool, timeout_s: float) -> bytes:
-        """The PDF, or RuntimeError naming why not (the process is killed when it is silent)."""
-        self.connection.send((sid, queued))
-        deadline = time.monotonic() + timeout_s
-        while True:
-            if self.connection.poll(0.1):
-                kind, value = self.connection.recv()
-                if kind == "ready":
-                    continue
-                if kind == "ok":
-                    return value
-                raise RuntimeError(value)
-            if not self.process.is_alive():
-                raise RuntimeError(f"the report worker died (exit code {self.process.exitcode})")
-            if not time.monotonic() < deadline:        # NaN-proof: only a real "in time" waits
-                self.kill()
-                raise RuntimeError(f"the report worker gave no answer in {timeout_s:g} s")
-
-    def kill(self) -> None:
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join(5)
-        self.connection.close()
-
-    def close(self) -> None:
-        try:
-            self.connection.send(None)
-        except (OSError, ValueError):
-            pass
-        self.process.join(2)
-        self.kill()
 
 
 class ReportRenderer:
@@ -172,7 +78,7 @@ class ReportRenderer:
         self._changed = threading.Condition()
         self._seq = 0
         self._threads: list[threading.Thread] = []
-        self._workers: dict[int, _Worker] = {}      # by slot
+        self._workers: dict[int, Worker] = {}      # by slot
         self._closing = False
         self.stats = {"rendered": 0, "retried": 0, "failed": 0, "urgent": 0, "queued": 0}
 
@@ -217,7 +123,8 @@ class ReportRenderer:
             return len(self._jobs)
 
     def close(self) -> None:
-        """Stop the workers; jobs not finished fail (a queued one is backfilled next start)."""
+        """Stop the workers at once, a report half-drawn too (its transaction rolls back); jobs
+        not finished fail (a queued one is backfilled at the next start)."""
         with self._changed:
             self._closing = True
             dropped = list(self._waiting)
@@ -226,6 +133,8 @@ class ReportRenderer:
         for job in dropped:
             self._jobs.pop(job.sid, None)
             job.future.set_exception(ReportUnavailable("the console is stopping"))
+        for worker in list(self._workers.values()):
+            worker.kill()
         for thread in self._threads:
             thread.join(10)
 
@@ -242,6 +151,8 @@ class ReportRenderer:
                 self._seq += 1
                 job = self._jobs[sid] = _Job(sid, priority, self._seq)
                 self._waiting.append(job)
+            elif job.running and priority == QUEUED:  # the session ended while it was drawn
+                job.again = True
             elif priority < job.priority:           # a caller now waits for a queued job
                 job.priority = priority
             if len(self._threads) < self.workers:
@@ -264,6 +175,7 @@ class ReportRenderer:
                 if ready:
                     job = min(ready, key=lambda j: (j.priority, j.seq))
                     self._waiting.remove(job)
+                    job.running = True
                     return job
                 later = [j.not_before - now for j in self._waiting]
                 self._changed.wait(min(later) if later else None)
@@ -274,10 +186,14 @@ class ReportRenderer:
         worker = None
         try:
             while (job := self._next()) is not None:
+                if self._closing:                  # taken as close() began: no new worker
+                    job.attempts = self.attempts
+                    self._failed(job, "the console is stopping")
+                    continue
                 if worker is None or not worker.process.is_alive():
                     if worker is not None:
                         worker.kill()
-                    worker = self._workers[index] = _Worker(self.db_path,
+                    worker = self._workers[index] = Worker(self.db_path,
                                                             f"rehab-report-{index}")
                 job.attempts += 1
                 try:
@@ -289,6 +205,7 @@ class ReportRenderer:
                     self._jobs.pop(job.sid, None)
                     self.stats["rendered"] += 1
                 job.future.set_result(pdf)
+                self._again(job)
         finally:
             if worker is not None:
                 worker.close()
@@ -297,14 +214,21 @@ class ReportRenderer:
         job.errors.append(error)
         with self._changed:
             if job.attempts < self.attempts and not self._closing:
+                job.running = False
                 self.stats["retried"] += 1
                 job.not_before = time.monotonic() + self.retry_delay_s * 2 ** (job.attempts - 1)
                 self._waiting.append(job)
                 self._changed.notify()
                 return
+            job.running = False
             self._jobs.pop(job.sid, None)
             self.stats["failed"] += 1
         log.warning("report of session %s failed after %d attempt(s): %s", job.sid,
                     job.attempts, "; ".join(job.errors))
         job.future.set_exception(ReportUnavailable(
             f"the report of session {job.sid} failed {job.attempts} time(s): {job.errors[-1]}"))
+        self._again(job)
+
+    def _again(self, job: _Job) -> None:
+        if job.again and not self._closing:
+            self.queue(job.sid)
