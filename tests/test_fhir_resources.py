@@ -109,6 +109,14 @@ def test_the_diagnostic_report_references_the_session_pdf_served_as_a_binary(mad
     assert {r["reference"] for r in report["result"]} >= {f"Observation/{sid}-sparc"}
 
 
+def test_a_report_pdf_needs_read_access_to_diagnostic_reports(made):
+    url = f"/fhir/Binary/{made.sessions[0]}-report"
+    assert client_for(made.server, "anonymous").get(url).status_code == 401
+    refused = client_for(made.server, "read_token").get(url)
+    assert refused.status_code == 403
+    assert "system/DiagnosticReport.rs" in valid(refused.json())["issue"][0]["diagnostics"]
+
+
 @pytest.mark.parametrize("rid, status, words", [
     ("999999-report", 404, "Binary/{session id}-report"), ("1-pdf", 404, "-report"),
     ("x", 404, "-report")])
