@@ -89,6 +89,7 @@ ACCESS = {
     ("POST", "/api/v1/fhir-clients"): "admin",
     ("DELETE", "/api/v1/fhir-clients/{}"): "admin",
     ("GET", "/fhir/Patient/{}/$everything"): "fhir",
+    ("GET", "/fhir/Binary/{}"): "fhir",
     ("GET", "/fhir/{}"): "fhir",
     ("GET", "/fhir/{}/{}"): "fhir",
 }

@@ -22,7 +22,8 @@ import logging
 import os
 import threading
 import time
-from concurrent.futures import Future
+from concurrent.futures import Future, InvalidStateError
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 
 from app.reports.render_worker import Worker, base_nice
@@ -48,6 +49,18 @@ class _Job:
     running: bool = False
     again: bool = False         # queued while running: draw once more after (it may have ended)
     errors: list[str] = field(default_factory=list)
+
+
+def _settle(future: Future, pdf: bytes | None = None, *,
+            error: Exception | None = None) -> None:
+    """Answer a job's future, unless a caller cancelled it (a slot thread must never raise)."""
+    try:
+        if error is not None:
+            future.set_exception(error)
+        else:
+            future.set_result(pdf)
+    except InvalidStateError:
+        pass
 
 
 def _ordinary_priority() -> None:
@@ -92,8 +105,12 @@ class ReportRenderer:
         return self._submit(sid, URGENT)
 
     def pdf(self, sid: int) -> bytes:
-        """:meth:`render` and wait (for worker threads, never the event loop)."""
-        return self.render(sid).result(self.timeout_s * self.attempts + 5)
+        """:meth:`render` and wait (for worker threads, never the event loop);
+        ReportUnavailable when it cannot be made in time."""
+        try:
+            return self.render(sid).result(self.timeout_s * self.attempts + 5)
+        except FutureTimeout:
+            raise ReportUnavailable(f"the report of session {sid} was not made in time") from None
 
     def listener(self, sid: int, message: dict) -> None:
         """For ``SessionManager.add_listener``: queue a session the moment it ends. Called on
@@ -118,10 +135,6 @@ class ReportRenderer:
         """The process ids of the live workers."""
         return [w.process.pid for w in list(self._workers.values()) if w.process.is_alive()]
 
-    def pending(self) -> int:
-        with self._changed:
-            return len(self._jobs)
-
     def close(self) -> None:
         """Stop the workers at once, a report half-drawn too (its transaction rolls back); jobs
         not finished fail (a queued one is backfilled at the next start)."""
@@ -132,7 +145,7 @@ class ReportRenderer:
             self._changed.notify_all()
         for job in dropped:
             self._jobs.pop(job.sid, None)
-            job.future.set_exception(ReportUnavailable("the console is stopping"))
+            _settle(job.future, error=ReportUnavailable("the console is stopping"))
         for worker in list(self._workers.values()):
             worker.kill()
         for thread in self._threads:
@@ -204,7 +217,7 @@ class ReportRenderer:
                 with self._changed:
                     self._jobs.pop(job.sid, None)
                     self.stats["rendered"] += 1
-                job.future.set_result(pdf)
+                _settle(job.future, pdf)
                 self._again(job)
         finally:
             if worker is not None:
@@ -225,7 +238,7 @@ class ReportRenderer:
             self.stats["failed"] += 1
         log.warning("report of session %s failed after %d attempt(s): %s", job.sid,
                     job.attempts, "; ".join(job.errors))
-        job.future.set_exception(ReportUnavailable(
+        _settle(job.future, error=ReportUnavailable(
             f"the report of session {job.sid} failed {job.attempts} time(s): {job.errors[-1]}"))
         self._again(job)
 

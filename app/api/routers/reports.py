@@ -54,7 +54,8 @@ async def report_pdf_of(request: Request, sid: int) -> bytes:
         return stored
     renderer = request.app.state.reports
     try:
-        return await asyncio.wait_for(asyncio.wrap_future(renderer.render(sid)),
+        # shielded: a caller that goes away must not cancel the job others may share
+        return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(renderer.render(sid))),
                                       renderer.timeout_s * renderer.attempts + 5)
     except asyncio.TimeoutError:
         raise ReportUnavailable(f"the report of session {sid} was not made in time") from None
@@ -93,10 +94,14 @@ async def fhir_push(sid: SessionId, request: Request, db: Db, principal: Clinici
     if not url:
         raise InvalidInput("fhir_push_url", None, "the URL of a FHIR server's base, set in the "
                            "console's settings before pushing")
-    record = await in_thread(lambda: push_session(
-        request.app.state.storage.thread_db(), sid, url=url, created_by=principal.label,
-        attempts=settings.fhir_push_attempts, backoff_s=settings.fhir_push_backoff_s,
-        timeout_s=settings.fhir_push_timeout_s, pdf_of=request.app.state.reports.pdf))
+    try:
+        record = await in_thread(lambda: push_session(
+            request.app.state.storage.thread_db(), sid, url=url, created_by=principal.label,
+            attempts=settings.fhir_push_attempts, backoff_s=settings.fhir_push_backoff_s,
+            timeout_s=settings.fhir_push_timeout_s, pdf_of=request.app.state.reports.pdf))
+    except ReportUnavailable as exc:          # nothing was sent: the Bundle needs the PDF
+        raise HTTPException(503, f"{exc}; nothing was pushed; try again later",
+                            headers={"Retry-After": "5"}) from None
     with write_transaction(db):
         audit(request, db, principal, "session.fhir_push", patient_id=session["patient_id"],
               after={"push": record["id"], "status": record["status"], "url": url})
