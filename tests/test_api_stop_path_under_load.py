@@ -183,7 +183,8 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
           + ", ".join(f"{d.get('downloads', '?')} done, {d.get('bytes', 0) / 1e6:.0f} MB"
                       for d in loads))
     assert all(still_loading), "a download client ended before the measurements did"
-    assert session["status"] == "stopped" and session["stop_reason"] == "timed e-stop 0", \
+    assert session["status"] == "stopped" and session["stop_reason"] == \
+        "timed e-stop 0; power removed (emergency stop)", \
         session["stop_reason"]                         # stopped by the e-stop, not a heartbeat
     assert session["samples"] > PHASE_LIVE_S * 100 * 0.9
     assert max(state_s) < BOUND_S and max(estop_s) < BOUND_S

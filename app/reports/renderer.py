@@ -8,12 +8,13 @@ fingerprint) together with the session's outcome metrics.
 
 Work arrives two ways. A session that ends is *queued* (:meth:`ReportRenderer.queue`, from the
 session manager's listener); finished sessions with no stored report are queued when the console
-starts (:meth:`backfill`). A request for one report (``GET …/report.pdf``, a FHIR ``Binary``
-read, a push) is *urgent* (:meth:`render`): it goes ahead of every queued one and shares the job
-of its session when one is already queued or running. A job that fails (an exception, the worker
-dying, no answer within ``timeout_s``) is retried after ``retry_delay_s`` (doubling), at most
-``attempts`` times; a queued job of a session whose end is not committed yet fails the same way
-and is retried. Nothing here runs on the event loop: callers get a ``concurrent.futures.Future``.
+starts (:meth:`backfill`); a queued job waits ``QUEUED_DELAY_S`` (1 s) first. A request for one
+report (``GET …/report.pdf``, a FHIR ``Binary`` read, a push) is *urgent* (:meth:`render`): it
+goes ahead of every queued one and shares the job of its session when one is already queued or
+running. A job that fails (an exception, the worker dying, no answer within ``timeout_s``) is
+retried after ``retry_delay_s`` (doubling), at most ``attempts`` times; a queued job of a
+session whose end is not committed yet fails the same way and is retried. Nothing here runs on
+the event loop: callers get a ``concurrent.futures.Future``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,9 @@ from app.reports.render_worker import Worker, base_nice
 log = logging.getLogger(__name__)
 
 URGENT, QUEUED = 0, 1
+# A session's end reaches the listener before the recorder commits it, and the clinician acts
+# then (stop, resume, the next session): a queued job waits this long before it may start.
+QUEUED_DELAY_S = 1.0
 
 
 class ReportUnavailable(RuntimeError):
@@ -76,16 +80,19 @@ class ReportRenderer:
     """The console's report workers (started on the first job) and their queue."""
 
     def __init__(self, db_path, *, workers: int = 1, attempts: int = 3,
-                 retry_delay_s: float = 1.0, timeout_s: float = 120.0):
+                 retry_delay_s: float = 1.0, timeout_s: float = 120.0,
+                 queued_delay_s: float = QUEUED_DELAY_S):
         if not (isinstance(workers, int) and 1 <= workers <= 8):
             raise ValueError(f"workers: got {workers!r}; allowed: a whole number 1..8")
         if not (isinstance(attempts, int) and 1 <= attempts <= 10):
             raise ValueError(f"attempts: got {attempts!r}; allowed: a whole number 1..10")
-        if not (0 <= retry_delay_s <= 60 and 0 < timeout_s <= 3600):
-            raise ValueError(f"retry_delay_s {retry_delay_s!r}, timeout_s {timeout_s!r}: "
-                             "allowed 0..60 s and (0, 3600] s")
+        if not (0 <= retry_delay_s <= 60 and 0 < timeout_s <= 3600 and 0 <= queued_delay_s <= 60):
+            raise ValueError(f"retry_delay_s {retry_delay_s!r}, timeout_s {timeout_s!r}, "
+                             f"queued_delay_s {queued_delay_s!r}: allowed 0..60 s, (0, 3600] s "
+                             "and 0..60 s")
         self.db_path, self.workers, self.attempts = str(db_path), workers, attempts
         self.retry_delay_s, self.timeout_s = retry_delay_s, timeout_s
+        self.queued_delay_s = queued_delay_s
         self._jobs: dict[int, _Job] = {}           # waiting or running, by session
         self._waiting: list[_Job] = []
         self._changed = threading.Condition()
@@ -162,12 +169,13 @@ class ReportRenderer:
             job = self._jobs.get(sid)
             if job is None:
                 self._seq += 1
-                job = self._jobs[sid] = _Job(sid, priority, self._seq)
+                job = self._jobs[sid] = _Job(sid, priority, self._seq, not_before=(
+                    time.monotonic() + self.queued_delay_s if priority == QUEUED else 0.0))
                 self._waiting.append(job)
             elif job.running and priority == QUEUED:  # the session ended while it was drawn
                 job.again = True
             elif priority < job.priority:           # a caller now waits for a queued job
-                job.priority = priority
+                job.priority, job.not_before = priority, min(job.not_before, time.monotonic())
             if len(self._threads) < self.workers:
                 self._start_slot()
             self._changed.notify()
