@@ -12,6 +12,7 @@ import httpx
 import pytest
 from fhir.resources.R4B import get_fhir_model_class
 
+from app.storage import fhir_exports as export_store
 from tests.api_server import client_for
 
 ASYNC = {"Prefer": "respond-async", "Accept": "application/fhir+json"}
@@ -80,7 +81,14 @@ def test_a_system_export_has_a_manifest_of_ndjson_files_with_the_database_counts
     manifest, progress = full_export
     assert manifest["requiresAccessToken"] is True and manifest["error"] == []
     assert manifest["request"].endswith("/fhir/$export") and manifest["transactionTime"]
-    assert any(p.endswith(f"/{len(population.patients)} patients") for p in progress)
+    job_id = manifest["_status_url"].rsplit("/", 1)[1]
+    db = population.server.storage.connect()
+    assert export_store.get_export(db, job_id)["progress"] == "done"
+    db.close()
+    # Progress is stored after each patient; without PDFs to draw the export is quick, so the
+    # polls may see it only before the first patient was done.
+    assert all(p == "starting" or p.endswith(f"/{len(population.patients)} patients")
+               for p in progress)
     by_type = {o["type"]: o for o in manifest["output"]}
     assert set(by_type) == {"Patient", "ServiceRequest", "Procedure", "Observation",
                             "DiagnosticReport", "Practitioner", "Device"}

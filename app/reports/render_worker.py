@@ -96,6 +96,12 @@ class Worker:
                 self.kill()
                 raise RuntimeError(f"the report worker gave no answer in {timeout_s:g} s")
 
+    def stop_now(self) -> None:
+        """Kill the process only (from another thread): the slot thread that owns the pipe sees
+        the death and closes it, so no two threads close one descriptor."""
+        if self.process.is_alive():
+            self.process.kill()
+
     def kill(self) -> None:
         if self.process.is_alive():
             self.process.kill()

@@ -154,7 +154,7 @@ class ReportRenderer:
             self._jobs.pop(job.sid, None)
             _settle(job.future, error=ReportUnavailable("the console is stopping"))
         for worker in list(self._workers.values()):
-            worker.kill()
+            worker.stop_now()
         for thread in self._threads:
             thread.join(10)
 
