@@ -12,6 +12,7 @@ import httpx
 import pytest
 from fhir.resources.R4B import get_fhir_model_class
 
+from app.storage import fhir_exports as export_store
 from tests.api_server import client_for
 
 ASYNC = {"Prefer": "respond-async", "Accept": "application/fhir+json"}
@@ -80,7 +81,14 @@ def test_a_system_export_has_a_manifest_of_ndjson_files_with_the_database_counts
     manifest, progress = full_export
     assert manifest["requiresAccessToken"] is True and manifest["error"] == []
     assert manifest["request"].endswith("/fhir/$export") and manifest["transactionTime"]
-    assert any(p.endswith(f"/{len(population.patients)} patients") for p in progress)
+    job_id = manifest["_status_url"].rsplit("/", 1)[1]
+    db = population.server.storage.connect()
+    assert export_store.get_export(db, job_id)["progress"] == "done"
+    db.close()
+    # Progress is stored after each patient; without PDFs to draw the export is quick, so the
+    # polls may see it only before the first patient was done.
+    assert all(p == "starting" or p.endswith(f"/{len(population.patients)} patients")
+               for p in progress)
     by_type = {o["type"]: o for o in manifest["output"]}
     assert set(by_type) == {"Patient", "ServiceRequest", "Procedure", "Observation",
                             "DiagnosticReport", "Practitioner", "Device"}
@@ -123,6 +131,22 @@ def test_every_observation_body_site_is_snomed_with_laterality_and_sex_is_gender
                 c.get("valueQuantity") for c in observation.get("component", [])]:
             if quantity:
                 assert quantity["system"] == "http://unitsofmeasure.org"
+
+
+def test_the_export_references_each_report_pdf_and_draws_none(population, ehr, full_export):
+    by_type = {o["type"]: o["url"] for o in full_export[0]["output"]}
+    reports = lines(ehr, by_type["DiagnosticReport"])
+    base = f"{population.server.url}/fhir"
+    for report in reports:
+        [form] = report["presentedForm"]
+        assert "data" not in form and form["url"] == f"{base}/Binary/{report['id']}-report"
+    db = population.server.storage.connect()
+    drawn = db.execute("SELECT count(*) FROM session_reports").fetchone()[0]
+    db.close()
+    assert drawn < len(reports)        # the copied sessions' reports were never drawn
+    first = reports[-1]["presentedForm"][0]["url"]
+    pdf = ehr.get(first)                # drawn on its first read, by the report workers
+    assert pdf.status_code == 200 and pdf.content[:5] == b"%PDF-"
 
 
 def test_type_and_since_narrow_a_patient_level_export(population, ehr, full_export):
