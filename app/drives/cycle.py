@@ -281,7 +281,7 @@ class BusCycle(TransmitPath):
         if state is not cia402.State.OPERATION_ENABLED:
             return (f"{self.names[j]}: left operation enabled, statusword "
                     f"{cia402.describe_statusword(word)}")
-        if self.mode[j] != self.expected_mode:
+        if self.expected_mode is not None and self.mode[j] != self.expected_mode:
             return (f"{self.names[j]}: mode of operation {self.mode[j]}, not "
                     f"{self.expected_mode} as set")
         return None

@@ -189,14 +189,21 @@ class CanopenDriver:
         wanted = self.MODES[mode]
         cycle.hold(self._measured_counts())
         cycle.target_torques = self.units.per_mille_from_tau(state.tau_motor)
-        cycle.expected_mode = wanted
+        cycle.expected_mode = None                 # either mode while the drives switch
         for j, node in enumerate(self.nodes):
             try:
                 node.sdo[cia402.MODES_OF_OPERATION].raw = wanted
             except (SdoCommunicationError, SdoAbortedError, can.CanError) as exc:
                 cycle.latch(f"{cycle.names[j]}: mode {wanted} refused: {exc}")
                 raise DriverFault(cycle.fault) from None
-        self._wait_samples(2, "after the mode switch")
+        for _ in range(10):
+            self._wait_samples(1, "after the mode switch")
+            if all(m == wanted for m in cycle.mode):
+                break
+        else:
+            cycle.latch(f"mode of operation display {cycle.mode}, not {wanted} as set")
+            raise DriverFault(cycle.fault)
+        cycle.expected_mode = wanted
 
     def _back_to_csp(self) -> None:
         cycle = self._cycle
