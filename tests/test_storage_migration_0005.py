@@ -57,7 +57,7 @@ def test_samples_of_the_previous_schema_convert_bit_for_bit(tmp_path, rng):
     db.conn.commit()
     db.close()
 
-    assert storage.migrate() == ["0005_sample_blocks"]
+    assert storage.migrate()[0] == "0005_sample_blocks"            # and any later ones
     db = storage.connect()
     assert "samples" not in db.table_names()
     block = sample_store.read_samples(db, sid, 6)
