@@ -91,6 +91,12 @@ def _largest_gap_s(t_s: np.ndarray) -> float:
     return float(np.max(np.diff(t_s)))
 
 
+def _loop_lateness_s(session: dict) -> float:
+    """The real-time loop's own worst lateness (its pacing statistics): a sample's driver time
+    can lag by that much whatever the recorder does; the recorder may add nothing to it."""
+    return session["metrics"].get("pacing", {}).get("period_error_max_ms", 0.0) / 1e3
+
+
 def test_a_7_s_write_lock_by_another_process_loses_no_sample_and_the_session_completes(
         server, clinician):
     manager = server.server.config.app.state.sessions
@@ -116,7 +122,7 @@ def test_a_7_s_write_lock_by_another_process_loses_no_sample_and_the_session_com
     assert manager.pending.retries > retries_before          # the lock was really met
     assert block.n == session["samples"] and block.n >= 10 * server.settings.record_rate_hz
     assert np.array_equal(block.k, np.arange(block.n))       # k without a hole
-    assert _largest_gap_s(block.t_s) <= 2 * period_s + 1e-9
+    assert _largest_gap_s(block.t_s) <= 2 * period_s + _loop_lateness_s(session) + 1e-9
     assert [e["kind"] for e in events] == []                 # none lost, none made up
     assert session["started_at"].endswith("+00:00") and session["ended_at"].endswith("+00:00")
 
@@ -135,7 +141,8 @@ def test_the_braking_of_a_stop_in_a_real_time_session_is_recorded_without_a_gap(
     assert session["status"] == "stopped", session["stop_reason"]
     assert braking.size >= 3 and braking[-1] == block.n - 1   # the braking, to its end
     around = block.t_s[max(0, braking[0] - 50):]              # through the stop's start
-    assert _largest_gap_s(around) <= 2 / server.settings.record_rate_hz + 1e-9
+    assert _largest_gap_s(around) <= 2 / server.settings.record_rate_hz + \
+        _loop_lateness_s(session) + 1e-9
     assert np.array_equal(block.k, np.arange(block.n))
 
 
