@@ -129,7 +129,13 @@ def test_clinician_runs_the_elbow_lift_on_the_twin_and_stops_it(console, page):
     assert page.evaluate("window.__sockets.filter((ws) => ws.url.endsWith('/live')).length") >= 2
 
     page.get_by_role("button", name="STOP", exact=True).click()
-    _wait_status(page, "stopped", 10)
+    clicked = time.monotonic()
+    try:
+        _wait_status(page, "stopped", 10)
+    finally:                    # what the console says, beside what the page shows
+        stored = session_store.get_session(console.server.config.app.state.storage.connect(), sid)
+        print(f"\nafter STOP {time.monotonic() - clicked:.1f} s: stored {stored['status']!r} "
+              f"({stored['stop_reason']!r}); controller {console.server.config.app.state.sessions.active!r}")
     assert "Reason: Stop pressed on the dashboard by clinician" in status.inner_text()
     clicked_s = int(page.locator("#stop").get_attribute("data-clicked-at")) / 1000
     page.get_by_role("heading", name="Results").wait_for()
