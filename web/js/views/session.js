@@ -102,9 +102,25 @@ export async function render(main, [sid], ctx) {
     try {
       await api.post(`/sessions/${sid}/stop`, { reason: `Stop pressed on the dashboard by ${ctx.me?.name}` });
       announce("Stop sent.");
+      confirmStopped();
     } catch (error) {
       announce(`Stop failed: ${plainRefusal(error.body, error.status)}. Use STOP ALL MOTION.`);
       stopButton.textContent = "STOP";
+    }
+  }
+
+  // The live stream says when the session ends; the stored status says it too, so a stream
+  // that is slow or reconnecting never leaves the clinician unsure whether the arm stopped.
+  async function confirmStopped() {
+    for (let i = 0; i < 40 && !FINAL.has(session.status); i += 1) {
+      await new Promise((resolve) => { setTimeout(resolve, 250); });
+      try {
+        const stored = await api.get(`/sessions/${sid}`);
+        if (FINAL.has(stored.status) && !FINAL.has(session.status)) {
+          session = { ...session, status: stored.status, stop_reason: stored.stop_reason };
+          showStatus(session.status, session.stop_reason);
+        }
+      } catch (error) { /* the stream or the next try tells */ }
     }
   }
 
