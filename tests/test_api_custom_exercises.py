@@ -11,12 +11,10 @@ import numpy as np
 import pytest
 from pypdf import PdfReader
 
-from app.api.settings import Settings
 from app.kinematics import load_robot
 from app.mocap import synthetic_recording, write_qualisys_tsv
-from app.storage import Storage
 from app.trajectory import Quintic
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import client_for, controller_server
 
 ROM = {"robot": "exo6", "joints": {"shoulder_flexion": {"min_deg": 0, "max_deg": 90}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
@@ -24,11 +22,7 @@ ROM = {"robot": "exo6", "joints": {"shoulder_flexion": {"min_deg": 0, "max_deg":
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("mocap_api") / "console.db",
-                        start_controller=True, start_viewer=False)
-    seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    assert live.server.config.app.state.sessions.ready.wait(30)
+    live = controller_server(tmp_path_factory.mktemp("mocap_api"))
     yield live
     live.stop()
 

@@ -16,11 +16,9 @@ import pytest
 
 pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
 
-from app.api.settings import Settings
-from app.storage import Storage
 from app.storage import samples as sample_store
 from app.storage import sessions as session_store
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import client_for, controller_server
 
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 100}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
@@ -38,12 +36,7 @@ HOLDER = textwrap.dedent("""
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("recorder") / "console.db",
-                        start_controller=True, start_viewer=False)
-    tokens = seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    live.tokens = tokens
-    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
+    live = controller_server(tmp_path_factory.mktemp("recorder"))
     yield live
     live.stop()
 
