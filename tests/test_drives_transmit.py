@@ -69,7 +69,7 @@ def test_disable_and_reset_fault_send_their_controlwords_when_the_cycle_is_not_r
 
 
 @in_fresh_process
-def test_no_echo_of_the_sync_for_two_periods_is_a_fault():
+def test_no_echo_of_the_sync_within_its_timeout_is_a_fault():
     with rig("exo6") as (robot, driver, drives, _):
         driver.enable()
         lost = time.perf_counter()
@@ -77,7 +77,9 @@ def test_no_echo_of_the_sync_for_two_periods_is_a_fault():
         wait_until(lambda: driver.read().fault is not None, timeout_s=0.5)
         took = time.perf_counter() - lost
         assert "no echo of the console's SYNC for" in driver.read().fault
-        assert took <= 4 * driver.period_s, f"{took * 1e3:.1f} ms"
+        # The timeout, then the next SYNC sees it (one period), one period of margin.
+        bound_s = driver.site.sync_echo_timeout_ms * 1e-3 + 2 * driver.period_s
+        assert took <= bound_s, f"{took * 1e3:.1f} ms"
         wait_until(lambda: all(d.state is cia402.State.SWITCH_ON_DISABLED
                                for d in drives if d.brake))
 

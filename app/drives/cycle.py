@@ -18,8 +18,8 @@ it should be: each latches a fault (the first one is kept, the rest are in ``his
 quick-stops the drives at once, without waiting for the controller.
 
 Every frame goes out through ``send`` (``app.drives.transmit``), which never raises. The SYNC
-echo is the transmit path's watchdog: no echo of a SYNC two periods after it was sent latches a
-fault (frames accepted but not reaching the bus). No target goes out before the drives'
+echo is the transmit path's watchdog: no echo of a SYNC ``sync_echo_timeout_ms`` (site file;
+20 ms, 5 periods) after it was sent latches a fault (frames accepted but not reaching the bus). No target goes out before the drives'
 measured positions are known (``hold``).
 """
 
@@ -152,10 +152,11 @@ class BusCycle(TransmitPath):
         with self._lock:
             oldest = self._syncs[0][0] if self._syncs else None
             echoed = self._echoes > 0
-        if echoed and oldest is not None and not stalled and t - oldest > 2 * period:
+        timeout_s = self.site.sync_echo_timeout_ms * 1e-3
+        if echoed and oldest is not None and not stalled and t - oldest > timeout_s:
             self.latch(f"no echo of the console's SYNC for {(t - oldest) * 1e3:.0f} ms on "
-                       f"{self.channel} (2 periods: {2 * period * 1e3:.0f} ms): frames are not "
-                       "reaching the bus")
+                       f"{self.channel} (sync_echo_timeout_ms: {timeout_s * 1e3:g} ms): frames "
+                       "are not reaching the bus")
         with self._lock:
             self._syncs.append((t, late, stalled))
             if len(self._syncs) > _HISTORY:       # never echoed: keep the oldest ones

@@ -21,7 +21,7 @@ CAN_BITRATES = (10_000, 20_000, 50_000, 125_000, 250_000, 500_000, 800_000, 1_00
 _TOP = ("robot", "eds", "sync_rate_hz", "bitrate", "master_node_id", "master_heartbeat_ms",
         "master_heartbeat_timeout_ms", "drive_heartbeat_ms", "drive_heartbeat_timeout_ms",
         "quick_stop_decel_deg_s2", "following_error_window_deg", "following_error_timeout_ms",
-        "joints")
+        "sync_echo_timeout_ms", "joints")
 _JOINT = ("id", "node_id", "encoder", "brake", "counts_per_rev", "gear_ratio", "direction",
           "zero_offset_counts", "rated_torque_nm")
 _UNIT_FIELDS = _JOINT[4:]
@@ -65,6 +65,7 @@ class DriveSite:
     source: str
     following_error_window: float = math.inf    # [rad] at the joint (0x6065)
     following_error_timeout_ms: int = 0         # 0x6066
+    sync_echo_timeout_ms: float = 20.0          # the transmit path's watchdog (see cycle.py)
 
     @property
     def period_s(self) -> float:
@@ -129,11 +130,14 @@ def load_site(robot, path: str | Path | None = None) -> DriveSite:
     decel = math.radians(field.number("quick_stop_decel_deg_s2", 1e-6, math.inf))
     window = math.radians(field.number("following_error_window_deg", 0.01, 90.0))
     window_ms = field.integer("following_error_timeout_ms", 0, 65535)
+    # At least two periods (the bus's own bound), at most the drives' own console timeout.
+    echo_ms = field.number("sync_echo_timeout_ms", 2e3 / rate,
+                           heartbeats["master_heartbeat_timeout_ms"])
     joints = _joints(field, data.get("joints"), robot, master)
     return DriveSite(robot.id, eds_path, rate, bitrate, master, heartbeats["master_heartbeat_ms"],
                      heartbeats["master_heartbeat_timeout_ms"], heartbeats["drive_heartbeat_ms"],
                      heartbeats["drive_heartbeat_timeout_ms"], decel, joints, source,
-                     window, window_ms)
+                     window, window_ms, echo_ms)
 
 
 def _joints(field: _Fields, rows, robot, master: int) -> tuple[JointDrive, ...]:

@@ -4,9 +4,9 @@ Every frame goes out through ``send``, which never raises: SocketCAN refuses a f
 transmit queue is full, on bus-off or with the interface down, and one such error must neither
 end the SYNC thread nor go unnoticed. A refused frame latches "CAN transmit failed on <channel>"
 and quick-stops every drive; a quick stop that could not be sent is sent again every period
-until it goes out. The SYNC echo is the transmit path's watchdog: no echo of a SYNC two periods
-after it was sent latches a fault too (frames accepted but not reaching the bus). No target goes
-out before the drives' measured positions are known (``hold``).
+until it goes out. The SYNC echo is the transmit path's watchdog: no echo of a SYNC within the
+site's ``sync_echo_timeout_ms`` latches a fault too (frames accepted but not reaching the
+bus). No target goes out before the drives' measured positions are known (``hold``).
 
 A mixin of :class:`app.drives.cycle.BusCycle` (its network, nodes, lock, ``latch`` and
 ``silent``), apart so that the one rule "a send never raises, a refused frame is a fault" has
