@@ -23,6 +23,7 @@ end_s, then every n-th of them (the first included).
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import io
 import json
@@ -39,6 +40,7 @@ from app.motion.samples import CHANNELS, SampleBlock, edge_values
 
 BATCH_BLOCKS = 256           # stored blocks per read: a few thousand samples
 RELAY_BYTES = 1 << 20        # bytes per relayed piece
+CSV_PIECE_ROWS = 16_384      # rows a CSV formatting thread takes at a time
 EXPORT_NICE = 10             # behind the server's event loop and heartbeat for the CPU
 FORMATS = ("json", "csv", "parquet")
 MEDIA_TYPES = {"json": "application/json", "csv": "text/csv",
@@ -187,14 +189,38 @@ def _table(k, block: SampleBlock, names: list[str]):
 
 
 def write_csv(batches, robot, out) -> None:
-    import pyarrow as pa
+    """The CSV, its pieces formatted in two threads (Arrow's writer releases the GIL) and
+    written in order; memory stays a few pieces."""
+    from concurrent.futures import ThreadPoolExecutor
+
     import pyarrow.csv as pacsv
     names = table_names(robot)
     out.write((",".join(names) + "\n").encode())      # unquoted, as before
-    sink = pa.PythonFile(_Sink(out), mode="w")
     options = pacsv.WriteOptions(include_header=False)
-    for k, block in batches:
-        pacsv.write_csv(_table(k, block, names), sink, options)
+
+    def text(table) -> bytes:
+        piece = io.BytesIO()
+        pacsv.write_csv(table, piece, options)
+        return piece.getvalue()
+
+    pieces = (table.slice(i, CSV_PIECE_ROWS) for k, block in batches
+              for table in [_table(k, block, names)]
+              for i in range(0, table.num_rows, CSV_PIECE_ROWS))
+    with ThreadPoolExecutor(2) as pool:
+        for data in _in_order(pool, text, pieces, ahead=4):
+            out.write(data)
+
+
+def _in_order(pool, fn, items, *, ahead: int):
+    """``fn`` of each item on the pool, the results in the items' order, at most ``ahead``
+    items in flight."""
+    pending = collections.deque()
+    for item in items:
+        pending.append(pool.submit(fn, item))
+        if len(pending) >= ahead:
+            yield pending.popleft().result()
+    while pending:
+        yield pending.popleft().result()
 
 
 class _Sink:
