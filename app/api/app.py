@@ -14,7 +14,6 @@ import contextlib
 import gc
 import importlib.util
 import logging
-from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi.openapi.docs import get_swagger_ui_html
@@ -31,13 +30,14 @@ from app.api.security import (SECURITY_SCHEMES, Reader, RequireCredentials,
 from app.api.settings import Settings
 from app.api.throttle import LoginThrottle
 from app.reports.renderer import ReportRenderer
+from app.resources import data_dir
 from app.storage import Storage
 from app.storage.sessions import interrupt_running
 
 log = logging.getLogger(__name__)
 API_PREFIX = "/api/v1"
 MAX_BODY_BYTES = 4 * 1024 * 1024        # a custom error-analysis motion of 20 000 samples fits
-WEB_DIR = Path(__file__).resolve().parents[2] / "web"
+WEB_DIR = data_dir("web")
 SESSIONS_ROUTER = "app.api.routers.sessions"
 
 

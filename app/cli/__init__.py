@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -74,5 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConsoleError as exc:
         print(f"rehab {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    print(json.dumps(result.data) if args.json else result.text)
+    try:
+        print(json.dumps(result.data) if args.json else result.text, flush=True)
+    except BrokenPipeError:          # `rehab … | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141                   # 128 + SIGPIPE, as a shell reports it
     return 0

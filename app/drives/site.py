@@ -15,8 +15,9 @@ from pathlib import Path
 
 from app.drives.units import DriveUnits, JointUnits
 from app.exceptions import InvalidInput, ModelFileError
+from app.resources import data_dir
 
-DRIVES_DIR = Path(__file__).resolve().parents[2] / "models" / "drives"
+DRIVES_DIR = data_dir("models") / "drives"
 CAN_BITRATES = (10_000, 20_000, 50_000, 125_000, 250_000, 500_000, 800_000, 1_000_000)
 _TOP = ("robot", "eds", "sync_rate_hz", "bitrate", "master_node_id", "master_heartbeat_ms",
         "master_heartbeat_timeout_ms", "drive_heartbeat_ms", "drive_heartbeat_timeout_ms",

@@ -15,8 +15,9 @@ from pathlib import Path
 from sqlite_utils import Migrations
 
 from app.exceptions import ModelFileError
+from app.resources import data_dir
 
-MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "migrations"
+MIGRATIONS_DIR = data_dir("migrations")
 MIGRATION_SET = "rehab-console"
 _NAME = re.compile(r"^\d{4}_[a-z0-9_]+\.py$")
 

@@ -16,8 +16,9 @@ import numpy as np
 
 from app.exceptions import ModelFileError, UnknownRobot
 from app.kinematics.model import read_toml
+from app.resources import data_dir
 
-TWIN_DIR = Path(__file__).resolve().parents[2] / "models" / "twin"
+TWIN_DIR = data_dir("models") / "twin"
 
 
 @dataclass(frozen=True)
