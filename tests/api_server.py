@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from app.api.embedded import EmbeddedServer, serve_in_thread
-from app.api.passwords import hash_password, new_bearer_token, secret_hash
+from app.accounts.passwords import hash_password, new_bearer_token, secret_hash
 from app.api.settings import Settings
 from app.storage import Storage
 from app.storage import users as user_store

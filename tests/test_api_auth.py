@@ -4,7 +4,7 @@ import time
 
 import httpx
 
-from app.api.passwords import secret_hash
+from app.accounts.passwords import secret_hash
 from tests.api_server import PASSWORD, login
 
 PATIENT = {"name": "Csrf Test", "side": "left"}

@@ -43,3 +43,10 @@ def test_the_dry_run_bench_measures_it_against_raw_mj_step_of_the_same_twin():
     assert f"{held.per_item_s / dry.per_item_s:.2f} of held" in dry.name
     assert dry.target_s == pytest.approx(replay.per_item_s / dry_run.TARGET_RATIO)
     assert isinstance(dry.meets_target, bool)
+
+
+def test_every_named_suite_is_a_module_with_a_run():
+    from app.bench import SUITE_NAMES
+    from app.bench.suites import SUITES
+    assert tuple(SUITES) == SUITE_NAMES
+    assert all(callable(module.run) for module in SUITES.values())

@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from app.api.embedded import free_port
-from app.api.passwords import secret_hash, verify_password
+from app.accounts.passwords import secret_hash, verify_password
 from app.cli import main
 from app.storage import Storage
 from app.storage import sessions, users

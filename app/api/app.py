@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import importlib.util
 import logging
 
 from fastapi import FastAPI
@@ -23,8 +22,8 @@ from fastapi.staticfiles import StaticFiles
 from app.api.errors import install_error_handlers
 from app.api.responses import ResponseCache
 from app.api.schemas.common import ERROR_RESPONSES
-from app.api.routers import (auth, custom_exercises, exercises, fhir_clients, patients,
-                             prescriptions, robots, rom, users)
+from app.api.routers import (auth, custom_exercises, exercises, fhir, fhir_clients, patients,
+                             prescriptions, reports, robots, rom, sessions, users, viewer)
 from app.api.security import (SECURITY_SCHEMES, Reader, RequireCredentials,
                               security_requirement)
 from app.api.settings import Settings
@@ -38,14 +37,6 @@ log = logging.getLogger(__name__)
 API_PREFIX = "/api/v1"
 MAX_BODY_BYTES = 4 * 1024 * 1024        # a custom error-analysis motion of 20 000 samples fits
 WEB_DIR = data_dir("web")
-SESSIONS_ROUTER = "app.api.routers.sessions"
-
-
-def _has_module(name: str) -> bool:
-    try:
-        return importlib.util.find_spec(name) is not None
-    except ModuleNotFoundError:
-        return False
 
 
 @contextlib.asynccontextmanager
@@ -65,9 +56,6 @@ async def _lifespan(app: FastAPI):
                                        attempts=settings.report_render_attempts)
     app.state.sessions = None
     if settings.start_controller:
-        if not _has_module("app.sessions.manager"):
-            raise RuntimeError("start_controller is set but app.sessions.manager is missing; "
-                               "start with start_controller=False to serve without motion")
         from app.sessions.manager import SessionManager, ahead_of_ordinary_work
         ahead_of_ordinary_work()           # this is the event loop's thread: stops are served here
         app.state.sessions = SessionManager(settings=settings, storage=storage)
@@ -76,7 +64,8 @@ async def _lifespan(app: FastAPI):
     app.state.viewer = None
     if settings.start_viewer:              # the live 3D view (app/viewer): a subscriber only
         from app.viewer import start_viewer
-        app.state.viewer = start_viewer(app)
+        app.state.viewer = start_viewer(storage=storage, host=settings.host,
+                                        port=settings.viewer_port, sessions=app.state.sessions)
     gc.collect()
     gc.freeze()            # start-up objects leave the collector's work: shorter pauses under load
     try:
@@ -124,14 +113,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     app.add_middleware(RequireCredentials)
     for module in (patients, rom, prescriptions, robots, exercises, custom_exercises, auth,
-                   users, fhir_clients):
+                   users, fhir_clients, sessions, reports, viewer):   # reports: exports, push
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
-    if _has_module(SESSIONS_ROUTER):
-        app.include_router(importlib.import_module(SESSIONS_ROUTER).router, prefix=API_PREFIX,
-                           responses=ERROR_RESPONSES)
-    app.include_router(importlib.import_module("app.api.routers.reports").router,
-                       prefix=API_PREFIX, responses=ERROR_RESPONSES)    # reports, exports, push
-    app.include_router(importlib.import_module("app.api.routers.fhir").router)  # /fhir facade
+    app.include_router(fhir.router)                                    # the /fhir facade
     app.openapi = lambda: _openapi(app)
     _add_docs(app)
     web_dir = settings.web_dir or WEB_DIR

@@ -19,7 +19,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response
 from fastapi.routing import APIRoute
 
-from app.api.passwords import secret_hash
+from app.accounts.passwords import secret_hash
 from app.api.security import Principal, authenticate
 from app.exceptions import ConsoleError
 from app.fhir.outcome import FhirError, operation_outcome

@@ -20,7 +20,7 @@ from typing import Annotated
 from fastapi import Depends, HTTPException, Request
 from starlette.requests import HTTPConnection
 
-from app.api.passwords import new_secret, secret_hash
+from app.accounts.passwords import new_secret, secret_hash
 from app.storage import users as user_store
 
 COOKIE_NAME = "rehab_session"

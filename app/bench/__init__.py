@@ -9,19 +9,9 @@ from __future__ import annotations
 import time
 from typing import Callable, NamedTuple
 
-# Add a module here to add its suite.
-SUITE_MODULES = {
-    "kinematics": "app.bench.kinematics",
-    "accuracy": "app.bench.accuracy",
-    "trajectory": "app.bench.trajectory",
-    "twin": "app.bench.twin",
-    "api": "app.bench.api",
-    "control": "app.bench.control",
-    "reports": "app.bench.reports",
-    "drives": "app.bench.drives",
-    "recording": "app.bench.recording",
-    "mocap": "app.bench.mocap",
-}
+# The suites, by name (each a module of this package, imported when it runs: app.bench.suites).
+SUITE_NAMES = ("kinematics", "accuracy", "trajectory", "twin", "api", "control", "reports",
+               "drives", "recording", "mocap")
 
 
 class Timing(NamedTuple):

@@ -54,7 +54,7 @@ def run(*, quick: bool) -> list[Timing]:
 def _seed(db_path: Path) -> tuple[str, str]:
     """50 patients, a read token for the load and a clinician for the session: (token,
     the clinician's password)."""
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.storage import Storage
     from app.storage import patients, users
     storage = Storage(db_path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import httpx
 
-from app.api.passwords import hash_password, new_secret
+from app.accounts.passwords import hash_password, new_secret
 from app.storage import users as user_store
 
 USERNAME = "bench-clinician"

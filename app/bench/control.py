@@ -159,7 +159,7 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
     p50/p99. A request on a connection the server closed (keep-alive races under this load) is
     counted, not fatal."""
     from app.api.embedded import serve_in_thread
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.api.settings import Settings
     from app.storage import Storage
     from app.storage import users as user_store

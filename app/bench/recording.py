@@ -77,7 +77,7 @@ def _exports(path: Path, rows: int, quick: bool) -> list[Timing]:
     import httpx
 
     from app.api.embedded import serve_in_thread
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.api.settings import Settings
     from app.storage import Storage
     from app.storage import samples as sample_store

@@ -170,7 +170,7 @@ def _wait_stored(settings, sid: int, timeout_s: float = 120) -> None:
 def _token(settings) -> tuple[str, str]:
     """A console token (scopes write, fhir) and the bench clinician's password (only a person
     signed in may start motion)."""
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.storage import Storage
     from app.storage import users
     storage = Storage(settings.db_path)

@@ -7,60 +7,26 @@ exits 2 with one line naming it; a domain error (:class:`app.exceptions.ConsoleE
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import sys
-from dataclasses import dataclass
-from typing import Any, Callable
 
+from app.cli.command import Result, Parser, add_command
 from app.exceptions import ConsoleError
 
-# Each module defines ``register(commands)``; add a module here to add its commands.
-COMMAND_MODULES = (
-    "app.cli.kinematics",
-    "app.cli.bench",
-    "app.cli.accuracy",
-    "app.cli.planning",
-    "app.cli.twin",
-    "app.cli.server",
-    "app.cli.simulate",
-    "app.cli.report",
-    "app.cli.fhir_clients",
-    "app.cli.mocap",
-)
-
-
-@dataclass(frozen=True)
-class Result:
-    """What a command produced: ``text`` for people, ``data`` for ``--json``."""
-
-    text: str
-    data: dict[str, Any]
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2) instead of a usage dump."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def add_command(commands, name: str, *, help: str,
-                run: Callable[[argparse.Namespace], Result]) -> argparse.ArgumentParser:
-    """Add a subcommand with the common ``--json`` flag; ``run`` returns a :class:`Result`."""
-    parser = commands.add_parser(name, help=help, description=help)
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.set_defaults(run=run)
-    return parser
+__all__ = ["Result", "add_command", "build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="rehab", description="The open clinician console for upper-limb "
+    # Each module defines ``register(commands)``; add a module here to add its commands.
+    from app.cli import (accuracy, bench, fhir_clients, kinematics, mocap, planning, report,
+                         server, simulate, twin)
+    parser = Parser(prog="rehab", description="The open clinician console for upper-limb "
                                                "rehabilitation exoskeletons.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in COMMAND_MODULES:
-        importlib.import_module(module).register(commands)
+    for module in (kinematics, bench, accuracy, planning, twin, server, simulate, report,
+                   fhir_clients, mocap):
+        module.register(commands)
     return parser
 
 

@@ -11,7 +11,7 @@ from app.accuracy import (AXIS_KEYS, MODES, paper_study, paper_study_report, plo
                           plot_study)
 from app.accuracy.motion import DEFAULT_SAMPLES
 from app.accuracy.report import analyse_request, report_from_analysis
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.arguments import finite_float, positive_int
 from app.exceptions import InvalidInput
 from app.kinematics import known_robots, load_robot

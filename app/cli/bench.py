@@ -3,20 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import platform
 
 import numpy as np
 
-from app.bench import SUITE_MODULES
-from app.cli import Result, add_command
+from app.bench import SUITE_NAMES
+from app.cli.command import Result, add_command
 
 
 def register(commands) -> None:
     bench = add_command(commands, "bench", help="time the hot paths against their targets",
                         run=_bench)
-    bench.add_argument("--only", choices=sorted(SUITE_MODULES), action="append",
+    bench.add_argument("--only", choices=sorted(SUITE_NAMES), action="append",
                        help="run only this suite (repeatable)")
     bench.add_argument("--quick", action="store_true",
                        help="smaller samples and fewer rounds (a smoke run, not a measurement)")
@@ -25,9 +24,10 @@ def register(commands) -> None:
 def _bench(args: argparse.Namespace) -> Result:
     machine = {"python": platform.python_version(), "numpy": np.__version__,
                "cpu": _cpu_name(), "cores": os.cpu_count(), "platform": platform.platform()}
+    from app.bench.suites import SUITES
     timings = []
-    for suite in args.only or list(SUITE_MODULES):
-        timings += importlib.import_module(SUITE_MODULES[suite]).run(quick=args.quick)
+    for suite in args.only or SUITE_NAMES:
+        timings += SUITES[suite].run(quick=args.quick)
     rows = [{"suite": t.suite, "name": t.name, "n": t.n, "item": t.item,
              "per_item_us": t.per_item_s * 1e6,
              "target_us": None if t.target_s is None else t.target_s * 1e6,

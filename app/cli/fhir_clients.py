@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.exceptions import InvalidInput
 
 

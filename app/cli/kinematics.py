@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.arguments import add_segment_options, finite_float, segments_from
 from app.exceptions import InvalidInput
 from app.kinematics import (known_robots, load_robot, pose_from_position_xyz_fixed,

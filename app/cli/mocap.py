@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.arguments import finite_float
 from app.kinematics import known_robots, load_robot
 from app.mocap.marker_map import ROLES

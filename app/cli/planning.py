@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.arguments import (add_segment_options, finite_float, positive_float, positive_int,
                                segments_from)
 from app.exceptions import InvalidInput

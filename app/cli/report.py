@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.server import _add_db, _storage
 from app.exceptions import InvalidInput
 

@@ -9,7 +9,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.exceptions import InvalidInput
 
 ADMIN_PASSWORD_ENV = "REHAB_ADMIN_PASSWORD"
@@ -86,7 +86,7 @@ def ensure_first_admin(storage, environ=os.environ) -> str | None:
     """With no enabled admin, create ``admin`` with ``$REHAB_ADMIN_PASSWORD`` or a new one-time
     password; returns the password it generated (None if none was needed or it came from the
     environment)."""
-    from app.api.passwords import hash_password, new_one_time_password
+    from app.accounts.passwords import hash_password, new_one_time_password
     from app.storage import users, write_transaction
     from app.storage.audit import record_audit
     db = storage.connect()
@@ -147,7 +147,7 @@ def _read_password() -> str:
 
 
 def _add_user(args: argparse.Namespace) -> Result:
-    from app.api.passwords import hash_password
+    from app.accounts.passwords import hash_password
     from app.storage import users, write_transaction
     from app.storage.audit import record_audit
     password_hash = hash_password(_read_password())
@@ -164,7 +164,7 @@ def _add_user(args: argparse.Namespace) -> Result:
 
 
 def _add_token(args: argparse.Namespace) -> Result:
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.storage import users, write_transaction
     from app.storage.audit import record_audit
     secret = new_bearer_token()

@@ -8,7 +8,7 @@ import uuid
 
 import numpy as np
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.arguments import finite_float, non_negative_float, positive_float
 from app.control.braking import MAX_BACK_OFF_DEG, BackOff
 from app.cli.planning import add_plan_options, plan_from_args

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import mujoco
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.cli.arguments import add_segment_options, positive_float, segments_from
 from app.exceptions import InvalidInput
 from app.kinematics import known_robots, load_robot

@@ -9,7 +9,7 @@ import can
 import numpy as np
 from canopen.sdo import SdoAbortedError, SdoCommunicationError
 
-from app.control.driver import DriverFault
+from app.motion.drivers import DriverFault
 from app.drives import cia402
 from app.exceptions import InvalidInput
 

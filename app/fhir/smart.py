@@ -23,7 +23,7 @@ from cryptography.hazmat.primitives.asymmetric import ec, rsa
 from cryptography.hazmat.primitives.serialization import load_pem_public_key
 from jwt.algorithms import ECAlgorithm, RSAAlgorithm
 
-from app.api.passwords import new_secret, secret_hash
+from app.accounts.passwords import new_secret, secret_hash
 from app.exceptions import ConsoleError, InvalidInput
 from app.fhir.scopes import Grant, parse_scopes
 from app.storage import fhir_clients as client_store

@@ -2,25 +2,21 @@
 patient's arm, the ROM of the active joints, the prescribed hand path and a ghost arm at the
 commanded pose; preview, live and replay views, one per browser.
 
-``start_viewer(app)`` starts it beside the API (the app's lifespan, when
-``settings.start_viewer``); ``LiveViewer`` is the server, ``ArmRig`` one drawn arm.
+``start_viewer(...)`` starts it beside the API (the app's lifespan, when
+``settings.start_viewer``; the API's ``GET /api/v1/viewer/scene`` finds it there);
+``LiveViewer`` is the server, ``ArmRig`` one drawn arm. Nothing here imports the API.
 """
 
 from app.viewer.rig import ArmRig, node_names
 from app.viewer.server import LiveViewer
 
 
-def start_viewer(app) -> LiveViewer:
-    """Start the viewer on ``settings.viewer_port``, subscribe it to the session manager's live
-    messages and add ``GET /api/v1/viewer/scene`` to ``app``."""
-    from app.viewer.routes import install_routes
-    settings = app.state.settings
-    viewer = LiveViewer(storage=app.state.storage, host=settings.host,
-                        port=settings.viewer_port).start()
-    sessions = getattr(app.state, "sessions", None)
+def start_viewer(*, storage, host: str, port: int, sessions=None) -> LiveViewer:
+    """Start the viewer on ``port`` and subscribe it to the session manager's live messages
+    (``sessions``: the manager, if motion runs)."""
+    viewer = LiveViewer(storage=storage, host=host, port=port).start()
     if sessions is not None:
         sessions.add_listener(viewer.offer)
-    install_routes(app)
     return viewer
 
 

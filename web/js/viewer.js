@@ -27,7 +27,7 @@ export async function viewerFrame(mode, id) {
   try {
     scene = await api.get("/viewer/scene" + query({ mode, id }));
   } catch (error) {
-    box.append(notice("info", error.status === 404 && error.body?.detail === "Not Found"
+    box.append(notice("info", error.status === 503
       ? "The 3D view is not running on this console." : `No 3D view: ${error.message}`));
     return box;
   }

@@ -8,7 +8,7 @@ import time
 from fastapi import APIRouter, HTTPException, Request, Response
 
 from app.api.context import Db, audit, in_thread
-from app.api.passwords import verify_password
+from app.accounts.passwords import verify_password
 from app.api.responses import json_response
 from app.api.schemas.users import LoginIn, LoginOut, MeOut
 from app.api.security import COOKIE_NAME, Authenticated, Principal, ROLE_SCOPES, start_web_session

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from app.api.context import Db, audit, in_thread
-from app.api.passwords import hash_password, new_bearer_token, secret_hash
+from app.accounts.passwords import hash_password, new_bearer_token, secret_hash
 from app.api.responses import json_response
 from app.api.schemas.common import PathId
 from app.api.schemas.users import (TokenCreate, TokenCreated, TokenList, TokenOut, UserCreate,

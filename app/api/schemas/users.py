@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from app.api.passwords import MAX_PASSWORD_LENGTH, MIN_PASSWORD_LENGTH
+from app.accounts.passwords import MAX_PASSWORD_LENGTH, MIN_PASSWORD_LENGTH
 from app.api.schemas.common import Input, Text
 from app.storage.users import USERNAME_PATTERN
 
