@@ -3,8 +3,9 @@
 Routes are read from the running app, so a route added without an entry in ``ACCESS`` fails
 here. Levels: ``public`` (no credentials), ``any`` (any principal), ``read``, ``write``,
 ``admin``, ``fhir``, and ``motion`` (a clinician or admin signed in at the console: no token moves
-the arm, whatever its scopes), while stopping motion is ``any``. Allowed means neither 401 nor 403 (nor a 500; motion routes answer 503 here, where the
-server runs without its controller); not allowed means exactly 401
+the arm, whatever its scopes), while stopping motion is ``any``. Allowed means neither 401 nor
+403 (nor a 500; motion routes answer 503 here, where the server runs without its controller);
+not allowed means exactly 401
 for the anonymous caller and 403 for the others. Path ids point at nothing (999999) and bodies
 are empty, so allowed writes fail validation and change nothing. A WebSocket handshake cannot
 say why it was refused: there, anonymous and unauthorised callers must simply not get in.

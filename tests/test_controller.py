@@ -24,7 +24,9 @@ def make(q0=(0.0, 0.0, 0.0), fault=None, **limit_kw):
               qdd_max=np.full(N, r(60)), interaction_max=np.full(N, 5.0))
     kw.update(limit_kw)
     sup = Supervisor(SafetyLimits(**kw), ("a", "b", "c"), PERIOD)
-    clock = lambda: driver.read().t_s          # virtual time: the fake's clock
+    def clock():                               # virtual time: the fake's clock
+        return driver.read().t_s
+
     heartbeat = Heartbeat(clock)
     driver.enable()
     return Controller(driver, sup, heartbeat=heartbeat), driver, heartbeat

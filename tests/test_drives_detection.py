@@ -54,7 +54,7 @@ def test_a_following_error_beyond_the_window_shows_in_joint_fault_within_its_tim
 @in_fresh_process
 def test_an_unplugged_drive_shows_in_joint_fault_within_two_periods_20_of_20():
     took, stalled = [], []
-    for run in range(RUNS):
+    for _ in range(RUNS):
         with rig("exo6", q0_deg=ELBOW_P0_DEG, missed_syncs_tolerated=0) as (
                 robot, driver, drives, _):
             driver.enable()

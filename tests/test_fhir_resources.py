@@ -3,7 +3,6 @@ fhir.resources (R4B), Observations carry the right codes, units and patient refe
 searches filter by patient, date and code, errors are OperationOutcomes, scopes are enforced."""
 
 import base64
-import hashlib
 import io
 
 import pypdf

@@ -1,7 +1,6 @@
 """Resistance thresholds have per-joint ceilings everywhere (library, CLI, API): one number meant
 for the shoulder never becomes the wrist's threshold, and a refusal names the joint."""
 
-import json
 
 import numpy as np
 import pytest

@@ -1,7 +1,6 @@
 """The stop decelerations are the device's (the robot model file), not the patient's comfort
 cap; the braking motion never reverses a joint and never leaves the range."""
 
-import math
 
 import numpy as np
 import pytest

@@ -105,6 +105,6 @@ def test_write_transaction_rolls_back_everything_on_error(storage):
         with write_transaction(db):
             db.execute("INSERT INTO patients (mrn, name, side, created_at, updated_at) "
                        "VALUES ('M1', 'A', 'left', 'now', 'now')")
-            1 / 0
+            raise ZeroDivisionError("half-way")
     assert db.execute("SELECT count(*) FROM patients").fetchone()[0] == 0
     assert not db.conn.in_transaction

@@ -76,4 +76,4 @@ def test_samples_of_the_previous_schema_convert_bit_for_bit(tmp_path, rng):
                                 (sid,)).fetchone()
     assert started == "2026-12-17T09:30:01.250000+00:00"
     assert datetime.datetime.fromisoformat(ended) == datetime.datetime(
-        2026, 12, 17, 9, 31, 0, 4000, tzinfo=datetime.timezone.utc)
+        2026, 12, 17, 9, 31, 0, 4000, tzinfo=datetime.UTC)

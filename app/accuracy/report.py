@@ -8,7 +8,7 @@ fields as keyword arguments. Library code uses :mod:`app.accuracy.analysis` inst
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 

@@ -8,7 +8,8 @@ thread through :func:`in_thread` so the loop keeps serving stops and reads meanw
 from __future__ import annotations
 
 import functools
-from typing import Annotated, Callable, TypeVar
+from typing import Annotated, TypeVar
+from collections.abc import Callable
 
 import anyio.to_thread
 import sqlite_utils

@@ -32,7 +32,8 @@ import os
 import subprocess
 import sys
 import tempfile
-from typing import AsyncIterator, Callable, NamedTuple
+from typing import NamedTuple
+from collections.abc import AsyncIterator, Callable
 
 import numpy as np
 
@@ -155,7 +156,7 @@ def write_json(batches, sid: int, robot, window: Window, write: Callable[[str], 
         with ThreadPoolExecutor(2) as pool:
             first = True
             for k, block in batches:
-                texts = pool.map(lambda column: column[1](k, block), columns)
+                texts = pool.map(lambda column, k=k, block=block: column[1](k, block), columns)
                 for spool, text in zip(spools, texts):
                     spool.write((("" if first else ",") + text).encode())
                 first = False

@@ -72,7 +72,7 @@ class Settings(BaseModel):
         "where Bulk Data exports are written; default: fhir-exports beside the database"))
 
     @model_validator(mode="after")
-    def _push_needs_a_server(self) -> "Settings":
+    def _push_needs_a_server(self) -> Settings:
         if self.fhir_push_on_finish and not self.fhir_push_url:
             raise ValueError("fhir_push_on_finish needs fhir_push_url, the FHIR server's base URL")
         return self

@@ -7,7 +7,8 @@ benchmarks, never by timed unit tests.
 from __future__ import annotations
 
 import time
-from typing import Callable, NamedTuple
+from typing import NamedTuple
+from collections.abc import Callable
 
 # The suites, by name (each a module of this package, imported when it runs: app.bench.suites).
 SUITE_NAMES = ("kinematics", "accuracy", "trajectory", "twin", "api", "control", "reports",

@@ -135,7 +135,8 @@ def _stop_latency(runs: int) -> Timing:
                                                  arm_weight=ArmWeight(robot)),
                                 heartbeat=heartbeat)
         done: list = []
-        worker = threading.Thread(target=lambda: done.append(controller.run(motion)))
+        worker = threading.Thread(target=lambda done=done, controller=controller:
+                                  done.append(controller.run(motion)))
         worker.start()
         deadline = time.monotonic() + 0.8 + 0.137 * i        # off the tick grid
         while time.monotonic() < deadline:

@@ -30,7 +30,7 @@ def run(*, quick: bool) -> list[Timing]:
         for fmt, write in (("c3d", write_c3d), ("tsv", write_qualisys_tsv)):
             path = Path(directory) / f"capture.{fmt}"
             write(synthetic.recording, path)
-            seconds = best_of(lambda: import_motion(path, robot, synthetic.marker_map),
+            seconds = best_of(lambda path=path: import_motion(path, robot, synthetic.marker_map),
                               repeat=repeat)
             rows.append(Timing("mocap", f"import 60 s @ 100 Hz ({fmt}) to a planned exercise",
                                1, "recording", seconds, _TARGET_S))

@@ -1,6 +1,7 @@
 """Trajectory timings: planning and validating a 20 s, 7-joint exercise at 1 kHz (issue target
-2 ms; touch_abdomen_back on exo7, its IK included), its parts, and Peter Corke's roboticstoolbox ``jtraj`` for the same samples when that
-toolbox is importable (it is not a dependency; the row is left out without it)."""
+2 ms; touch_abdomen_back on exo7, its IK included), its parts, and Peter Corke's
+roboticstoolbox ``jtraj`` for the same samples when that toolbox is importable (it is not a
+dependency; the row is left out without it)."""
 
 from __future__ import annotations
 

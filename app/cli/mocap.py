@@ -38,7 +38,7 @@ def register(commands) -> None:
 def _import(args: argparse.Namespace) -> Result:
     from app.mocap import import_motion
     robot = load_robot(args.robot)
-    rom, db = None, None
+    db = None
     if args.patient is not None:
         from app.cli.server import _storage
         from app.exceptions import InvalidInput

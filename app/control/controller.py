@@ -23,7 +23,8 @@ import math
 import threading
 from dataclasses import replace
 import time
-from typing import Callable, NamedTuple
+from typing import NamedTuple
+from collections.abc import Callable
 
 import numpy as np
 

@@ -19,8 +19,8 @@ quick-stops the drives at once, without waiting for the controller.
 
 Every frame goes out through ``send`` (``app.drives.transmit``), which never raises. The SYNC
 echo is the transmit path's watchdog: no echo of a SYNC ``sync_echo_timeout_ms`` (site file;
-20 ms, 5 periods) after it was sent latches a fault (frames accepted but not reaching the bus). No target goes out before the drives'
-measured positions are known (``hold``).
+20 ms, 5 periods) after it was sent latches a fault (frames accepted but not reaching the
+bus). No target goes out before the drives' measured positions are known (``hold``).
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -124,7 +124,7 @@ class MotionEnvelope:
         firsts = [_first_outside(x, lo, hi) for _, x, lo, hi in quantities]
         k = min(firsts)
         t = None if t_s is None else float(np.asarray(t_s, dtype=float).reshape(-1)[k])
-        for (name, x, lo, hi), first in zip(quantities, firsts):
+        for name, x, _, _ in quantities:
             row = x[k]
             if not np.all(np.isfinite(row)):
                 j = -1 if name == "twist" else int(np.argmin(np.isfinite(row)))

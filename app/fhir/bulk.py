@@ -6,7 +6,8 @@ export reads every patient and writes one NDJSON file per resource type, a line 
 streamed to disk as it goes (never the whole population in memory). Progress ("7/20
 patients") is stored after each patient; the manifest when done. DiagnosticReports reference
 their PDFs (``Binary/{sid}-report`` under the job's base URL), so no PDF is drawn here. Files
-are deleted, with the job, once ``expires_unix`` has passed (:func:`remove_expired`, called on every export request).
+are deleted, with the job, once ``expires_unix`` has passed (:func:`remove_expired`, called
+on every export request).
 
 ``_since`` keeps the resources whose ``meta.lastUpdated`` is at or after it; Practitioner and
 Device, whose changes are not recorded, are always included in a system-level export.

@@ -12,7 +12,7 @@ import json
 import time
 import urllib.error
 import urllib.request
-from typing import Callable
+from collections.abc import Callable
 
 from app.exceptions import InvalidInput
 from app.fhir.bundles import transaction

@@ -29,7 +29,7 @@ class Grant:
     def allows(self, resource_type: str, permission: str) -> bool:
         return (resource_type, permission) in self.pairs or ("*", permission) in self.pairs
 
-    def covers(self, other: "Grant") -> bool:
+    def covers(self, other: Grant) -> bool:
         return all(self.allows(t, p) if t != "*" else ("*", p) in self.pairs
                    for t, p in other.pairs)
 

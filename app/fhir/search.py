@@ -17,7 +17,7 @@ from app.fhir.outcome import FhirError
 PREFIXES = ("eq", "ne", "gt", "lt", "ge", "le", "sa", "eb")
 _DATE = re.compile(r"^(?P<y>\d{4})(?:-(?P<m>\d{2})(?:-(?P<d>\d{2})(?:T(?P<time>\d{2}:\d{2}"
                    r"(?::\d{2}(?:\.\d+)?)?)(?P<tz>Z|[+-]\d{2}:\d{2})?)?)?)?$")
-UTC = datetime.timezone.utc
+UTC = datetime.UTC
 
 
 def patient_id(value: str, *, name: str = "patient") -> int:

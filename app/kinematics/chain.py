@@ -8,7 +8,7 @@ operation). A frame is four column vectors ``(x, y, z, p)`` of the base frame, e
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

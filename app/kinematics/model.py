@@ -3,8 +3,9 @@
 A model file holds the standard D-H table, the joint ids in order, the device limits in anatomical
 degrees, the per-joint mapping between joint and anatomical angles, the default segment lengths,
 which D-H lengths follow them, and how the device stops (per joint stop and emergency
-decelerations, the emergency stop's category, their source). Changing a robot never means changing code. Every field is checked
-at load; a bad file is refused with a message naming the file and the field.
+decelerations, the emergency stop's category, their source). Changing a robot never means
+changing code. Every field is checked at load; a bad file is refused with a message naming the
+file and the field.
 """
 
 from __future__ import annotations

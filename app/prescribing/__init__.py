@@ -6,8 +6,9 @@ quintic coefficients, keyframes, adjustments); :func:`plan_from_record` re-makes
 bit for bit, and validates it again at the control rate, against the snapshot or a newer ROM.
 """
 
-from app.prescribing.plans import (MAX_PLANNED_S, MAX_TRAJECTORY_SAMPLES, plan_from_record,
-                                   plan_record, rom_document, rom_profile, trajectory_json)
+from app.prescribing.plans import (MAX_TRAJECTORY_SAMPLES, plan_from_record, plan_record,
+                                   rom_document, rom_profile, trajectory_json)
+from app.trajectory.planner import MAX_PLANNED_S
 
 __all__ = ["MAX_PLANNED_S", "MAX_TRAJECTORY_SAMPLES", "plan_from_record", "plan_record",
            "rom_document", "rom_profile", "trajectory_json"]

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 
 from app.exceptions import InvalidInput
 from app.prescribing.robots import fitted_robot
-from app.trajectory.planner import MAX_PLANNED_S
 from app.trajectory import (ExercisePlan, FitChange, PiecewiseQuintic, PlannedKeyframe,
                             RomProfile, exercise_template, plan_exercise, validate)
 from app.trajectory.export import trajectory_document

@@ -10,7 +10,7 @@ one at a time get the same values; it saves three quarters of the model's cost a
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

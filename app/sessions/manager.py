@@ -274,11 +274,11 @@ class SessionManager:
                 listener(session_id, message)
             except Exception:               # a subscriber's bug never stops the recorder
                 log.exception("live listener failed")
-        for loop, queue in subs:
+        for loop, inbox in subs:
             try:
-                loop.call_soon_threadsafe(_offer, queue, message)
+                loop.call_soon_threadsafe(_offer, inbox, message)
             except RuntimeError:            # the subscriber's loop has closed
-                self.unsubscribe(session_id, queue)
+                self.unsubscribe(session_id, inbox)
 
     # -- what the controller reports --------------------------------------------------------------
     def _start_recorder(self) -> None:

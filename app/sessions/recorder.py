@@ -20,7 +20,7 @@ import sqlite3
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable
+from collections.abc import Callable
 
 from app.motion.samples import SampleBlock
 from app.storage import iso_utc, write_transaction

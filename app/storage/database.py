@@ -35,12 +35,12 @@ class NotFound(ConsoleError, LookupError):
 def utc_now() -> str:
     """The current time as ISO 8601 UTC with microseconds: the one format of every stored
     timestamp (``2025-01-31T08:15:00.123456+00:00``)."""
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="microseconds")
 
 
 def iso_utc(epoch_s: float) -> str:
     """A Unix time [s] in the format of :func:`utc_now`."""
-    return datetime.datetime.fromtimestamp(epoch_s, datetime.timezone.utc).isoformat(
+    return datetime.datetime.fromtimestamp(epoch_s, datetime.UTC).isoformat(
         timespec="microseconds")
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
-from typing import Iterable
+from collections.abc import Iterable
 
 import sqlite_utils
 

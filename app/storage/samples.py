@@ -12,7 +12,7 @@ leaves a gap in k (and a ``recording_lost`` safety event, :mod:`app.sessions.rec
 from __future__ import annotations
 
 import json
-from typing import Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 

@@ -57,7 +57,7 @@ async def report_pdf_of(request: Request, sid: int) -> bytes:
         # shielded: a caller that goes away must not cancel the job others may share
         return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(renderer.render(sid))),
                                       renderer.timeout_s * renderer.attempts + 5)
-    except asyncio.TimeoutError:
+    except TimeoutError:
         raise ReportUnavailable(f"the report of session {sid} was not made in time") from None
 
 

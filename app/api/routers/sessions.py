@@ -277,7 +277,7 @@ async def live(websocket: WebSocket, sid: int):
         while True:
             try:
                 message = await asyncio.wait_for(queue.get(), LIVE_IDLE_S)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 current = store.get_session(db, sid)
                 message = {"status": current["status"], "stop_reason": current["stop_reason"]}
             await websocket.send_json(message)

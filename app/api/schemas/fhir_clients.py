@@ -23,7 +23,7 @@ class FhirClientCreate(Input):
     jwks_url: Annotated[str | None, Field(max_length=2000)] = None
 
     @model_validator(mode="after")
-    def _one_key_source(self) -> "FhirClientCreate":
+    def _one_key_source(self) -> FhirClientCreate:
         if (self.public_key is None) == (self.jwks_url is None):
             raise ValueError("give exactly one of public_key or jwks_url")
         return self
