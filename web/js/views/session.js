@@ -64,7 +64,9 @@ export async function render(main, [sid], ctx) {
       arrivals.push(now);
       while (arrivals.length && now - arrivals[0] > RATE_WINDOW_MS) arrivals.shift();
     }
-    if (message.status && message.status !== session.status) {
+    // An ended session stays ended: a message sent before the end and delivered after it (a
+    // backlog, a reconnect) never turns the banner back to Moving.
+    if (message.status && message.status !== session.status && !FINAL.has(session.status)) {
       session = { ...session, status: message.status, stop_reason: message.stop_reason ?? session.stop_reason };
       showStatus(session.status, session.stop_reason);
     }
