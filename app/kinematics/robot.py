@@ -129,14 +129,19 @@ class Robot:
         device limits (tolerance ``tol`` rad)."""
         q = self._q_array(q)
         for i, joint in enumerate(self.model.joints):
-            if not self.q_limits[0, i] - tol <= q[i] <= self.q_limits[1, i] + tol:
+            if not self.joints_within_limits(q, tol=tol)[i]:
                 raise JointLimitViolation(joint.id, math.degrees(self.anatomical_from_q(q)[i]),
                                           joint.min_deg, joint.max_deg)
 
+    def joints_within_limits(self, q, *, tol: float = 1e-9) -> np.ndarray:
+        """q (..., dof) -> bool (..., dof): each joint inside its device limits (tolerance
+        ``tol`` rad): the one device-limit test."""
+        q = np.asarray(q, dtype=float)
+        return (q >= self.q_limits[0] - tol) & (q <= self.q_limits[1] + tol)
+
     def within_limits(self, q, *, tol: float = 1e-9) -> np.ndarray:
         """q (..., dof) -> bool (...): every joint inside the device limits."""
-        q = np.asarray(q, dtype=float)
-        return np.all((q >= self.q_limits[0] - tol) & (q <= self.q_limits[1] + tol), axis=-1)
+        return np.all(self.joints_within_limits(q, tol=tol), axis=-1)
 
     def _q_array(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)

@@ -10,13 +10,13 @@ from fastapi import APIRouter, Path
 
 from app.accuracy.report import error_analysis_report
 from app.api.context import in_thread
-from app.api.kinematics_json import fk_document, ik_document, robot_document
 from app.api.responses import JsonBytes, json_response
 from app.api.schemas.robots import (ErrorAnalysisIn, ErrorAnalysisOut, FkIn, FkOut, IkIn, IkOut,
                                     RobotList, RobotOut)
 from app.api.security import Reader
 from app.kinematics import known_robots
-from app.prescribing.robots import robot_by_id
+from app.kinematics.documents import fk_document, ik_document, robot_document
+from app.prescribing.robots import fitted_robot, robot_by_id
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 RobotId = Annotated[str, Path(min_length=1, max_length=40, description="robot id, e.g. exo6")]
@@ -34,15 +34,15 @@ async def get_robot(robot: RobotId, principal: Reader):
 
 @router.post("/{robot}/fk", response_model=FkOut, summary="Forward kinematics")
 async def forward_kinematics(robot: RobotId, body: FkIn, principal: Reader):
-    return json_response(fk_document(robot, body.q_deg, body.lengths()))
+    return json_response(fk_document(fitted_robot(robot, body.lengths()), body.q_deg))
 
 
 @router.post("/{robot}/ik", response_model=IkOut,
              summary="Closed-form inverse kinematics: every solution within the device limits")
 async def inverse_kinematics(robot: RobotId, body: IkIn, principal: Reader):
-    robot_by_id(robot)
-    return json_response(await in_thread(ik_document, robot, body.position_m,
-                                         body.xyz_fixed_rad, body.swivel_deg, body.lengths()))
+    fitted = fitted_robot(robot, body.lengths())
+    return json_response(await in_thread(ik_document, fitted, body.position_m,
+                                         body.xyz_fixed_rad, body.swivel_deg))
 
 
 @router.post("/{robot}/error-analysis", response_model=ErrorAnalysisOut,

@@ -1,4 +1,6 @@
-"""Robots, FK and IK as the contract's JSON documents (the same shapes as the CLI's)."""
+"""A robot, its forward and its inverse kinematics as the contract's JSON documents: the one
+shape of ``rehab robots|fk|ik --json`` and of ``GET /robots``, ``POST /robots/{robot}/fk|ik``
+(CONTRACT.md). Degrees at this edge, radians inside."""
 
 from __future__ import annotations
 
@@ -7,8 +9,8 @@ import math
 import numpy as np
 
 from app.exceptions import InvalidInput
-from app.kinematics import Robot, pose_from_position_xyz_fixed, xyz_fixed_from_matrix
-from app.prescribing.robots import fitted_robot
+from app.kinematics.robot import Robot
+from app.kinematics.rotations import pose_from_position_xyz_fixed, xyz_fixed_from_matrix
 
 
 def robot_document(robot: Robot) -> dict:
@@ -26,15 +28,16 @@ def robot_document(robot: Robot) -> dict:
                               "limits_source": twist.limits_source}}
 
 
-def fk_document(robot_id: str, q_deg: list[float], segments: dict[str, float]) -> dict:
-    robot = fitted_robot(robot_id, segments)
+def fk_document(robot: Robot, q_deg, *, field: str = "q_deg") -> dict:
+    """The hand pose of joint angles ``q_deg`` (dof,) [deg]; ``field``: the input's name in
+    an error (``--q-deg`` on the command line)."""
     if len(q_deg) != robot.dof:
-        raise InvalidInput("q_deg", f"{len(q_deg)} angles", f"exactly {robot.dof} angles for "
-                                                             f"{robot.id}")
-    q = np.radians(q_deg)
+        raise InvalidInput(field, f"{len(q_deg)} angles", f"exactly {robot.dof} angles for "
+                                                          f"{robot.id}")
+    q = np.radians(np.asarray(q_deg, dtype=float))
     T = robot.fk(q)
-    inside = (q >= robot.q_limits[0] - 1e-9) & (q <= robot.q_limits[1] + 1e-9)
-    outside = [name for name, ok in zip(robot.joint_names, inside) if not ok]
+    outside = [name for name, ok in zip(robot.joint_names, robot.joints_within_limits(q))
+               if not ok]
     return {"robot": robot.id, "q_deg": [float(v) for v in q_deg], "T": T.tolist(),
             "position_m": T[:3, 3].tolist(),
             "xyz_fixed_rad": xyz_fixed_from_matrix(T[:3, :3]).tolist(),
@@ -42,13 +45,11 @@ def fk_document(robot_id: str, q_deg: list[float], segments: dict[str, float]) -
             "outside_device_limits": outside}
 
 
-def ik_document(robot_id: str, position_m: list[float], xyz_fixed_rad: list[float],
-                swivel_deg: float | None, segments: dict[str, float]) -> dict:
-    robot = fitted_robot(robot_id, segments)
+def ik_document(robot: Robot, position_m, xyz_fixed_rad, swivel_deg: float | None) -> dict:
+    """Every joint solution within the device limits for a hand pose (exo7: at the swivel)."""
     T = pose_from_position_xyz_fixed(position_m, xyz_fixed_rad)
     solutions = robot.ik(T, swivel=None if swivel_deg is None else math.radians(swivel_deg))
     return {"robot": robot.id, "solutions": [
         {"q_deg": np.degrees(q).tolist(),
          "anatomical_deg": np.degrees(robot.anatomical_from_q(q)).tolist(),
          "swivel_deg": math.degrees(robot.swivel(q))} for q in solutions]}
-
