@@ -1,5 +1,7 @@
 // The dashboard: sign-in check, the hash router, the header (who, controller state, global stop).
 // Each view is render(main, params, ctx) and may return a cleanup function, called on leaving.
+// ctx.signal (an AbortSignal) aborts when the page is left, even while it is still rendering:
+// views pass it to their fetches and start nothing (streams, key handlers) once it has aborted.
 
 import { api, ApiError, hasCsrf, onUnauthorised, setCsrf } from "./api.js";
 import { announce, clear, h, notice } from "./dom.js";
@@ -28,6 +30,7 @@ const CONTROLLER_POLL_MS = 2000;
 const ctx = { me: null, refreshController };
 const main = document.getElementById("main");
 let cleanup = null;
+let shown = null;                      // the AbortController of the page shown
 
 onUnauthorised(() => {
   ctx.me = null;
@@ -37,8 +40,11 @@ onUnauthorised(() => {
 });
 
 async function route() {
+  shown?.abort();                      // the page left: its fetches, stream and handlers end
   if (typeof cleanup === "function") cleanup();
   cleanup = null;
+  const page = new AbortController();
+  shown = page;
   const hash = location.hash || "#/patients";
   if (!ctx.me && hash !== "#/login") {
     if (!(await signedIn())) {
@@ -50,14 +56,18 @@ async function route() {
     const match = hash.match(pattern);
     if (match) {
       clear(main);
+      const pageCtx = Object.assign(Object.create(ctx), { signal: page.signal });
       try {
-        cleanup = await render(main, match.slice(1), ctx);
+        const done = await render(main, match.slice(1), pageCtx);
+        if (!page.signal.aborted) cleanup = done;
+        else if (typeof done === "function") done();      // left while it rendered
       } catch (error) {
+        if (page.signal.aborted) return;                   // the page was left: nothing to say
         if (!(error instanceof ApiError && error.status === 401)) {
           main.append(notice("error", plainRefusal(error.body, error.status)));
         }
       }
-      main.focus({ preventScroll: true });
+      if (!page.signal.aborted) main.focus({ preventScroll: true });
       return;
     }
   }
@@ -91,11 +101,16 @@ function showBar(visible) {
   refreshController();
 }
 
+let shownState = null;                 // the controller state drawn, as JSON
+
 async function refreshController() {
   const box = document.getElementById("controller");
   if (!ctx.me) return;
   try {
     const state = await api.get("/controller");
+    const key = JSON.stringify([state.alive, state.down, state.active_session, state.stopped_by]);
+    if (key === shownState) return;    // unchanged: the Resume button (and its focus) stays
+    shownState = key;
     let text = state.alive ? "Controller ready"
       : state.down ? `Controller down: ${state.down}` : "Controller off: no motion";
     box.className = "controller " + (state.alive ? "ok" : "off");
@@ -111,6 +126,7 @@ async function refreshController() {
     }
     clear(box, parts);
   } catch (error) {
+    shownState = null;
     if (error.status !== 401) clear(box, h("span", {}, "Controller state unknown"));
   }
 }

@@ -3,8 +3,8 @@
 import { api } from "../api.js";
 import { busy, clear, h, notice, num, when } from "../dom.js";
 import { plainRefusal } from "../labels.js";
-import { sessionsTable } from "./history.js";
-import { patientFields, patientValues, segmentRows } from "./patient_form.js";
+import { sessionsTable } from "../history.js";
+import { patientFields, patientValues, segmentRows } from "../patient_form.js";
 
 export async function render(main, [pid]) {
   const [patient, prescriptions, history] = await Promise.all([

@@ -3,7 +3,7 @@
 import { api, query } from "../api.js";
 import { busy, clear, field, h, notice } from "../dom.js";
 import { plainRefusal } from "../labels.js";
-import { patientFields, patientValues } from "./patient_form.js";
+import { patientFields, patientValues } from "../patient_form.js";
 
 const SEARCH_DELAY_MS = 250;
 

@@ -4,24 +4,11 @@
 import { api, query } from "../api.js";
 import { curveChart, plannedSeries } from "../charts.js";
 import { busy, clear, deg, field, h, notice, num, select, when } from "../dom.js";
+import { activeJoints, anatomicalFrom } from "../joints.js";
 import { jointLabel, plainRefusal, withJointNames } from "../labels.js";
 import { viewerFrame } from "../viewer.js";
 
 const PLOT_RATE_HZ = 20;
-const ACTIVE_MIN_DEG = 1;
-
-/** Indices of the joints whose angle changes by more than ACTIVE_MIN_DEG over rows (n, dof). */
-export function activeJoints(rows) {
-  if (!rows.length) return [];
-  return rows[0].map((_, j) => j).filter((j) => {
-    const values = rows.map((r) => r[j]);
-    return Math.max(...values) - Math.min(...values) > ACTIVE_MIN_DEG;
-  });
-}
-
-/** q_deg (dof,) in joint coordinates -> anatomical degrees, by the robot's mapping. */
-export const anatomicalFrom = (robot) => (q) =>
-  q.map((v, j) => robot.joints[j].anatomical_offset_deg + robot.joints[j].anatomical_sign * v);
 
 export async function render(main, [id]) {
   const rx = await api.get(`/prescriptions/${id}`);

@@ -7,16 +7,18 @@ import { announce, clear, h } from "../dom.js";
 import { FINAL, JOINT_COLOURS, STATUS, jointLabel, plainRefusal, withJointNames } from "../labels.js";
 import { LiveStream } from "../live.js";
 import { viewerFrame } from "../viewer.js";
-import { metricsList } from "./history.js";
-import { activeJoints, anatomicalFrom } from "./prescription.js";
+import { metricsList } from "../history.js";
+import { activeJoints, anatomicalFrom } from "../joints.js";
 
 const RATE_WINDOW_MS = 2000;
 const REPLAY_PLOT_HZ = 20;
 
 export async function render(main, [sid], ctx) {
-  let session = await api.get(`/sessions/${sid}`);
-  const rx = await api.get(`/prescriptions/${session.prescription_id}`);
-  const [robot, patient] = await Promise.all([api.get(`/robots/${rx.robot}`), api.get(`/patients/${rx.patient_id}`)]);
+  const { signal } = ctx;               // aborts when the page is left, even mid-render
+  const get = (path) => api.get(path, { signal });
+  let session = await get(`/sessions/${sid}`);
+  const rx = await get(`/prescriptions/${session.prescription_id}`);
+  const [robot, patient] = await Promise.all([get(`/robots/${rx.robot}`), get(`/patients/${rx.patient_id}`)]);
   const joints = robot.joints.map((j) => j.id);
   const toAnatomical = anatomicalFrom(robot);
   const active = activeJoints(rx.keyframes.map((k) => toAnatomical(k.q_deg)));
@@ -46,10 +48,13 @@ export async function render(main, [sid], ctx) {
   let releaseRecorded = null;
   const arrivals = [];
   const onKey = (event) => { if (event.key === "Escape" && !stopButton.disabled) stop(); };
+  signal.addEventListener("abort", release, { once: true });
   if (FINAL.has(session.status)) {
     await ended(session);
   } else {
-    viewBox.append(await viewerFrame("live", sid));
+    const frame = await viewerFrame("live", sid);
+    if (signal.aborted) return release;            // left while the 3D view was asked for
+    viewBox.append(frame);
     plot = new LivePlot(plotBox, { joints, active, toAnatomical });
     stream = new LiveStream(sid, { onMessage, onState });
     stream.start();
@@ -81,7 +86,10 @@ export async function render(main, [sid], ctx) {
     }[state];
     connection.dataset.state = state;
     if (state === "live") rateTimer ??= setInterval(showRate, 1000);
-    if (state === "ended") { clearInterval(rateTimer); api.get(`/sessions/${sid}`).then(ended); }
+    if (state === "ended") {
+      clearInterval(rateTimer);
+      get(`/sessions/${sid}`).then(ended, (error) => { if (error.name !== "AbortError") throw error; });
+    }
   }
 
   function showRate() {
@@ -117,7 +125,8 @@ export async function render(main, [sid], ctx) {
     for (let i = 0; i < 40 && !FINAL.has(session.status); i += 1) {
       await new Promise((resolve) => { setTimeout(resolve, 250); });
       try {
-        const stored = await api.get(`/sessions/${sid}`);
+        if (signal.aborted) return;
+        const stored = await get(`/sessions/${sid}`);
         if (FINAL.has(stored.status) && !FINAL.has(session.status)) {
           session = { ...session, status: stored.status, stop_reason: stored.stop_reason };
           showStatus(session.status, session.stop_reason);
@@ -141,12 +150,15 @@ export async function render(main, [sid], ctx) {
         h("a", { class: "button quiet", href: links.json, target: "_blank", rel: "noopener" }, "Samples (JSON)"),
         h("a", { class: "button quiet", href: links.report, target: "_blank", rel: "noopener" }, "Report (PDF)"),
         h("a", { class: "button", href: `#/patients/${patient.id}`, id: "history-link" }, "Session history"))));
-    clear(viewBox, await viewerFrame("replay", sid));
+    const frame = await viewerFrame("replay", sid);
+    if (signal.aborted) return;
+    clear(viewBox, frame);
     if (final.samples) await recordedPlot();
   }
 
   async function recordedPlot() {
-    const samples = await api.get(`/sessions/${sid}/samples`);
+    const samples = await get(`/sessions/${sid}/samples`);
+    if (signal.aborted) return;
     plot?.destroy();
     plot = null;
     clear(plotBox);
@@ -160,13 +172,19 @@ export async function render(main, [sid], ctx) {
     releaseRecorded = curveChart(plotBox, { t: pick(samples.t_s), series, yLabel: "anatomical angle (°)" });
   }
 
-  return () => {
+  /** Leaving the page: the live stream closed, the key handler removed, the plots freed. */
+  function release() {
     stream?.stop();
+    stream = null;
     plot?.destroy();
+    plot = null;
     releaseRecorded?.();
+    releaseRecorded = null;
     clearInterval(rateTimer);
     document.removeEventListener("keydown", onKey);
-  };
+  }
+
+  return release;
 }
 
 const colourOf = (k) => JOINT_COLOURS[k % JOINT_COLOURS.length];

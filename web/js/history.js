@@ -1,8 +1,8 @@
 // A patient's sessions: when, what, how it ended, the headline metrics, and the exports.
 
-import { exportLinks } from "../api.js";
-import { deg, h, notice, num, when } from "../dom.js";
-import { STATUS, jointLabel, withJointNames } from "../labels.js";
+import { exportLinks } from "./api.js";
+import { deg, h, notice, num, when } from "./dom.js";
+import { STATUS, jointLabel, withJointNames } from "./labels.js";
 
 /** The history table. prescriptions: id -> prescription summary (for the exercise's name). */
 export function sessionsTable(sessions, prescriptions = {}) {

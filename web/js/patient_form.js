@@ -1,6 +1,6 @@
 // The patient record's fields (new patient and edit): identity, side, body and segment lengths.
 
-import { field, formValues, h, select } from "../dom.js";
+import { field, formValues, h, select } from "./dom.js";
 
 const SEGMENTS = [
   ["upper_arm_m", "Upper arm (m)", "shoulder joint centre to elbow axis"],
