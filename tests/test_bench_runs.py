@@ -33,13 +33,16 @@ def test_the_control_bench_reports_the_stop_latency_and_the_stop_at_each_cap():
         assert f"at the {cap:g}°/s² cap" in stop.name and "(target 1.5°)" in stop.name
 
 
-def test_the_dry_run_bench_measures_it_against_raw_mj_step_of_the_same_twin():
+def test_the_dry_run_bench_measures_it_against_raw_mj_step_of_the_same_twin_on_both_robots():
     from app.bench import dry_run
 
-    held, replay, dry = dry_run.run(quick=True)
-    assert "pose held" in held.name and "set-points" in replay.name
-    assert all(math.isfinite(t.per_item_s) and t.per_item_s > 0 for t in (held, replay, dry))
-    # the ratios in the row's name, and its target: the set-point step's time over 0.7
-    assert f"{held.per_item_s / dry.per_item_s:.2f} of held" in dry.name
-    assert dry.target_s == pytest.approx(replay.per_item_s / dry_run.TARGET_RATIO)
-    assert isinstance(dry.meets_target, bool)
+    rows = dry_run.run(quick=True)
+    assert len(rows) == 6
+    for robot_id, (held, replay, dry) in zip(("exo6", "exo7"), (rows[:3], rows[3:])):
+        assert all(t.name.startswith(robot_id) for t in (held, replay, dry))
+        assert "pose held" in held.name and "set-points" in replay.name
+        assert all(math.isfinite(t.per_item_s) and t.per_item_s > 0 for t in (held, replay, dry))
+        # the ratios in the row's name, and its target: the set-point step's time over 0.7
+        assert f"{held.per_item_s / dry.per_item_s:.2f} of held" in dry.name
+        assert dry.target_s == pytest.approx(replay.per_item_s / dry_run.TARGET_RATIO)
+        assert isinstance(dry.meets_target, bool)

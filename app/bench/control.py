@@ -1,4 +1,4 @@
-"""Control timings: the dry run's speed (controller + supervisor + recording on the twin; exo6's
+"""Control timings: the dry run's speed (controller + supervisor + recording on the twin; exo6's and exo7's
 against raw ``mj_step`` in :mod:`app.bench.dry_run`), the
 stop (latency to the first braking tick on a real-time twin; time and travel to a measured rest
 at the acceleration caps) and the controller process's real-time period error while the web

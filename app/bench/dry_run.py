@@ -1,6 +1,6 @@
 """The dry run against MuJoCo's own ``mj_step`` for the same model, in the same run (issue 16).
 
-Per round, on the exo6 twin with a relaxed arm: the dry run of the paper's elbow lift (20 s at
+Per round, on the exo6 and the exo7 twin with a relaxed arm: the dry run of the paper's elbow lift (20 s at
 1 kHz: controller, supervisor with the arm's weight, recording and summary, as
 :func:`app.control.rehearsal.rehearse` runs it), then the same twin's physics alone, two ways:
 ``mj_step(model, data, nstep=n)`` holding the start pose (raw MuJoCo as one would time it), and
@@ -42,8 +42,14 @@ def _replay(m, d, ctrl, set_points):                  # pragma: no cover - compi
         _mj_step(m, d)
 
 
-def run(*, quick: bool) -> list[Timing]:
-    robot = load_robot("exo6")
+def run(*, quick: bool, robots: tuple[str, ...] = ("exo6", "exo7")) -> list[Timing]:
+    """Per robot: raw ``mj_step`` held, raw ``mj_step`` on the run's set-points, the dry-run
+    tick (its name carries both ratios)."""
+    return [timing for robot_id in robots for timing in _against_mj_step(robot_id, quick)]
+
+
+def _against_mj_step(robot_id: str, quick: bool) -> list[Timing]:
+    robot = load_robot(robot_id)
     rom = RomProfile.for_robot(robot)
     samples = plan_exercise(robot, "elbow_lift", rom=rom).sample(1000)
     motion = Motion(samples.q, samples.qd, samples.qdd)
@@ -72,9 +78,9 @@ def run(*, quick: bool) -> list[Timing]:
         best["replay"] = min(best["replay"], (time.process_time() - start) / n)
     dry, held, replay = best["dry"], best["held"], best["replay"]
     return [
-        Timing("control", "exo6 raw mj_step, pose held", n, "step", held),
-        Timing("control", "exo6 raw mj_step, the run's set-points", n, "step", replay),
-        Timing("control", f"exo6 dry-run tick: {held / dry:.2f} of held, {replay / dry:.2f} "
+        Timing("control", f"{robot_id} raw mj_step, pose held", n, "step", held),
+        Timing("control", f"{robot_id} raw mj_step, the run's set-points", n, "step", replay),
+        Timing("control", f"{robot_id} dry-run tick: {held / dry:.2f} of held, {replay / dry:.2f} "
                "of set-point mj_step (target 0.7)", n, "tick", dry, replay / TARGET_RATIO)]
 
 
