@@ -2,7 +2,9 @@
 
 A tick only keeps a reference to the measured state (drivers hand out fresh arrays) and the
 set-point it sent; every ``_BLOCK`` ticks those are stacked into arrays in one vectorised step,
-so recording costs well under a microsecond a tick and a long session stays compact.
+so recording costs well under a microsecond a tick and a long session stays compact. Each
+stacked block is folded into the run's statistics as it is recorded (:class:`RunStats`), so the
+summary at the end reads those instead of the whole recording.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ import io
 
 import numpy as np
 
+from app.control.run_stats import RunStats
 from app.motion.samples import PHASES
+
 _BLOCK = 1000
 _FIELDS = ("q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction")
 
@@ -27,6 +31,7 @@ class Recording:
         self._pending: list[tuple] = []
         self._blocks: list[dict[str, np.ndarray]] = []
         self._cache: dict[str, np.ndarray] | None = None
+        self._stats = RunStats(dof)
         self.n = 0
 
     def append(self, t_s: float, phase: int, state, q_cmd: np.ndarray, qd_cmd: np.ndarray):
@@ -42,19 +47,28 @@ class Recording:
         if states.n == 0:
             return
         self._stack()
-        self._blocks.append({
+        self._add({
             "t_s": states.t_s, "phase": np.full(states.n, phase, dtype=np.int8),
             "q": states.q, "qd": states.qd, "q_cmd": q_cmd, "qd_cmd": qd_cmd,
             "tau_motor": states.tau_motor, "tau_interaction": states.tau_interaction})
         self.n += states.n
         self._cache = None
 
+    def _add(self, block: dict[str, np.ndarray]) -> None:
+        self._blocks.append(block)
+        self._stats.add(block)
+
+    def stats(self) -> RunStats:
+        """The statistics of every sample recorded so far."""
+        self._stack()
+        return self._stats
+
     def _stack(self) -> None:
         rows = self._pending
         if not rows:
             return
         states = [r[2] for r in rows]
-        self._blocks.append({
+        self._add({
             "t_s": np.array([r[0] for r in rows]),
             "phase": np.array([r[1] for r in rows], dtype=np.int8),
             "q": np.array([s.q for s in states]), "qd": np.array([s.qd for s in states]),

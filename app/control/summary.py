@@ -13,11 +13,17 @@ from app.control.recording import PHASES
 
 def run_summary(result: RunResult, robot, *, torque_limits_nm: np.ndarray | None = None) -> dict:
     """status, stop reason, tracking error (motion phase) [deg], ROM reached [anatomical deg],
-    peak speed [deg/s], peak motor / interaction torque [N·m], duration and samples."""
+    peak speed [deg/s], peak motor / interaction torque [N·m], duration and samples. Read from
+    the recording's running statistics (:meth:`Recording.stats`), not its arrays."""
     rec = result.recording
-    moving = rec.phase == PHASES.index("motion")
-    err = np.degrees(rec.tracking_error()[moving]) if moving.any() else np.zeros((0, robot.dof))
-    anatomical = np.degrees(robot.anatomical_from_q(rec.q)) if rec.n else np.zeros((0, robot.dof))
+    stats = rec.stats()
+    moving = stats.motion_samples
+    if rec.n:
+        # anatomical = offset + sign q, monotone per joint: its extremes are those of q's
+        ends = np.degrees(robot.anatomical_from_q(np.stack((stats.q_min, stats.q_max))))
+        rom = {name: [float(ends[:, j].min()), float(ends[:, j].max())]
+               for j, name in enumerate(robot.joint_names)}
+    tracking_sq = stats.tracking_sq_sum * np.degrees(1.0) ** 2        # [deg²]
     summary = {
         "status": result.status,
         "stop_reason": result.stop_reason,
@@ -28,24 +34,23 @@ def run_summary(result: RunResult, robot, *, torque_limits_nm: np.ndarray | None
         "samples": int(rec.n),
         "stop_latency_ms": None if result.stop_latency_s is None else
         float(result.stop_latency_s * 1e3),
-        "duration_s": float(rec.t_s[-1] - rec.t_s[0]) if rec.n > 1 else 0.0,
-        "tracking_rms_deg": float(np.sqrt(np.mean(err ** 2))) if err.size else 0.0,
-        "tracking_max_deg": float(np.abs(err).max()) if err.size else 0.0,
-        "tracking_rms_by_joint_deg": _by_joint(robot, np.sqrt(np.mean(err ** 2, axis=0))
-                                               if err.size else None),
-        "rom_achieved_deg": {name: [float(anatomical[:, j].min()), float(anatomical[:, j].max())]
-                             for j, name in enumerate(robot.joint_names)} if rec.n else {},
-        "peak_velocity_deg_s": float(np.degrees(np.abs(rec.qd).max())) if rec.n else 0.0,
-        "max_torque_nm": float(np.abs(rec.tau_motor).max()) if rec.n else 0.0,
-        "max_torque_by_joint_nm": _by_joint(robot, np.abs(rec.tau_motor).max(axis=0)
-                                            if rec.n else None),
-        "max_interaction_torque_nm": float(np.abs(rec.tau_interaction).max()) if rec.n else 0.0,
-        "max_interaction_by_joint_nm": _by_joint(robot, np.abs(rec.tau_interaction).max(axis=0)
+        "duration_s": stats.t_last_s - stats.t_first_s if rec.n > 1 else 0.0,
+        "tracking_rms_deg": float(np.sqrt(tracking_sq.sum() / (moving * robot.dof)))
+        if moving else 0.0,
+        "tracking_max_deg": float(np.degrees(stats.tracking_max.max())) if moving else 0.0,
+        "tracking_rms_by_joint_deg": _by_joint(robot, np.sqrt(tracking_sq / moving)
+                                               if moving else None),
+        "rom_achieved_deg": rom if rec.n else {},
+        "peak_velocity_deg_s": float(np.degrees(stats.speed_max.max())) if rec.n else 0.0,
+        "max_torque_nm": float(stats.torque_max.max()) if rec.n else 0.0,
+        "max_torque_by_joint_nm": _by_joint(robot, stats.torque_max if rec.n else None),
+        "max_interaction_torque_nm": float(stats.interaction_max.max()) if rec.n else 0.0,
+        "max_interaction_by_joint_nm": _by_joint(robot, stats.interaction_max
                                                  if rec.n else None),
     }
     summary.update(stop_summary(result))
     if torque_limits_nm is not None and rec.n:
-        use = np.abs(rec.tau_motor).max(axis=0) / np.asarray(torque_limits_nm, float)
+        use = stats.torque_max / np.asarray(torque_limits_nm, float)
         summary["torque_use_by_joint"] = _by_joint(robot, use)
     return summary
 
@@ -64,7 +69,9 @@ def stop_summary(result: RunResult) -> dict:
     ``stop_distance_deg``, the largest measured joint travel after that tick; whether it was an
     emergency stop, the fault that removed power while braking, and when power went."""
     rec = result.recording
-    stopping = np.flatnonzero(rec.phase == PHASES.index("stop")) if rec.n else np.zeros(0, int)
+    stopping = np.zeros(0, int)
+    if rec.stats().stop_samples:            # else the recording's arrays are not stacked
+        stopping = np.flatnonzero(rec.phase == PHASES.index("stop"))
     out = {"stop_time_s": None, "stop_distance_deg": None, "emergency_stop": result.emergency,
            "power_off_t_s": rec.power_off_t_s,
            "escalation": None if result.escalation is None else {
