@@ -111,26 +111,22 @@ def test_blocks_and_ticks_stop_at_the_same_sample_for_the_same_reason(run):
         assert e2.value == np.float64(e1.value) or abs(e2.value - e1.value) <= 1e-9
 
 
-@pytest.mark.parametrize("n,steps_s,one_piece", [
-    (300, [0.0, 1e-3, 1e-3, 1e-3, 7e-3], True),     # repeats and late ticks
-    (3000, [1e-3], True),                           # a dry run's long block
-    (400, [1e-3, 1e-3, 2.0], False),                # gaps of 100 time constants: short chunks
+@pytest.mark.parametrize("n,steps_s", [
+    (300, [0.0, 1e-3, 1e-3, 1e-3, 7e-3]),           # repeats and late ticks
+    (3000, [1e-3]),                                 # a dry run's long block
+    (400, [1e-3, 1e-3, 2.0]),                       # gaps of 100 time constants
 ])
-def test_an_acceleration_estimate_over_a_block_is_the_tick_by_tick_one(n, steps_s, one_piece):
-    from app.safety import acceleration
+def test_an_acceleration_estimate_over_a_block_is_the_tick_by_tick_one(n, steps_s):
     from app.safety.acceleration import MeasuredAcceleration
 
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.choice(steps_s, n))
     qd = np.cumsum(rng.normal(0, 0.05, (n, N)), axis=0)
-    f = np.diff(t) / (0.02 + np.diff(t))
-    spanned = np.maximum(np.log1p(-f[f > 0]), -10.0).sum() >= acceleration._LOG_SPAN
-    assert spanned == one_piece                     # both ways of solving it are exercised
     block, tick = MeasuredAcceleration(N), MeasuredAcceleration(N)
     whole = block.update(t, qd)
     one_by_one = np.vstack([tick.update(t[k:k + 1], qd[k:k + 1]) for k in range(n)])
     assert np.all(np.isfinite(whole))
-    assert np.allclose(whole, one_by_one, rtol=1e-9, atol=1e-9)
+    assert np.array_equal(whole, one_by_one)        # the same recurrence: bit for bit
     # the filter itself: a <- (1 - f) a + f (qd - qd_prev) / dt over the accepted samples
     a, t_last, v_last = np.zeros(N), None, None
     for k in range(n):
@@ -140,7 +136,26 @@ def test_an_acceleration_estimate_over_a_block_is_the_tick_by_tick_one(n, steps_
             a = (1 - f) * a + f * (qd[k] - v_last) / dt
         if t_last is None or t[k] > t_last:
             t_last, v_last = t[k], qd[k]
-        assert np.allclose(whole[k], a, rtol=1e-9, atol=1e-9)
+        assert np.allclose(whole[k], a, rtol=1e-12, atol=1e-12)
+
+
+def test_a_non_finite_sample_spoils_the_acceleration_estimate_from_itself_on_only():
+    from app.safety.acceleration import MeasuredAcceleration
+
+    t = np.arange(10) * PERIOD
+    qd = np.tile(np.linspace(0, 0.1, 10)[:, None], (1, N))
+    for bad in (np.nan, np.inf):
+        spoiled = qd.copy()
+        spoiled[4, 1] = bad
+        a = MeasuredAcceleration(N).update(t, spoiled)
+        assert np.all(np.isfinite(a[:4])) and not np.any(np.isfinite(a[4:, 1]))
+        assert np.all(np.isfinite(a[:, [0, 2]]))
+    late_time = t.copy()
+    late_time[5] = np.nan                             # a bad clock: the sample is skipped
+    filt = MeasuredAcceleration(N)
+    a = filt.update(late_time, qd)
+    assert np.array_equal(a[5], a[4]) and np.all(np.isfinite(a))
+    assert np.all(np.isnan(MeasuredAcceleration(N).update(t[:1], np.full((1, N), np.inf))))
 
 
 def test_the_arm_weight_is_evaluated_once_per_4_ms_cell_and_held_between():
