@@ -19,13 +19,41 @@ import math
 from dataclasses import dataclass, replace
 from typing import Callable
 
+import numba
 import numpy as np
+from numba import types
 
 from app.exceptions import LimitViolation, RateLimitViolation, RomViolation, TwistViolation
 
 POSITION_TOL_RAD = 3e-9          # round-off of the planned polynomials, nothing more
 CAP_RTOL = 1e-9
 _PACKED_MAX = 8192               # samples checked as one packed array; longer motions in chunks
+
+_vec, _rows = types.float64[::1], types.float64[:, ::1]
+
+
+@numba.njit(cache=True)
+def _inside(x, i, lo, hi, c):                         # pragma: no cover - compiled
+    # row i of x against bounds c.. (branch-free: NaN fails it)
+    ok = True
+    for j in range(x.shape[1]):
+        ok &= (x[i, j] >= lo[c + j]) & (x[i, j] <= hi[c + j])
+    return ok
+
+
+@numba.njit(types.intp(_vec, _vec, _rows, _rows, _rows, _rows), cache=True)
+def _first_row_outside(lo, hi, q, twist, qd, qdd):   # pragma: no cover - compiled
+    # The packed comparison lo <= x <= hi of the numpy path, column for column in its order
+    # (angles, twist, velocities, accelerations; an absent one has no columns), stopping at
+    # the first row that fails it.
+    c1 = q.shape[1]
+    c2 = c1 + twist.shape[1]
+    c3 = c2 + qd.shape[1]
+    for i in range(q.shape[0]):
+        if not (_inside(q, i, lo, hi, 0) & _inside(twist, i, lo, hi, c1)
+                & _inside(qd, i, lo, hi, c2) & _inside(qdd, i, lo, hi, c3)):
+            return i
+    return q.shape[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +123,35 @@ class MotionEnvelope:
         if len(q) > _PACKED_MAX:
             return self._first_outside_long(t_s, q, qd if has_qd else None,
                                             qdd if has_qdd else None)
-        # The fast path, every tick of the supervisor: one packed comparison (NaN fails it).
+        if not len(q):
+            return None
+        # The fast path, every tick of the supervisor: the packed comparison, compiled, finds
+        # the first sample outside (NaN fails it); the numpy path then names what it broke.
+        none = np.empty((len(q), 0))
+        rows = np.ascontiguousarray(q)
+        qd = np.ascontiguousarray(qd, dtype=float).reshape(len(q), -1) if has_qd else none
+        qdd = np.ascontiguousarray(qdd, dtype=float).reshape(len(q), -1) if has_qdd else none
+        twist = (np.ascontiguousarray(self.twist(q), dtype=float).reshape(-1, 1)
+                 if self.twist is not None else none)
+        lo, hi = self._packed_bounds(has_qd, has_qdd)
+        k = _first_row_outside(lo, hi, rows, twist, qd, qdd)
+        if k == len(q):
+            return None
+        row = slice(k, k + 1)
+        hit = self.first_outside_packed(None if t_s is None else np.asarray(t_s).reshape(-1)[row],
+                                        q[row], qd[row] if has_qd else None,
+                                        qdd[row] if has_qdd else None)
+        return k, hit[1]
+
+    def first_outside_packed(self, t_s, q, qd=None, qdd=None
+                             ) -> tuple[int, LimitViolation] | None:
+        """:meth:`first_outside` of at most ``_PACKED_MAX`` samples in numpy alone (the compiled
+        search's reference, and what names the violation of the sample it finds)."""
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 1:
+            q = q[None]
+        has_qd = qd is not None and self.qd_max is not None
+        has_qdd = qdd is not None and self.qdd_max is not None
         parts = [q]
         if self.twist is not None:
             parts.append(np.asarray(self.twist(q), dtype=float)[:, None])
