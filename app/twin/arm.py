@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from app.exceptions import InvalidInput
-from app.twin.arm_rne import chain_table, rne_rows
+from app.twin.arm_rne import chain_table, gravity_rows, rne_rows
 from app.twin.mjcf import DEFAULT_BODY_MASS_KG, twin_mjcf
 from app.twin.patient import PatientModel
 
@@ -96,10 +96,10 @@ class ArmWeight:
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
         """q (n, dof) [rad] -> the arm's weight at each joint (n, dof) [N·m]: the RNE of the
-        arm held still."""
+        arm held still (:func:`gravity_rows`, equal to :func:`rne_rows` at rest)."""
         q = np.ascontiguousarray(q, dtype=float)
-        still, out = np.zeros_like(q), np.empty_like(q)
-        rne_rows(self._chain, q, still, still, out)
+        out = np.empty_like(q)
+        gravity_rows(self._chain, q, out)
         return out
 
 

@@ -200,3 +200,83 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
             for a in range(3):
                 f[p, a] += f[b, a]
                 mo[p, a] += mo[b, a]
+
+
+@numba.njit(types.void(_mat, _mat, _mat), cache=True)
+def gravity_rows(chain, q, out):                      # pragma: no cover - compiled
+    """Per row i of q ((n, dof) [rad]): ``g(q)`` of the ``chain``, the arm held still, into
+    ``out[i]`` (dof,) [N·m]. :func:`rne_rows` with zero velocity and acceleration, the same
+    operations less those that add exact zeros (no motion: every body accelerates as minus
+    gravity), so the same numbers (tested) at a fraction of the cost: the supervisor's arm
+    weight."""
+    nb = chain.shape[0]
+    rot = np.empty((nb, 3, 3))
+    x = np.empty((nb, 3))
+    f = np.empty((nb, 3))
+    mo = np.empty((nb, 3))
+    r0 = np.empty((3, 3))
+    parent = np.empty(nb, np.int64)
+    joint = np.empty(nb, np.int64)
+    massive = np.empty(nb, np.bool_)
+    for b in range(nb):
+        parent[b], joint[b] = int(chain[b, _PARENT]), int(chain[b, _JOINT])
+        massive[b] = (chain[b, _MASS] != 0.0 or chain[b, _INERTIA] != 0.0
+                      or chain[b, _INERTIA + 1] != 0.0 or chain[b, _INERTIA + 2] != 0.0)
+    g0, g1, g2 = -chain[0, _POS], -chain[0, _POS + 1], -chain[0, _POS + 2]
+    for i in range(q.shape[0]):
+        for a in range(3):
+            for c in range(3):
+                rot[0, a, c] = 1.0 if a == c else 0.0
+            x[0, a] = 0.0
+            f[0, a] = 0.0
+            mo[0, a] = 0.0
+        for b in range(1, nb):
+            p, j = parent[b], joint[b]
+            for a in range(3):
+                for c in range(3):
+                    r0[a, c] = (rot[p, a, 0] * chain[b, _ROT + c]
+                                + rot[p, a, 1] * chain[b, _ROT + 3 + c]
+                                + rot[p, a, 2] * chain[b, _ROT + 6 + c])
+                x[b, a] = x[p, a] + (rot[p, a, 0] * chain[b, _POS] + rot[p, a, 1]
+                                     * chain[b, _POS + 1] + rot[p, a, 2] * chain[b, _POS + 2])
+            if j >= 0:
+                cj, sj = np.cos(q[i, j]), np.sin(q[i, j])
+                for a in range(3):
+                    rot[b, a, 0] = cj * r0[a, 0] + sj * r0[a, 1]
+                    rot[b, a, 1] = cj * r0[a, 1] - sj * r0[a, 0]
+                    rot[b, a, 2] = r0[a, 2]
+            else:
+                for a in range(3):
+                    for c in range(3):
+                        rot[b, a, c] = r0[a, c]
+            if not massive[b]:
+                for a in range(3):
+                    f[b, a] = 0.0
+                    mo[b, a] = 0.0
+                continue
+            dx = (rot[b, 0, 0] * chain[b, _IPOS] + rot[b, 0, 1] * chain[b, _IPOS + 1]
+                  + rot[b, 0, 2] * chain[b, _IPOS + 2])
+            dy = (rot[b, 1, 0] * chain[b, _IPOS] + rot[b, 1, 1] * chain[b, _IPOS + 1]
+                  + rot[b, 1, 2] * chain[b, _IPOS + 2])
+            dz = (rot[b, 2, 0] * chain[b, _IPOS] + rot[b, 2, 1] * chain[b, _IPOS + 1]
+                  + rot[b, 2, 2] * chain[b, _IPOS + 2])
+            m = chain[b, _MASS]
+            fx, fy, fz = m * g0, m * g1, m * g2
+            cx, cy, cz = x[b, 0] + dx, x[b, 1] + dy, x[b, 2] + dz
+            f[b, 0], f[b, 1], f[b, 2] = fx, fy, fz
+            mo[b, 0] = cy * fz - cz * fy
+            mo[b, 1] = cz * fx - cx * fz
+            mo[b, 2] = cx * fy - cy * fx
+        for b in range(nb - 1, 0, -1):
+            j = joint[b]
+            if j >= 0:
+                zx, zy, zz = rot[b, 0, 2], rot[b, 1, 2], rot[b, 2, 2]
+                xb0, xb1, xb2 = x[b, 0], x[b, 1], x[b, 2]
+                m0 = mo[b, 0] - (xb1 * f[b, 2] - xb2 * f[b, 1])
+                m1 = mo[b, 1] - (xb2 * f[b, 0] - xb0 * f[b, 2])
+                m2 = mo[b, 2] - (xb0 * f[b, 1] - xb1 * f[b, 0])
+                out[i, j] = zx * m0 + zy * m1 + zz * m2
+            p = parent[b]
+            for a in range(3):
+                f[p, a] += f[b, a]
+                mo[p, a] += mo[b, a]
