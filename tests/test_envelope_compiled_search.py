@@ -89,3 +89,51 @@ def test_a_single_sample_and_an_empty_block_are_checked_by_the_compiled_search(r
     outside[3] = env.q_hi[3] + 0.1
     k, violation = env.first_outside(None, outside)
     assert k == 0 and violation.field == env.joint_names[3] and violation.quantity == "angle"
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 200), st.sampled_from(["C", "F", "A"]),
+       st.booleans(), st.integers(0, 3), st.integers(0, 3))
+def test_the_compiled_search_is_the_packed_numpy_comparison_for_any_layout_and_width(
+        seed, n, layout, with_twist, b_width, c_width):
+    from app.envelope.checker import first_row_outside, one_layout
+
+    rng = np.random.default_rng(seed)
+    a, b, c = (rng.uniform(-1, 1, (n, 3)) for _ in range(3))
+    twist = rng.uniform(-1, 1, n) if with_twist else np.empty(0)
+    for x in (a, b, c, twist):                      # values on, past and off the bounds
+        flat = x.reshape(-1)
+        for _ in range(int(rng.integers(0, 4))):
+            if flat.size:
+                flat[rng.integers(0, flat.size)] = rng.choice(
+                    [1.0, -1.0, 1.0 + 1e-12, -1.0 - 1e-12, 5.0, np.nan, np.inf, -np.inf])
+    columns = [a] + ([twist[:, None]] if with_twist else []) + [b[:, :b_width], c[:, :c_width]]
+    packed = np.concatenate(columns, axis=1)
+    lo = np.full(packed.shape[1], -1.0)
+    hi = np.full(packed.shape[1], 1.0)
+    bad = ~np.all((packed >= lo) & (packed <= hi), axis=1)
+    expected = int(bad.argmax()) if bad.any() else n
+    if layout == "F":
+        a, b, c = (np.asfortranarray(x) for x in (a, b, c))
+    elif layout == "A":                             # row slices of a column-major store
+        a, b, c = (np.asfortranarray(np.vstack((x, x)))[:n] for x in (a, b, c))
+    rows = one_layout([a, b, c])
+    assert first_row_outside(lo, hi, rows[0], twist, rows[1], b_width, rows[2],
+                             c_width) == expected
+
+
+def test_a_long_plan_is_searched_whole_and_its_first_violation_named_as_numpy_does():
+    env = _envelope("exo7", "commanded")
+    n = 30000                                       # a 30 s plan at 1 kHz
+    mid = (env.q_lo + env.q_hi) / 2
+    q = np.asfortranarray(np.tile(mid, (n, 1)))     # plans come column-major
+    qd = np.asfortranarray(np.zeros((n, len(mid))))
+    qdd = qd.copy(order="F")
+    t = np.arange(n) * 1e-3
+    assert env.first_outside(t, q, qd, qdd) is None
+    qd[25000, 4] = env.qd_max[4] * 1.01
+    q[28000, 1] = np.nan
+    k, violation = env.first_outside(t, q, qd, qdd)
+    k_ref, reference = env.first_outside_packed(t, q, qd, qdd)
+    assert k == k_ref == 25000 and str(violation) == str(reference)
+    assert violation.quantity == "velocity" and violation.t_s == t[25000]

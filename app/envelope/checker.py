@@ -27,33 +27,37 @@ from app.exceptions import LimitViolation, RateLimitViolation, RomViolation, Twi
 
 POSITION_TOL_RAD = 3e-9          # round-off of the planned polynomials, nothing more
 CAP_RTOL = 1e-9
-_PACKED_MAX = 8192               # samples checked as one packed array; longer motions in chunks
 
-_vec, _rows = types.float64[::1], types.float64[:, ::1]
+_vec = types.float64[::1]
 
 
 @numba.njit(cache=True)
-def _inside(x, i, lo, hi, c):                         # pragma: no cover - compiled
-    # row i of x against bounds c.. (branch-free: NaN fails it)
+def _inside(x, i, width, lo, hi, c):                  # pragma: no cover - compiled
+    # the first ``width`` values of row i of x against bounds c.. (NaN fails it)
     ok = True
-    for j in range(x.shape[1]):
+    for j in range(width):
         ok &= (x[i, j] >= lo[c + j]) & (x[i, j] <= hi[c + j])
     return ok
 
 
-@numba.njit(types.intp(_vec, _vec, _rows, _rows, _rows, _rows), cache=True)
-def _first_row_outside(lo, hi, q, twist, qd, qdd):   # pragma: no cover - compiled
-    # The packed comparison lo <= x <= hi of the numpy path, column for column in its order
-    # (angles, twist, velocities, accelerations; an absent one has no columns), stopping at
-    # the first row that fails it.
-    c1 = q.shape[1]
-    c2 = c1 + twist.shape[1]
-    c3 = c2 + qd.shape[1]
-    for i in range(q.shape[0]):
-        if not (_inside(q, i, lo, hi, 0) & _inside(twist, i, lo, hi, c1)
-                & _inside(qd, i, lo, hi, c2) & _inside(qdd, i, lo, hi, c3)):
+@numba.njit([types.intp(_vec, _vec, m, _vec, m, types.intp, m, types.intp)
+             for m in (types.float64[:, ::1], types.float64[::1, :], types.float64[:, :])],
+            cache=True)
+def first_row_outside(lo, hi, a, twist, b, b_width, c, c_width):  # pragma: no cover - compiled
+    """The first row i of the packed vector [a[i], twist[i], b[i, :b_width], c[i, :c_width]]
+    with a value outside lo..hi (NaN: outside), else len(a): the numpy packed comparison of
+    :meth:`MotionEnvelope.first_outside_packed`, column for column in its order. a, b, c
+    (n, ·) share one layout, C or F (an absent one: a again, width 0); twist (n,) or (0,)."""
+    c1 = a.shape[1]
+    c2 = c1 + (1 if twist.shape[0] else 0)
+    c3 = c2 + b_width
+    for i in range(a.shape[0]):
+        ok = _inside(a, i, a.shape[1], lo, hi, 0)
+        if twist.shape[0]:
+            ok &= (twist[i] >= lo[c1]) & (twist[i] <= hi[c1])
+        if not (ok & _inside(b, i, b_width, lo, hi, c2) & _inside(c, i, c_width, lo, hi, c3)):
             return i
-    return q.shape[0]
+    return a.shape[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,21 +124,20 @@ class MotionEnvelope:
             q = q[None]
         has_qd = qd is not None and self.qd_max is not None
         has_qdd = qdd is not None and self.qdd_max is not None
-        if len(q) > _PACKED_MAX:
-            return self._first_outside_long(t_s, q, qd if has_qd else None,
-                                            qdd if has_qdd else None)
         if not len(q):
             return None
-        # The fast path, every tick of the supervisor: the packed comparison, compiled, finds
-        # the first sample outside (NaN fails it); the numpy path then names what it broke.
-        none = np.empty((len(q), 0))
-        rows = np.ascontiguousarray(q)
-        qd = np.ascontiguousarray(qd, dtype=float).reshape(len(q), -1) if has_qd else none
-        qdd = np.ascontiguousarray(qdd, dtype=float).reshape(len(q), -1) if has_qdd else none
-        twist = (np.ascontiguousarray(self.twist(q), dtype=float).reshape(-1, 1)
-                 if self.twist is not None else none)
+        # Every tick of the supervisor and every sample of a plan: the packed comparison,
+        # compiled, finds the first sample outside (NaN fails it) without copying the samples
+        # into one packed array; the numpy path then names what that sample broke.
+        rates = [np.asarray(x, dtype=float).reshape(len(q), -1) if present else q
+                 for x, present in ((qd, has_qd), (qdd, has_qdd))]
+        rows = one_layout([q, *rates])
+        twist = (np.ascontiguousarray(self.twist(q), dtype=float).reshape(-1)
+                 if self.twist is not None else np.empty(0))
         lo, hi = self._packed_bounds(has_qd, has_qdd)
-        k = _first_row_outside(lo, hi, rows, twist, qd, qdd)
+        k = first_row_outside(lo, hi, rows[0], twist, rows[1], rows[1].shape[1] * has_qd,
+                              rows[2], rows[2].shape[1] * has_qdd)
+        qd, qdd = rates
         if k == len(q):
             return None
         row = slice(k, k + 1)
@@ -145,7 +148,7 @@ class MotionEnvelope:
 
     def first_outside_packed(self, t_s, q, qd=None, qdd=None
                              ) -> tuple[int, LimitViolation] | None:
-        """:meth:`first_outside` of at most ``_PACKED_MAX`` samples in numpy alone (the compiled
+        """:meth:`first_outside` in numpy alone, one packed array of the samples (the compiled
         search's reference, and what names the violation of the sample it finds)."""
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
@@ -189,31 +192,6 @@ class MotionEnvelope:
             if first == k:
                 j = int(np.argmin((x[k] >= lo) & (x[k] <= hi)))
                 return k, self._violation(name, j, float(x[k, j]), t)
-        raise AssertionError("a sample outside the envelope was not found")   # unreachable
-
-    def _first_outside_long(self, t_s, q, qd, qdd):
-        """A long motion (a plan at 1 kHz): per quantity, min and max first, so nothing as large
-        as the motion is allocated unless a sample is outside; then the packed search on the
-        chunk that holds the first one."""
-        twist = None if self.twist is None else np.asarray(self.twist(q), dtype=float)
-        checks = [(q, self.q_lo - POSITION_TOL_RAD, self.q_hi + POSITION_TOL_RAD)]
-        if twist is not None:
-            checks.append((twist[:, None], self.twist_lo - POSITION_TOL_RAD,
-                           self.twist_hi + POSITION_TOL_RAD))
-        for values, cap in ((qd, self.qd_max), (qdd, self.qdd_max)):
-            if values is not None:
-                limit = np.asarray(cap, dtype=float) * (1.0 + CAP_RTOL)
-                checks.append((np.asarray(values, dtype=float), -limit, limit))
-        if all(np.all(x.min(axis=0) >= lo) and np.all(x.max(axis=0) <= hi)
-               for x, lo, hi in checks):
-            return None
-        for start in range(0, len(q), _PACKED_MAX):
-            window = slice(start, start + _PACKED_MAX)
-            hit = self.first_outside(None if t_s is None else np.asarray(t_s)[window],
-                                     q[window], None if qd is None else qd[window],
-                                     None if qdd is None else qdd[window])
-            if hit is not None:
-                return start + hit[0], hit[1]
         raise AssertionError("a sample outside the envelope was not found")   # unreachable
 
     @staticmethod
@@ -265,6 +243,20 @@ class MotionEnvelope:
         return RateLimitViolation(self.joint_names[j], quantity, math.degrees(abs(value)),
                                   math.degrees(cap), unit, t_s=t,
                                   si=(value, -cap, cap))
+
+
+def one_layout(arrays: list[np.ndarray]) -> list[np.ndarray]:
+    """The arrays as they are when all are C- or all F-contiguous float64 (the compiled
+    search takes either), else C-contiguous copies."""
+    if all(x.dtype == np.float64 and x.flags.c_contiguous for x in arrays):
+        return arrays
+    if all(x.dtype == np.float64 and x.flags.f_contiguous and not x.flags.c_contiguous
+           for x in arrays):
+        return arrays
+    if all(x.dtype == np.float64 and not (x.flags.f_contiguous or x.flags.c_contiguous)
+           for x in arrays):
+        return arrays
+    return [np.ascontiguousarray(x, dtype=np.float64) for x in arrays]
 
 
 def anatomical_mapping(robot) -> tuple[np.ndarray, np.ndarray]:

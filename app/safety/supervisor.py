@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from app.motion.drivers import JointState, JointStates
+from app.envelope.checker import first_row_outside, one_layout as _one_layout
 from app.exceptions import ConsoleError
 from app.safety.acceleration import MeasuredAcceleration
 from app.safety.arm_weight import HeldArmWeight
@@ -33,6 +34,7 @@ _POWER_OFF = {"driver_fault", "stale_data", "frozen_encoder", "non_finite"}
 _ENVELOPE_KINDS = {"angle": "rom", "twist": "humerus_twist", "velocity": "velocity",
                    "acceleration": "acceleration", "finite": "non_finite"}
 _ACCEL_FILTER_S = 0.02        # low-pass time constant of the measured acceleration [s]
+_NO_TWIST = np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -170,14 +172,13 @@ class Supervisor:
         resistance = states.tau_interaction
         if self._weight is not None:
             resistance = resistance - self._weight.update(t, q)
-        x = np.concatenate((q_cmd - q, resistance, self._acceleration.update(t, states.qd)),
-                           axis=1)
-        inside = x >= self._lo
-        inside &= x <= self._hi
+        # the packed comparison of the envelope (one compiled search, no packed copy)
+        channels = _one_layout([q_cmd - q, resistance, self._acceleration.update(t, states.qd)])
+        packed = first_row_outside(self._lo, self._hi, channels[0], _NO_TWIST, channels[1],
+                                   self._n, channels[2], self._n)
         beating = heartbeat_age_s <= self.limits.heartbeat_timeout_s
         measured = self._measured.first_outside(t, q, states.qd)
         commanded = self._commanded.first_outside(t, q_cmd, qd_cmd, qdd_cmd)
-        packed = n if inside.all() else _first(~inside.all(axis=1), n)
         firsts = (n - 1 if states.fault is not None else n, stale, frozen,
                   n if beating.all() else _first(~beating, n),
                   n if measured is None else measured[0])
@@ -185,6 +186,9 @@ class Supervisor:
         if k == n:
             return None
         tk = float(t[k])
+        if k == packed:                 # the channels' values and verdicts at the trip
+            x = np.concatenate([c[k] for c in channels])
+            inside = (x >= self._lo) & (x <= self._hi)
         if k == firsts[0]:
             return k, SafetyEvent(tk, "driver_fault", f"driver fault: {states.fault}")
         if k == firsts[1]:
@@ -203,11 +207,11 @@ class Supervisor:
             return k, _envelope_event("measured", measured[1])
         if commanded is not None and k == commanded[0] and commanded[1].quantity == "finite":
             return k, _envelope_event("commanded", commanded[1])
-        if k == packed and not inside[k, :2 * self._n].all():
-            return k, self._describe(tk, x[k], int(np.argmin(inside[k])))
+        if k == packed and not inside[:2 * self._n].all():
+            return k, self._describe(tk, x, int(np.argmin(inside)))
         if commanded is not None and k == commanded[0]:
             return k, _envelope_event("commanded", commanded[1])
-        return k, self._describe(tk, x[k], int(np.argmin(inside[k])))
+        return k, self._describe(tk, x, int(np.argmin(inside)))
 
     def _describe(self, t: float, x: np.ndarray, index: int) -> SafetyEvent:
         channel, j = _CHANNELS[index // self._n], index % self._n
