@@ -31,13 +31,15 @@ CAP_RTOL = 1e-9
 _vec = types.float64[::1]
 
 
+_CHUNK = 64                      # rows the compiled search checks column by column at a time
+
+
 @numba.njit(cache=True)
-def _inside(x, i, width, lo, hi, c):                  # pragma: no cover - compiled
-    # the first ``width`` values of row i of x against bounds c.. (NaN fails it)
-    ok = True
-    for j in range(width):
-        ok &= (x[i, j] >= lo[c + j]) & (x[i, j] <= hi[c + j])
-    return ok
+def _column(x, j, start, stop, lo, hi, ok):           # pragma: no cover - compiled
+    # ok[i - start] &= lo <= x[i, j] <= hi over the chunk's rows (NaN fails it)
+    for i in range(start, stop):
+        v = x[i, j]
+        ok[i - start] &= (v >= lo) & (v <= hi)
 
 
 @numba.njit([types.intp(_vec, _vec, m, _vec, m, types.intp, m, types.intp)
@@ -47,17 +49,30 @@ def first_row_outside(lo, hi, a, twist, b, b_width, c, c_width):  # pragma: no c
     """The first row i of the packed vector [a[i], twist[i], b[i, :b_width], c[i, :c_width]]
     with a value outside lo..hi (NaN: outside), else len(a): the numpy packed comparison of
     :meth:`MotionEnvelope.first_outside_packed`, column for column in its order. a, b, c
-    (n, ·) share one layout, C or F (an absent one: a again, width 0); twist (n,) or (0,)."""
-    c1 = a.shape[1]
-    c2 = c1 + (1 if twist.shape[0] else 0)
-    c3 = c2 + b_width
-    for i in range(a.shape[0]):
-        ok = _inside(a, i, a.shape[1], lo, hi, 0)
+    (n, ·) share one layout, C, F or strided (an absent one: a again, width 0); twist (n,) or
+    (0,). Chunks of rows are checked column by column, so that either layout streams."""
+    n = a.shape[0]
+    ok = np.empty(_CHUNK, np.bool_)
+    twist_col = a.shape[1]
+    for start in range(0, n, _CHUNK):
+        stop = min(n, start + _CHUNK)
+        ok[:] = True
+        for j in range(a.shape[1]):
+            _column(a, j, start, stop, lo[j], hi[j], ok)
+        col = twist_col
         if twist.shape[0]:
-            ok &= (twist[i] >= lo[c1]) & (twist[i] <= hi[c1])
-        if not (ok & _inside(b, i, b_width, lo, hi, c2) & _inside(c, i, c_width, lo, hi, c3)):
-            return i
-    return a.shape[0]
+            for i in range(start, stop):
+                ok[i - start] &= (twist[i] >= lo[col]) & (twist[i] <= hi[col])
+            col += 1
+        for j in range(b_width):
+            _column(b, j, start, stop, lo[col + j], hi[col + j], ok)
+        col += b_width
+        for j in range(c_width):
+            _column(c, j, start, stop, lo[col + j], hi[col + j], ok)
+        for i in range(stop - start):
+            if not ok[i]:
+                return start + i
+    return n
 
 
 @dataclass(frozen=True, eq=False)
