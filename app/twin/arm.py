@@ -18,7 +18,9 @@ GIL. Both it and the tone are evaluated over a block of samples at once (:meth:`
 from __future__ import annotations
 
 import mujoco
+import numba
 import numpy as np
+from numba import types
 
 from app.exceptions import InvalidInput
 from app.twin.arm_rne import chain_table, gravity_rows, rne_rows
@@ -62,14 +64,28 @@ class ArmDynamics:
 
     def passive(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """The arm's passive tone at (q, qd), each (..., dof): ``-k (q - q_rest) - b qd``."""
-        return -self._stiffness * (q - self._spring_q) - self._damping * qd
+        q, qd = np.broadcast_arrays(np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+        out = np.zeros(q.shape)
+        self.subtract_passive(q, qd, out)
+        out *= -1.0
+        return out
+
+    def subtract_passive(self, q: np.ndarray, qd: np.ndarray, out: np.ndarray) -> None:
+        """``out -= passive(q, qd)`` in one compiled pass (q, qd, out (..., dof); out
+        C-contiguous): the interaction-torque sensor's last step, without temporaries."""
+        if not out.flags.c_contiguous or out.shape != np.shape(q) or out.shape != np.shape(qd):
+            raise ValueError("out must be C-contiguous and shaped like q and qd")
+        dof = self.dof
+        _subtract_passive(np.ascontiguousarray(q, dtype=float).reshape(-1, dof),
+                          np.ascontiguousarray(qd, dtype=float).reshape(-1, dof),
+                          self._stiffness, self._damping, self._spring_q, out.reshape(-1, dof))
 
     def inverse(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """The generalized torque (dof,) [N·m] the cuffs apply to the arm for (q, qd, qdd):
         :meth:`rne_into` minus :meth:`passive`; a new array."""
         out = np.empty(self.dof)
         self.rne_into(q, qd, qdd, out)
-        out -= self.passive(q, qd)
+        self.subtract_passive(q, qd, out)
         return out
 
     def torque(self, q, qd=None, qdd=None) -> np.ndarray:
@@ -101,6 +117,17 @@ class ArmWeight:
         out = np.empty_like(q)
         gravity_rows(self._chain, q, out)
         return out
+
+
+_m, _v = types.float64[:, ::1], types.float64[::1]
+
+
+@numba.njit(types.void(_m, _m, _v, _v, _v, _m), cache=True)
+def _subtract_passive(q, qd, k, b, q_rest, out):     # pragma: no cover - compiled
+    # out -= -k (q - q_rest) - b qd, operation for operation as numpy evaluates it
+    for i in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            out[i, j] -= (-k[j]) * (q[i, j] - q_rest[j]) - b[j] * qd[i, j]
 
 
 def _row(x: np.ndarray) -> np.ndarray:

@@ -346,7 +346,7 @@ class TwinDriver:
         """The interaction-torque sensor from the arm's RNE at (q, qd) (each (..., dof)):
         minus its passive tone and minus the patient's spastic and end-range torque
         (``applied``, None for a relaxed arm); ``rne`` is updated in place and returned."""
-        rne -= self.arm.passive(q, qd)
+        self.arm.subtract_passive(q, qd, rne)
         if applied is not None:
             rne -= applied
         return rne
