@@ -89,6 +89,72 @@ def _inertia_times(ri, inertia, vx, vy, vz):          # pragma: no cover - compi
 
 
 
+@numba.njit(cache=True, inline="always")
+def _bodies(chain):                                   # pragma: no cover - compiled
+    # per body: its parent, its joint's qpos index (-1: none), whether it has mass or inertia
+    # (a body without either adds nothing, exactly: its dynamics are skipped)
+    nb = chain.shape[0]
+    parent = np.empty(nb, np.int64)
+    joint = np.empty(nb, np.int64)
+    massive = np.empty(nb, np.bool_)
+    for b in range(nb):
+        parent[b], joint[b] = int(chain[b, _PARENT]), int(chain[b, _JOINT])
+        massive[b] = (chain[b, _MASS] != 0.0 or chain[b, _INERTIA] != 0.0
+                      or chain[b, _INERTIA + 1] != 0.0 or chain[b, _INERTIA + 2] != 0.0)
+    return parent, joint, massive
+
+
+@numba.njit(cache=True, inline="always")
+def _place(chain, b, p, rot, x, r0):                  # pragma: no cover - compiled
+    # body b's frame before its joint turns, r0 = rot[p] R_b, and its origin x[b]
+    for a in range(3):
+        for c in range(3):
+            r0[a, c] = (rot[p, a, 0] * chain[b, _ROT + c]
+                        + rot[p, a, 1] * chain[b, _ROT + 3 + c]
+                        + rot[p, a, 2] * chain[b, _ROT + 6 + c])
+        x[b, a] = x[p, a] + (rot[p, a, 0] * chain[b, _POS] + rot[p, a, 1]
+                             * chain[b, _POS + 1] + rot[p, a, 2] * chain[b, _POS + 2])
+
+
+@numba.njit(cache=True, inline="always")
+def _turn(r0, angle, rot, b):                         # pragma: no cover - compiled
+    # rot[b] = r0 Rz(angle): the hinge about the body's z axis
+    cj, sj = np.cos(angle), np.sin(angle)
+    for a in range(3):
+        rot[b, a, 0] = cj * r0[a, 0] + sj * r0[a, 1]
+        rot[b, a, 1] = cj * r0[a, 1] - sj * r0[a, 0]
+        rot[b, a, 2] = r0[a, 2]
+
+
+@numba.njit(cache=True, inline="always")
+def _com_offset(chain, b, rot):                       # pragma: no cover - compiled
+    # the centre of mass from the body's origin, in world axes
+    return ((rot[b, 0, 0] * chain[b, _IPOS] + rot[b, 0, 1] * chain[b, _IPOS + 1]
+             + rot[b, 0, 2] * chain[b, _IPOS + 2]),
+            (rot[b, 1, 0] * chain[b, _IPOS] + rot[b, 1, 1] * chain[b, _IPOS + 1]
+             + rot[b, 1, 2] * chain[b, _IPOS + 2]),
+            (rot[b, 2, 0] * chain[b, _IPOS] + rot[b, 2, 1] * chain[b, _IPOS + 1]
+             + rot[b, 2, 2] * chain[b, _IPOS + 2]))
+
+
+@numba.njit(cache=True, inline="always")
+def _down_the_tree(parent, joint, rot, x, f, mo, out, i):   # pragma: no cover - compiled
+    # each joint carries its subtree's force and moment, projected on its axis, into out[i]
+    for b in range(parent.shape[0] - 1, 0, -1):
+        j = joint[b]
+        if j >= 0:
+            zx, zy, zz = rot[b, 0, 2], rot[b, 1, 2], rot[b, 2, 2]
+            xb0, xb1, xb2 = x[b, 0], x[b, 1], x[b, 2]
+            m0 = mo[b, 0] - (xb1 * f[b, 2] - xb2 * f[b, 1])
+            m1 = mo[b, 1] - (xb2 * f[b, 0] - xb0 * f[b, 2])
+            m2 = mo[b, 2] - (xb0 * f[b, 1] - xb1 * f[b, 0])
+            out[i, j] = zx * m0 + zy * m1 + zz * m2
+        p = parent[b]
+        for a in range(3):
+            f[p, a] += f[b, a]
+            mo[p, a] += mo[b, a]
+
+
 
 @numba.njit(types.void(_mat, _mat, _mat, _mat, _mat), cache=True)
 def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compiled
@@ -105,14 +171,7 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
     r0 = np.empty((3, 3))
     ri = np.empty((3, 3))
     v = np.empty(3)
-    parent = np.empty(nb, np.int64)
-    joint = np.empty(nb, np.int64)
-    massive = np.empty(nb, np.bool_)
-    for b in range(nb):
-        parent[b], joint[b] = int(chain[b, _PARENT]), int(chain[b, _JOINT])
-        # a body without mass or inertia adds nothing (exactly): skip its dynamics
-        massive[b] = (chain[b, _MASS] != 0.0 or chain[b, _INERTIA] != 0.0
-                      or chain[b, _INERTIA + 1] != 0.0 or chain[b, _INERTIA + 2] != 0.0)
+    parent, joint, massive = _bodies(chain)
     for i in range(q.shape[0]):
         for a in range(3):
             for c in range(3):
@@ -125,23 +184,13 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
             mo[0, a] = 0.0
         for b in range(1, nb):
             p, j = parent[b], joint[b]
-            for a in range(3):
-                for c in range(3):
-                    r0[a, c] = (rot[p, a, 0] * chain[b, _ROT + c]
-                                + rot[p, a, 1] * chain[b, _ROT + 3 + c]
-                                + rot[p, a, 2] * chain[b, _ROT + 6 + c])
-                x[b, a] = x[p, a] + (rot[p, a, 0] * chain[b, _POS] + rot[p, a, 1]
-                                     * chain[b, _POS + 1] + rot[p, a, 2] * chain[b, _POS + 2])
+            _place(chain, b, p, rot, x, r0)
             # the origin's acceleration, carried by the parent's motion
             rx, ry, rz = x[b, 0] - x[p, 0], x[b, 1] - x[p, 1], x[b, 2] - x[p, 2]
             _motion_acc(acc[p], al[p], w[p], rx, ry, rz, acc[b])
             if j >= 0:
-                cj, sj = np.cos(q[i, j]), np.sin(q[i, j])
                 zx, zy, zz = r0[0, 2], r0[1, 2], r0[2, 2]
-                for a in range(3):
-                    rot[b, a, 0] = cj * r0[a, 0] + sj * r0[a, 1]
-                    rot[b, a, 1] = cj * r0[a, 1] - sj * r0[a, 0]
-                    rot[b, a, 2] = r0[a, 2]
+                _turn(r0, q[i, j], rot, b)
                 u = qd[i, j]
                 wx, wy, wz = w[p, 0], w[p, 1], w[p, 2]
                 w[b, 0], w[b, 1], w[b, 2] = wx + u * zx, wy + u * zy, wz + u * zz
@@ -163,12 +212,7 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
                 continue
             # the centre of mass: its acceleration, the force and the moment about the world
             # origin that move it
-            dx = (rot[b, 0, 0] * chain[b, _IPOS] + rot[b, 0, 1] * chain[b, _IPOS + 1]
-                  + rot[b, 0, 2] * chain[b, _IPOS + 2])
-            dy = (rot[b, 1, 0] * chain[b, _IPOS] + rot[b, 1, 1] * chain[b, _IPOS + 1]
-                  + rot[b, 1, 2] * chain[b, _IPOS + 2])
-            dz = (rot[b, 2, 0] * chain[b, _IPOS] + rot[b, 2, 1] * chain[b, _IPOS + 1]
-                  + rot[b, 2, 2] * chain[b, _IPOS + 2])
+            dx, dy, dz = _com_offset(chain, b, rot)
             _motion_acc(acc[b], al[b], w[b], dx, dy, dz, v)
             m = chain[b, _MASS]
             fx, fy, fz = m * v[0], m * v[1], m * v[2]
@@ -186,20 +230,7 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
             mo[b, 0] = ia[0] + (wb1 * iw[2] - wb2 * iw[1]) + (cy * fz - cz * fy)
             mo[b, 1] = ia[1] + (wb2 * iw[0] - wb0 * iw[2]) + (cz * fx - cx * fz)
             mo[b, 2] = ia[2] + (wb0 * iw[1] - wb1 * iw[0]) + (cx * fy - cy * fx)
-        # down the tree: each joint carries its subtree, projected on its axis
-        for b in range(nb - 1, 0, -1):
-            j = joint[b]
-            if j >= 0:
-                zx, zy, zz = rot[b, 0, 2], rot[b, 1, 2], rot[b, 2, 2]
-                xb0, xb1, xb2 = x[b, 0], x[b, 1], x[b, 2]
-                m0 = mo[b, 0] - (xb1 * f[b, 2] - xb2 * f[b, 1])
-                m1 = mo[b, 1] - (xb2 * f[b, 0] - xb0 * f[b, 2])
-                m2 = mo[b, 2] - (xb0 * f[b, 1] - xb1 * f[b, 0])
-                out[i, j] = zx * m0 + zy * m1 + zz * m2
-            p = parent[b]
-            for a in range(3):
-                f[p, a] += f[b, a]
-                mo[p, a] += mo[b, a]
+        _down_the_tree(parent, joint, rot, x, f, mo, out, i)
 
 
 @numba.njit(types.void(_mat, _mat, _mat), cache=True)
@@ -215,13 +246,7 @@ def gravity_rows(chain, q, out):                      # pragma: no cover - compi
     f = np.empty((nb, 3))
     mo = np.empty((nb, 3))
     r0 = np.empty((3, 3))
-    parent = np.empty(nb, np.int64)
-    joint = np.empty(nb, np.int64)
-    massive = np.empty(nb, np.bool_)
-    for b in range(nb):
-        parent[b], joint[b] = int(chain[b, _PARENT]), int(chain[b, _JOINT])
-        massive[b] = (chain[b, _MASS] != 0.0 or chain[b, _INERTIA] != 0.0
-                      or chain[b, _INERTIA + 1] != 0.0 or chain[b, _INERTIA + 2] != 0.0)
+    parent, joint, massive = _bodies(chain)
     g0, g1, g2 = -chain[0, _POS], -chain[0, _POS + 1], -chain[0, _POS + 2]
     for i in range(q.shape[0]):
         for a in range(3):
@@ -232,19 +257,9 @@ def gravity_rows(chain, q, out):                      # pragma: no cover - compi
             mo[0, a] = 0.0
         for b in range(1, nb):
             p, j = parent[b], joint[b]
-            for a in range(3):
-                for c in range(3):
-                    r0[a, c] = (rot[p, a, 0] * chain[b, _ROT + c]
-                                + rot[p, a, 1] * chain[b, _ROT + 3 + c]
-                                + rot[p, a, 2] * chain[b, _ROT + 6 + c])
-                x[b, a] = x[p, a] + (rot[p, a, 0] * chain[b, _POS] + rot[p, a, 1]
-                                     * chain[b, _POS + 1] + rot[p, a, 2] * chain[b, _POS + 2])
+            _place(chain, b, p, rot, x, r0)
             if j >= 0:
-                cj, sj = np.cos(q[i, j]), np.sin(q[i, j])
-                for a in range(3):
-                    rot[b, a, 0] = cj * r0[a, 0] + sj * r0[a, 1]
-                    rot[b, a, 1] = cj * r0[a, 1] - sj * r0[a, 0]
-                    rot[b, a, 2] = r0[a, 2]
+                _turn(r0, q[i, j], rot, b)
             else:
                 for a in range(3):
                     for c in range(3):
@@ -254,12 +269,7 @@ def gravity_rows(chain, q, out):                      # pragma: no cover - compi
                     f[b, a] = 0.0
                     mo[b, a] = 0.0
                 continue
-            dx = (rot[b, 0, 0] * chain[b, _IPOS] + rot[b, 0, 1] * chain[b, _IPOS + 1]
-                  + rot[b, 0, 2] * chain[b, _IPOS + 2])
-            dy = (rot[b, 1, 0] * chain[b, _IPOS] + rot[b, 1, 1] * chain[b, _IPOS + 1]
-                  + rot[b, 1, 2] * chain[b, _IPOS + 2])
-            dz = (rot[b, 2, 0] * chain[b, _IPOS] + rot[b, 2, 1] * chain[b, _IPOS + 1]
-                  + rot[b, 2, 2] * chain[b, _IPOS + 2])
+            dx, dy, dz = _com_offset(chain, b, rot)
             m = chain[b, _MASS]
             fx, fy, fz = m * g0, m * g1, m * g2
             cx, cy, cz = x[b, 0] + dx, x[b, 1] + dy, x[b, 2] + dz
@@ -267,16 +277,4 @@ def gravity_rows(chain, q, out):                      # pragma: no cover - compi
             mo[b, 0] = cy * fz - cz * fy
             mo[b, 1] = cz * fx - cx * fz
             mo[b, 2] = cx * fy - cy * fx
-        for b in range(nb - 1, 0, -1):
-            j = joint[b]
-            if j >= 0:
-                zx, zy, zz = rot[b, 0, 2], rot[b, 1, 2], rot[b, 2, 2]
-                xb0, xb1, xb2 = x[b, 0], x[b, 1], x[b, 2]
-                m0 = mo[b, 0] - (xb1 * f[b, 2] - xb2 * f[b, 1])
-                m1 = mo[b, 1] - (xb2 * f[b, 0] - xb0 * f[b, 2])
-                m2 = mo[b, 2] - (xb0 * f[b, 1] - xb1 * f[b, 0])
-                out[i, j] = zx * m0 + zy * m1 + zz * m2
-            p = parent[b]
-            for a in range(3):
-                f[p, a] += f[b, a]
-                mo[p, a] += mo[b, a]
+        _down_the_tree(parent, joint, rot, x, f, mo, out, i)
