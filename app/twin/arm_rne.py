@@ -104,6 +104,33 @@ def _bodies(chain):                                   # pragma: no cover - compi
     return parent, joint, massive
 
 
+@numba.njit(cache=True)
+def _base(rot, x, f, mo):                             # pragma: no cover - compiled
+    # the world body: at the origin, unrotated, carrying nothing yet
+    for a in range(3):
+        for c in range(3):
+            rot[0, a, c] = 1.0 if a == c else 0.0
+        x[0, a] = 0.0
+        f[0, a] = 0.0
+        mo[0, a] = 0.0
+
+
+@numba.njit(cache=True)
+def _keep_frame(r0, rot, b):                          # pragma: no cover - compiled
+    # a body without a joint: its frame is the one before the (absent) turn
+    for a in range(3):
+        for c in range(3):
+            rot[b, a, c] = r0[a, c]
+
+
+@numba.njit(cache=True)
+def _no_load(f, mo, b):                               # pragma: no cover - compiled
+    # a body without mass or inertia carries nothing
+    for a in range(3):
+        f[b, a] = 0.0
+        mo[b, a] = 0.0
+
+
 @numba.njit(cache=True, inline="always")
 def _place(chain, b, p, rot, x, r0):                  # pragma: no cover - compiled
     # body b's frame before its joint turns, r0 = rot[p] R_b, and its origin x[b]
@@ -173,15 +200,11 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
     v = np.empty(3)
     parent, joint, massive = _bodies(chain)
     for i in range(q.shape[0]):
+        _base(rot, x, f, mo)
         for a in range(3):
-            for c in range(3):
-                rot[0, a, c] = 1.0 if a == c else 0.0
-            x[0, a] = 0.0
             w[0, a] = 0.0
             al[0, a] = 0.0
             acc[0, a] = -chain[0, _POS + a]        # gravity as the base's acceleration
-            f[0, a] = 0.0
-            mo[0, a] = 0.0
         for b in range(1, nb):
             p, j = parent[b], joint[b]
             _place(chain, b, p, rot, x, r0)
@@ -200,15 +223,12 @@ def rne_rows(chain, q, qd, qdd, out):                 # pragma: no cover - compi
                 al[b, 1] = al[p, 1] + ud * zy + u * (wz * zx - wx * zz)
                 al[b, 2] = al[p, 2] + ud * zz + u * (wx * zy - wy * zx)
             else:
+                _keep_frame(r0, rot, b)
                 for a in range(3):
-                    for c in range(3):
-                        rot[b, a, c] = r0[a, c]
                     w[b, a] = w[p, a]
                     al[b, a] = al[p, a]
             if not massive[b]:
-                for a in range(3):
-                    f[b, a] = 0.0
-                    mo[b, a] = 0.0
+                _no_load(f, mo, b)
                 continue
             # the centre of mass: its acceleration, the force and the moment about the world
             # origin that move it
@@ -249,25 +269,16 @@ def gravity_rows(chain, q, out):                      # pragma: no cover - compi
     parent, joint, massive = _bodies(chain)
     g0, g1, g2 = -chain[0, _POS], -chain[0, _POS + 1], -chain[0, _POS + 2]
     for i in range(q.shape[0]):
-        for a in range(3):
-            for c in range(3):
-                rot[0, a, c] = 1.0 if a == c else 0.0
-            x[0, a] = 0.0
-            f[0, a] = 0.0
-            mo[0, a] = 0.0
+        _base(rot, x, f, mo)
         for b in range(1, nb):
             p, j = parent[b], joint[b]
             _place(chain, b, p, rot, x, r0)
             if j >= 0:
                 _turn(r0, q[i, j], rot, b)
             else:
-                for a in range(3):
-                    for c in range(3):
-                        rot[b, a, c] = r0[a, c]
+                _keep_frame(r0, rot, b)
             if not massive[b]:
-                for a in range(3):
-                    f[b, a] = 0.0
-                    mo[b, a] = 0.0
+                _no_load(f, mo, b)
                 continue
             dx, dy, dz = _com_offset(chain, b, rot)
             m = chain[b, _MASS]
