@@ -131,7 +131,7 @@ export async function render(main, [sid], ctx) {
           session = { ...session, status: stored.status, stop_reason: stored.stop_reason };
           showStatus(session.status, session.stop_reason);
         }
-      } catch (error) { /* the stream or the next try tells */ }
+      } catch { /* the stream or the next try tells */ }
     }
   }
 
