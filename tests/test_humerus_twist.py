@@ -190,8 +190,8 @@ def test_no_validated_plan_leaves_the_twist_range_at_10_khz(case):
     t = np.linspace(0.0, plan.duration_s, int(plan.duration_s * 10_000) + 1)
     q = plan.trajectory.at(t).q
     defined = swing_from_frames(robot, q) < np.radians(175.0)     # not overhead
-    twist = twist_from_frames(robot, q[defined])
-    assert twist.min() >= rom.twist_lo - TOL_RAD and twist.max() <= rom.twist_hi + TOL_RAD
+    twist = twist_from_frames(robot, q[defined])       # none when the whole plan is overhead
+    assert np.all(twist >= rom.twist_lo - TOL_RAD) and np.all(twist <= rom.twist_hi + TOL_RAD)
 
 
 def _supervisor_at(robot, rom):
