@@ -1,8 +1,10 @@
-"""A real console server for the API tests: uvicorn on a free local port, a real SQLite file.
+"""A real console server for the API tests: uvicorn on a free local port, a real database.
 
 ``seeded_server`` makes one (users admin, clinician and viewer with PASSWORD, a token per
-scope); ``api_server`` (session-scoped) is the shared one, without the session runtime; ``api``
-gives one logged-in client per principal of the authorisation matrix.
+scope) on a SQLite file in ``directory`` or on the database ``db`` (a PostgreSQL URL);
+``api_server`` (session-scoped) is the shared one, without the session runtime, once on each
+engine (every test that uses it runs on SQLite and on PostgreSQL); ``api`` gives one logged-in
+client per principal of the authorisation matrix.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from app.api.passwords import hash_password, new_bearer_token, secret_hash
 from app.api.settings import Settings
 from app.storage import Storage
 from app.storage import users as user_store
+from tests.storage_fixtures import ENGINES
 
 PASSWORD = "correct horse battery staple"
 ROLES = ("admin", "clinician", "viewer")
@@ -55,11 +58,12 @@ def start_server(settings: Settings) -> LiveServer:
     return LiveServer(serve_in_thread(settings))
 
 
-def seeded_server(directory, **settings) -> LiveServer:
-    """A server on a new database in ``directory`` with the matrix's users and tokens; without
-    the session runtime unless ``start_controller=True`` is given."""
-    options = {"start_controller": False, "start_viewer": False, **settings}
-    config = Settings(db_path=directory / "console.db", **options)
+def seeded_server(directory, *, db: str | None = None, **settings) -> LiveServer:
+    """A server on a new database (in ``directory``, or ``db``) with the matrix's users and
+    tokens; without the session runtime unless ``start_controller=True`` is given."""
+    options = {"start_controller": False, "start_viewer": False,
+               "fhir_export_dir": directory / "fhir-exports", **settings}
+    config = Settings(db_path=db or directory / "console.db", **options)
     tokens = seed_accounts(Storage(config.db_path))
     server = start_server(config)
     server.tokens = tokens
@@ -107,9 +111,11 @@ def client_for(server: LiveServer, principal: str) -> httpx.Client:
                         headers={"Authorization": f"Bearer {server.tokens[principal]}"})
 
 
-@pytest.fixture(scope="session")
-def api_server(tmp_path_factory):
-    server = seeded_server(tmp_path_factory.mktemp("api"))
+@pytest.fixture(scope="session", params=ENGINES)
+def api_server(request, tmp_path_factory):
+    db = (request.getfixturevalue("postgres_cluster").new_database()
+          if request.param == "postgresql" else None)
+    server = seeded_server(tmp_path_factory.mktemp("api"), db=db)
     yield server
     server.stop()
 

@@ -27,5 +27,7 @@ def rng():
 
 
 from tests.api_server import api, api_server  # noqa: E402,F401  (the real server, shared)
-from tests.storage_fixtures import migrated_db, migrated_storage  # noqa: E402,F401
+from tests.postgres_cluster import postgres_cluster  # noqa: E402,F401  (throw-away PostgreSQL)
+from tests.storage_fixtures import (migrated_db, migrated_storage,  # noqa: E402,F401
+                                    sqlite_storage)
 from tests.fhir_population import population  # noqa: E402,F401  (20 patients, 59 sessions)

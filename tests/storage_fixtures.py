@@ -1,13 +1,35 @@
-"""Storage fixtures: a migrated database file, and a stored session with all it points to."""
+"""Storage fixtures: a migrated database on each engine (a SQLite file; a PostgreSQL database
+of the session's throw-away cluster), and a stored session with all it points to."""
 
 import pytest
 
 from app.storage import Storage
 from app.storage import patients, prescriptions, sessions
 
+ENGINES = ("sqlite", "postgresql")
+
+
+def engine_storage(request, tmp_path, engine: str, *, migrated: bool = True) -> Storage:
+    """A new database on ``engine``."""
+    if engine == "sqlite":
+        storage = Storage(tmp_path / "console.db")
+        if migrated:
+            storage.migrate()
+        return storage
+    cluster = request.getfixturevalue("postgres_cluster")
+    return Storage(cluster.new_database(migrated=migrated))
+
+
+@pytest.fixture(params=ENGINES)
+def migrated_storage(request, tmp_path) -> Storage:
+    storage = engine_storage(request, tmp_path, request.param)
+    yield storage
+    storage.close()
+
 
 @pytest.fixture
-def migrated_storage(tmp_path) -> Storage:
+def sqlite_storage(tmp_path) -> Storage:
+    """A migrated SQLite file (for what only SQLite has: pragmas, WAL)."""
     storage = Storage(tmp_path / "console.db")
     storage.migrate()
     return storage
@@ -15,7 +37,9 @@ def migrated_storage(tmp_path) -> Storage:
 
 @pytest.fixture
 def migrated_db(migrated_storage):
-    return migrated_storage.connect()
+    db = migrated_storage.connect()
+    yield db
+    db.close()
 
 
 def new_session(db, *, mrn: str = "S-1") -> dict:

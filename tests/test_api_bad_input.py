@@ -68,7 +68,9 @@ def test_bad_input_changes_nothing(api, api_server):
     after = [db.execute(f"SELECT count(*) FROM {t}").fetchone()[0]
              for t in ("patients", "audit_log", "rom_profiles")]
     assert after == before
-    assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    if api_server.storage.engine == "sqlite":        # PostgreSQL has no file to corrupt
+        assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    db.close()
 
 
 def test_a_body_too_deep_or_too_large_is_refused_not_crashed(api):

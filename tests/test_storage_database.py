@@ -11,8 +11,8 @@ from app.storage.schema import MIGRATIONS_DIR, migration_set
 
 
 @pytest.fixture
-def storage(migrated_storage):
-    return migrated_storage
+def storage(sqlite_storage):
+    return sqlite_storage
 
 
 def _shipped() -> list[str]:

@@ -10,6 +10,8 @@ import json
 
 from fastapi.responses import Response
 
+from app.storage import data_version
+
 
 class JsonBytes(Response):
     media_type = "application/json"
@@ -26,8 +28,8 @@ class ResponseCache:
 
     An entry is keyed by the request's parameters, this process's write counter (bumped by
     :meth:`invalidate` in every route that writes the data) and the connection's
-    ``PRAGMA data_version``, which changes whenever another connection (any thread or process)
-    commits. So a hit is always what the query would return now. Use it from one connection
+    data version (SQLite's ``PRAGMA data_version``, PostgreSQL's current snapshot), which
+    changes whenever another connection (any thread, process or console) commits. So a hit is always what the query would return now. Use it from one connection
     (the event loop's); entries of another connection are never served.
     """
 
@@ -41,8 +43,7 @@ class ResponseCache:
         self._entries.clear()
 
     def _key(self, db, params: tuple) -> tuple:
-        return (id(db.conn), self._version,
-                db.conn.execute("PRAGMA data_version").fetchone()[0], params)
+        return (id(db.conn), self._version, data_version(db), params)
 
     def get(self, db, params: tuple) -> bytes | None:
         return self._entries.get(self._key(db, params))

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import os
+import socket
 from pathlib import Path
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
+
+STATION_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
 
 
 def default_data_dir() -> Path:
@@ -14,16 +17,32 @@ def default_data_dir() -> Path:
     return Path(env) if env else Path.home() / ".local" / "share" / "rehab-console"
 
 
-def default_db_path() -> Path:
-    """``$REHAB_DB``, else ``console.db`` in the data directory."""
+def db_target(value: str | Path) -> Path | str:
+    """A database: a PostgreSQL URL (``postgresql://user@host:port/dbname``) as given, else a
+    SQLite file path."""
+    text = str(value)
+    return text if text.startswith(("postgresql://", "postgres://")) else Path(value)
+
+
+def default_db_path() -> Path | str:
+    """``$REHAB_DB`` (a file or a PostgreSQL URL), else ``console.db`` in the data directory."""
     env = os.environ.get("REHAB_DB")
-    return Path(env) if env else default_data_dir() / "console.db"
+    return db_target(env) if env else default_data_dir() / "console.db"
+
+
+def default_station() -> str:
+    """``$REHAB_STATION``, else this machine's host name."""
+    return os.environ.get("REHAB_STATION") or socket.gethostname() or "console"
 
 
 class Settings(BaseModel):
     """Everything configurable, with its default. Library code takes explicit arguments."""
 
-    db_path: Path = Field(default_factory=default_db_path)
+    db_path: Path | str = Field(default_factory=default_db_path, description=(
+        "the SQLite file, or a PostgreSQL URL shared by several consoles"))
+    station: str = Field(default_factory=default_station, pattern=STATION_PATTERN, description=(
+        "this console's station id: stored with its sessions and audit rows; only this "
+        "station controls the motion of its sessions"))
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=1, le=65535)
     viewer_port: int = Field(8080, ge=1, le=65535)
@@ -70,6 +89,11 @@ class Settings(BaseModel):
         "how long the NDJSON files of a finished Bulk Data export are kept, then deleted"))
     fhir_export_dir: Path | None = Field(None, description=(
         "where Bulk Data exports are written; default: fhir-exports beside the database"))
+
+    @field_validator("db_path", mode="before")
+    @classmethod
+    def _db_target(cls, value):
+        return db_target(value)
 
     @model_validator(mode="after")
     def _push_needs_a_server(self) -> "Settings":

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from app.cli import Result, add_command
+from app.api.settings import db_target
 from app.cli.arguments import finite_float
 from app.kinematics import known_robots, load_robot
 from app.mocap.marker_map import ROLES
@@ -31,7 +32,7 @@ def register(commands) -> None:
                         "the patient's custom exercise")
     parser.add_argument("--name", default=None, help="the saved exercise's name (default: the "
                         "file name)")
-    parser.add_argument("--db", type=Path, default=None, metavar="PATH",
+    parser.add_argument("--db", type=db_target, default=None, metavar="PATH",
                         help="database file (with --patient; default $REHAB_DB)")
 
 

@@ -44,6 +44,9 @@ def register(commands) -> None:
                        "to (POST /api/v1/sessions/{sid}/fhir-push)")
     serve.add_argument("--fhir-push-on-finish", action="store_true",
                        help="push every session to --fhir-push-url as soon as it finishes")
+    serve.add_argument("--station", type=_station, default=None, metavar="NAME",
+                       help="this console's station id, stored with its sessions and audit "
+                       "rows (default $REHAB_STATION, else the host name)")
     _add_db(serve)
 
     users = commands.add_parser("users", help="manage console users",
@@ -69,9 +72,11 @@ def register(commands) -> None:
 
 
 def _add_db(parser: argparse.ArgumentParser) -> None:
-    from app.api.settings import default_db_path
-    parser.add_argument("--db", type=Path, default=None, metavar="PATH",
-                        help=f"database file (default $REHAB_DB, else {default_db_path()})")
+    from app.api.settings import db_target, default_db_path
+    parser.add_argument("--db", type=db_target, default=None, metavar="PATH",
+                        help="database: a SQLite file, or postgresql://user@host:port/dbname "
+                        f"shared by several stations (default $REHAB_DB, else "
+                        f"{default_db_path()})")
 
 
 def _storage(args: argparse.Namespace):
@@ -113,7 +118,7 @@ def _serve(args: argparse.Namespace) -> Result:
     import uvicorn
 
     from app.api.app import create_app
-    from app.api.settings import Settings, default_db_path
+    from app.api.settings import Settings, default_db_path, default_station
     if args.fhir_push_on_finish and not args.fhir_push_url:
         raise InvalidInput("--fhir-push-on-finish", True, "with --fhir-push-url URL, the FHIR "
                            "server to push to")
@@ -121,17 +126,29 @@ def _serve(args: argparse.Namespace) -> Result:
                         viewer_port=args.viewer_port, driver=args.driver,
                         can_interface=args.can_interface, can_channel=args.can_channel,
                         fhir_push_url=args.fhir_push_url,
-                        fhir_push_on_finish=args.fhir_push_on_finish)
+                        fhir_push_on_finish=args.fhir_push_on_finish,
+                        station=args.station or default_station())
     storage = _storage(args)
     password = ensure_first_admin(storage)
     if password:
         print(f"first admin created: user '{FIRST_ADMIN}', one-time password: {password}\n"
               "(shown once; change it with PATCH /api/v1/users/{id})", flush=True)
-    print(f"rehab console on http://{args.host}:{args.port} (database {storage.path})",
+    print(f"rehab console on http://{args.host}:{args.port} (database {storage.display}, "
+          f"station {settings.station})",
           flush=True)
     uvicorn.run(create_app(settings), host=args.host, port=args.port, access_log=False,
                 log_level="info")
     return Result("console stopped", {"stopped": True})
+
+
+def _station(value: str) -> str:
+    import re
+
+    from app.api.settings import STATION_PATTERN
+    if not re.match(STATION_PATTERN, value):
+        raise argparse.ArgumentTypeError(f"got {value!r}; allowed: 1 to 64 letters, digits, "
+                                         "'.', '_' or '-', starting with a letter or digit")
+    return value
 
 
 def _http_url(value: str) -> str:

@@ -315,8 +315,7 @@ class SessionManager:
 
     def _event_loop(self) -> None:
         ahead_of_ordinary_work()
-        db = self.storage.connect()
-        db.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")    # never stall the live view
+        db = self.storage.connect(lock_timeout_ms=BUSY_TIMEOUT_MS)    # never stall the live view
         while True:
             current = self._controller
             if self._record(db, current) == "closed":

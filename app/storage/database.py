@@ -1,4 +1,7 @@
-"""The console's one SQLite file: connections with the pragmas, and the migrations.
+"""The console's database: one SQLite file (the default), or a PostgreSQL server shared by
+several consoles (``Storage("postgresql://user@host:port/dbname")``: :class:`PostgresStorage`,
+the dialect in :mod:`app.storage.postgres`). Both have ``connect``, ``thread_db`` and
+``migrate``; the storage functions take what either returns.
 
 Every connection gets ``foreign_keys=ON`` (SQLite forgets it per connection), ``synchronous=FULL``
 (a committed transaction survives a power cut) and a busy timeout; the file is in WAL mode, so
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import re
 import sqlite3
 import threading
 from pathlib import Path
@@ -17,11 +21,20 @@ from pathlib import Path
 import sqlite_utils
 
 from app.exceptions import ConsoleError
-from app.storage.schema import migration_set
+from app.storage import postgres
+from app.storage.schema import applied_migrations, check_known, migration_set
 
 BUSY_TIMEOUT_MS = 5000
 PRAGMAS = ("PRAGMA foreign_keys=ON", "PRAGMA synchronous=FULL",
            f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
+
+
+class StorageUnavailable(ConsoleError):
+    """The database cannot be reached (or opened); the message says which and why."""
+
+    def __init__(self, where: str, why: object):
+        self.where = where
+        super().__init__(f"database {where}: cannot connect: {why}")
 
 
 class NotFound(ConsoleError, LookupError):
@@ -48,7 +61,12 @@ def iso_utc(epoch_s: float) -> str:
 def write_transaction(db: sqlite_utils.Database):
     """``BEGIN IMMEDIATE`` ... ``COMMIT``, rolled back on any error. Immediate: the write lock is
     taken (waiting up to the busy timeout) before the first read, so a read-then-write cannot
-    fail half-way because another connection committed in between. Nested: a savepoint."""
+    fail half-way because another connection committed in between. Nested: a savepoint.
+    On PostgreSQL: BEGIN and the database's one advisory write lock (:mod:`app.storage.postgres`)."""
+    if getattr(db, "dialect", None) == "postgresql":
+        with db.transaction(exclusive=True):
+            yield db
+        return
     if db.conn.in_transaction:
         with db.atomic():
             yield db
@@ -68,8 +86,24 @@ def write_transaction(db: sqlite_utils.Database):
         raise
 
 
+def data_version(db) -> object:
+    """A value that changes whenever any connection commits a change (SQLite's
+    ``PRAGMA data_version``; PostgreSQL's current snapshot: a commit always changes it)."""
+    if getattr(db, "dialect", None) == "postgresql":
+        return db.execute(postgres.DATA_VERSION).fetchone()[0]
+    return db.conn.execute("PRAGMA data_version").fetchone()[0]
+
+
 class Storage:
-    """The database at ``path``: ``migrate()`` once at start-up, then ``connect()`` per user."""
+    """The database at ``path``: ``migrate()`` once at start-up, then ``connect()`` per user.
+    ``Storage("postgresql://…")`` is a :class:`PostgresStorage`."""
+
+    engine = "sqlite"
+
+    def __new__(cls, path: str | Path):
+        if cls is Storage and postgres.is_postgres_url(str(path)):
+            return super().__new__(PostgresStorage)
+        return super().__new__(cls)
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -78,13 +112,21 @@ class Storage:
     def __repr__(self) -> str:
         return f"Storage({str(self.path)!r})"
 
-    def connect(self) -> sqlite_utils.Database:
-        """A new connection with the pragmas (WAL is a property of the file, set too)."""
+    @property
+    def display(self) -> str:
+        """Where the data is, for messages (never a password)."""
+        return str(self.path)
+
+    def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS) -> sqlite_utils.Database:
+        """A new connection with the pragmas (WAL is a property of the file, set too); a write
+        waits up to ``lock_timeout_ms`` for another connection's lock."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         conn = sqlite3.connect(str(self.path), check_same_thread=False)
         conn.execute("PRAGMA journal_mode=WAL")
         for pragma in PRAGMAS:
             conn.execute(pragma)
+        if lock_timeout_ms != BUSY_TIMEOUT_MS:
+            conn.execute(f"PRAGMA busy_timeout={int(lock_timeout_ms)}")
         return sqlite_utils.Database(conn, execute_plugins=False)
 
     def thread_db(self) -> sqlite_utils.Database:
@@ -99,8 +141,60 @@ class Storage:
         db = self.connect()
         try:
             migrations = migration_set()
+            check_known(applied_migrations(db), self.display)
             pending = [m.name for m in migrations.pending(db)]
             migrations.apply(db)
             return pending
         finally:
             db.close()
+
+    def close(self) -> None:
+        """Nothing held (each thread's connection closes with the thread)."""
+
+
+class PostgresStorage(Storage):
+    """A PostgreSQL database shared by consoles; ``path`` is its URL. ``thread_db`` handles
+    share one connection pool (:data:`app.storage.postgres.POOL_MAX`), made on first use."""
+
+    engine = "postgresql"
+
+    def __init__(self, path: str):
+        self.path = str(path)
+        self._local = threading.local()
+        self._pool = None
+        self._pool_lock = threading.Lock()
+
+    @property
+    def display(self) -> str:
+        return re.sub(r"://([^:@/]*):[^@/]*@", r"://\1:***@", self.path)
+
+    def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS) -> postgres.PgDatabase:
+        try:
+            conn = postgres.connect(self.path, lock_timeout_ms=lock_timeout_ms)
+        except sqlite3.OperationalError as exc:
+            raise StorageUnavailable(self.display, exc.__cause__ or exc) from None
+        return postgres.PgDatabase(connection=conn)
+
+    def thread_db(self) -> postgres.PgDatabase:
+        db = getattr(self._local, "db", None)
+        if db is None:
+            with self._pool_lock:
+                if self._pool is None:
+                    try:
+                        self._pool = postgres.pool(self.path)
+                    except Exception as exc:            # noqa: BLE001 - psycopg_pool's timeout
+                        raise StorageUnavailable(self.display, exc) from None
+            db = self._local.db = postgres.PgDatabase(connection_pool=self._pool)
+        return db
+
+    def migrate(self) -> list[str]:
+        db = self.connect()
+        try:
+            return postgres.migrate(db, self.display)
+        finally:
+            db.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None

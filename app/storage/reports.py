@@ -17,6 +17,14 @@ _PUSH_COLUMNS = ("id, session_id, url, status, attempts, response_status, respon
                  "created_by, created_at, finished_at")
 
 
+def _save_by_session(db, table: str, row: dict) -> None:
+    """Insert the session's row of ``table``, or replace what it holds (either engine)."""
+    columns = ", ".join(row)
+    changes = ", ".join(f"{name} = excluded.{name}" for name in row if name != "session_id")
+    db.execute(f"INSERT INTO {table} ({columns}) VALUES ({', '.join('?' for _ in row)}) "
+               f"ON CONFLICT (session_id) DO UPDATE SET {changes}", tuple(row.values()))
+
+
 def stored_outcomes(db, session_ids: list[int], version: int) -> dict[int, dict]:
     """{session id: metrics} of the given sessions whose stored outcome has ``version``."""
     if not session_ids:
@@ -28,9 +36,9 @@ def stored_outcomes(db, session_ids: list[int], version: int) -> dict[int, dict]
 
 
 def store_outcome(db, session_id: int, version: int, metrics: dict) -> None:
-    db.execute("INSERT OR REPLACE INTO session_outcomes (session_id, version, metrics, "
-               "computed_at) VALUES (?, ?, ?, ?)",
-               (session_id, version, encode_json(metrics), utc_now()))
+    _save_by_session(db, "session_outcomes", {"session_id": session_id, "version": version,
+                                              "metrics": encode_json(metrics),
+                                              "computed_at": utc_now()})
 
 
 def stored_report(db, session_id: int, fingerprint: str) -> bytes | None:
@@ -62,9 +70,9 @@ def stored_report_sizes(db, fingerprints: dict[int, str]) -> dict[int, int]:
 
 
 def store_report(db, session_id: int, fingerprint: str, pdf: bytes) -> None:
-    db.execute("INSERT OR REPLACE INTO session_reports (session_id, fingerprint, pdf, sha256, "
-               "generated_at) VALUES (?, ?, ?, ?, ?)",
-               (session_id, fingerprint, pdf, hashlib.sha256(pdf).hexdigest(), utc_now()))
+    _save_by_session(db, "session_reports", {
+        "session_id": session_id, "fingerprint": fingerprint, "pdf": pdf,
+        "sha256": hashlib.sha256(pdf).hexdigest(), "generated_at": utc_now()})
 
 
 def add_push(db, *, session_id: int, url: str, bundle: dict, status: str, attempts: list[dict],

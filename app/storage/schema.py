@@ -14,17 +14,52 @@ from pathlib import Path
 
 from sqlite_utils import Migrations
 
-from app.exceptions import ModelFileError
+from app.exceptions import ConsoleError, ModelFileError
 
 MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "migrations"
 MIGRATION_SET = "rehab-console"
 _NAME = re.compile(r"^\d{4}_[a-z0-9_]+\.py$")
 
 
+class SchemaTooNew(ConsoleError):
+    """The database was migrated by a newer console: this code does not know its schema."""
+
+    def __init__(self, where: str, unknown: list[str]):
+        self.unknown = unknown
+        super().__init__(f"database {where}: its schema is newer than this console (applied "
+                         f"migrations this code does not have: {', '.join(unknown)}); "
+                         "run the newer console, or upgrade this one")
+
+
+def check_known(applied: list[str], where: str, directory: Path = MIGRATIONS_DIR) -> None:
+    """Raise :class:`SchemaTooNew` when ``applied`` names a migration ``directory`` lacks."""
+    known = {name for name, _ in migration_functions(directory)}
+    unknown = [name for name in applied if name not in known]
+    if unknown:
+        raise SchemaTooNew(where, unknown)
+
+
+def applied_migrations(db) -> list[str]:
+    """The names of the migrations applied to ``db``, in the order applied (either engine)."""
+    if getattr(db, "dialect", None) == "postgresql":
+        from app.storage.postgres import applied
+        return applied(db)
+    return [m.name for m in migration_set().applied(db)]
+
+
 @lru_cache(maxsize=4)
 def migration_set(directory: Path = MIGRATIONS_DIR) -> Migrations:
-    """Every migration of ``directory`` in order, as one set."""
+    """Every migration of ``directory`` in order, as one set (SQLite's record of them)."""
     migrations = Migrations(MIGRATION_SET)
+    for name, fn in migration_functions(directory):
+        migrations(name=name)(fn)
+    return migrations
+
+
+@lru_cache(maxsize=4)
+def migration_functions(directory: Path = MIGRATIONS_DIR) -> tuple[tuple[str, object], ...]:
+    """(name, migrate function) of every migration of ``directory``, in order."""
+    found = []
     paths = sorted(p for p in directory.glob("*.py") if _NAME.match(p.name))
     numbers = [int(p.name[:4]) for p in paths]
     # Unique and increasing; a gap is allowed because migrations are numbered per change and
@@ -38,5 +73,5 @@ def migration_set(directory: Path = MIGRATIONS_DIR) -> Migrations:
         spec.loader.exec_module(module)
         if not callable(getattr(module, "migrate", None)):
             raise ModelFileError(str(path), "migrate", "each migration defines migrate(db)")
-        migrations(name=path.stem)(module.migrate)
-    return migrations
+        found.append((path.stem, module.migrate))
+    return tuple(found)

@@ -23,6 +23,7 @@ from app.api.context import in_thread
 from app.api.fhir_access import (FHIR_NDJSON, FhirCaller, FhirResponse, FhirRoute, base_url,
                                  grant_of, require, require_some)
 from app.api.security import Principal
+from app.api.settings import default_data_dir
 from app.fhir.bulk import file_name, manifest, remove_expired, run_export
 from app.fhir.outcome import FhirError
 from app.fhir.scopes import READ
@@ -49,7 +50,11 @@ _RESPONSES = {200: {"description": "the manifest (status) or an NDJSON file"},
 
 def _root(request: Request) -> Path:
     settings = request.app.state.settings
-    return Path(settings.fhir_export_dir or Path(settings.db_path).parent / "fhir-exports")
+    if settings.fhir_export_dir:
+        return Path(settings.fhir_export_dir)
+    if isinstance(settings.db_path, Path):
+        return settings.db_path.parent / "fhir-exports"
+    return default_data_dir() / "fhir-exports"         # a shared database: this station's files
 
 
 def _processes(request: Request) -> dict:
