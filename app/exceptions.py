@@ -128,3 +128,31 @@ class RateLimitViolation(LimitViolation):
                  t_s: float | None, si=None):
         self.joint, self.cap = joint, cap
         LimitViolation.__init__(self, joint, quantity, value, -cap, cap, unit, t_s=t_s, si=si)
+
+
+class Conflict(ConsoleError):
+    """The request conflicts with what is stored or who owns it (HTTP 409); names the field,
+    the value and what is allowed."""
+
+    def __init__(self, field: str, value: object, allowed: str, message: str):
+        self.field, self.value, self.allowed = field, value, allowed
+        super().__init__(message)
+
+
+class OtherStation(Conflict):
+    """A session's motion is controlled only by the station that runs it."""
+
+    def __init__(self, session_id: int, station: str | None, here: str):
+        super().__init__("station", station, here,
+                         f"session {session_id} runs at station {station!r}, not at this "
+                         f"station ({here!r}): only {station!r} controls its motion; stop it "
+                         f"there (its console's Stop or e-stop)")
+
+
+class StaleRecord(Conflict):
+    """An If-Match names a revision of the record that is no longer the stored one."""
+
+    def __init__(self, kind: str, key: object, given: str, current: str):
+        super().__init__("If-Match", given, current,
+                         f"{kind} {key} was changed since revision {given}; it is now "
+                         f"{current}: read it again, then apply the change")

@@ -89,9 +89,23 @@ def test_start_up_interrupts_running_and_pending_sessions_only(db, session):
                                       patient_id=session["patient_id"], driver="twin",
                                       realtime=True, created_by="t")
     sessions.update_session(db, running["id"], status="running")
-    assert sessions.interrupt_running(db) == [session["id"], running["id"]]
+    assert sessions.interrupt_running(db, station="A") == [session["id"], running["id"]]
     statuses = {s["id"]: s["status"] for s in sessions.list_sessions(db)}
     assert statuses == {session["id"]: "interrupted", done["id"]: "completed",
                         running["id"]: "interrupted"}
     assert sessions.get_session(db, running["id"])["ended_at"] is not None
-    assert sessions.interrupt_running(db) == []
+    assert sessions.interrupt_running(db, station="A") == []
+
+
+def test_start_up_recovery_interrupts_only_its_own_stations_sessions(db, session):
+    """``session`` was recorded before stations (station NULL): the file's one console's."""
+    at = {}
+    for station in ("A", "B"):
+        at[station] = sessions.create_session(
+            db, prescription_id=session["prescription_id"], patient_id=session["patient_id"],
+            driver="twin", realtime=True, created_by="t", station=station)
+        sessions.update_session(db, at[station]["id"], status="running")
+    assert sessions.interrupt_running(db, station="B") == [session["id"], at["B"]["id"]]
+    assert sessions.get_session(db, at["A"]["id"])["status"] == "running"
+    assert sessions.get_session(db, at["B"]["id"])["station"] == "B"
+    assert sessions.interrupt_running(db, station="A") == [at["A"]["id"]]

@@ -53,10 +53,10 @@ async def _lifespan(app: FastAPI):
     settings, storage = app.state.settings, app.state.storage
     applied = storage.migrate()
     if applied:
-        log.info("database %s: applied %s", storage.path, ", ".join(applied))
+        log.info("database %s: applied %s", storage.display, ", ".join(applied))
     db = storage.connect()
     try:
-        interrupted = interrupt_running(db)
+        interrupted = interrupt_running(db, station=settings.station)
     finally:
         db.close()
     if interrupted:
@@ -87,6 +87,7 @@ async def _lifespan(app: FastAPI):
         if app.state.sessions is not None:
             app.state.sessions.shutdown()
         app.state.reports.close()
+        storage.close()
 
 
 def _render_reports_at_the_end(app: FastAPI) -> None:

@@ -15,15 +15,16 @@ import sqlite_utils
 from fastapi import Depends, Request
 
 from app.storage.audit import record_audit
+from app.storage.postgres import PgDatabase
 
 T = TypeVar("T")
 
 
-async def _db(request: Request) -> sqlite_utils.Database:
+async def _db(request: Request) -> sqlite_utils.Database | PgDatabase:
     return request.app.state.storage.thread_db()
 
 
-Db = Annotated[sqlite_utils.Database, Depends(_db)]
+Db = Annotated[sqlite_utils.Database | PgDatabase, Depends(_db)]
 
 
 async def in_thread(fn: Callable[..., T], *args, **kwargs) -> T:
@@ -36,4 +37,4 @@ def audit(request: Request, db, principal, action: str, *, patient_id: int | Non
     """The request's one audit row (call inside the write's transaction)."""
     return record_audit(db, principal=principal, action=action, method=request.method,
                         path=request.url.path, patient_id=patient_id, before=before,
-                        after=after)
+                        after=after, station=request.app.state.settings.station)

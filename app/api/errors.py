@@ -4,7 +4,8 @@ Body: ``{"detail": message, "field", "value", "allowed"}`` where known (plus ``t
 trajectory refused at a time, ``errors`` for every validation problem). Domain errors:
 :class:`InvalidInput`, request validation, :class:`TrajectoryRefused`, ``MotionRefused`` -> 422;
 unknown ids (``LookupError``) -> 404, but an unknown robot or exercise named in a request body
-is bad input (422); ``ResumeRefused`` -> 409; any other :class:`ConsoleError` -> 400.
+is bad input (422); ``ResumeRefused``, ``Conflict`` (another station's session, a stale
+If-Match) -> 409; a database that cannot be reached -> 503; any other :class:`ConsoleError` -> 400.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
-from app.exceptions import (ConsoleError, InvalidInput, JointLimitViolation, LimitViolation,
+from app.exceptions import (Conflict, ConsoleError, InvalidInput, JointLimitViolation, LimitViolation,
                             MotionRefused, RateLimitViolation, TrajectoryRefused)
 from app.storage.audit import SECRET_MARKERS
 
@@ -90,7 +91,7 @@ def _validation_body(exc: RequestValidationError) -> dict:
 
 def _status(request: Request, exc: ConsoleError) -> int:
     from app.safety.supervisor import ResumeRefused
-    if isinstance(exc, ResumeRefused):
+    if isinstance(exc, (ResumeRefused, Conflict)):
         return 409
     if isinstance(exc, LookupError):
         named_in_path = isinstance(exc, InvalidInput) and exc.field in request.path_params
@@ -106,7 +107,7 @@ def _console_body(exc: ConsoleError) -> dict:
     if isinstance(exc, LimitViolation):
         body.update(field=exc.field, value=exc.value, allowed=exc.allowed, t_s=exc.t_s,
                     quantity=exc.quantity)
-    elif isinstance(exc, (InvalidInput, ResumeRefused)):
+    elif isinstance(exc, (InvalidInput, ResumeRefused, Conflict)):
         body.update(field=exc.field, value=_safe_value(exc.field, exc.value),
                     allowed=exc.allowed)
     elif isinstance(exc, JointLimitViolation):

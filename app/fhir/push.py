@@ -137,7 +137,7 @@ class PushOnFinish:
                 record_audit(db, principal=None, action="session.fhir_push", method="AUTO",
                              path=f"session {sid} finished", patient_id=patient_id,
                              after={"push": record["id"], "status": record["status"],
-                                    "url": s.fhir_push_url})
+                                    "url": s.fhir_push_url}, station=s.station)
             return record
         finally:
             db.close()

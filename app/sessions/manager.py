@@ -371,7 +371,8 @@ class SessionManager:
         interrupted = []
         for attempt in range(100):          # the lock of another process: wait it out
             try:
-                interrupted = session_store.interrupt_running(db, reason=why)
+                interrupted = session_store.interrupt_running(
+                    db, station=self.settings.station, reason=why)
                 break
             except Exception as exc:        # noqa: BLE001
                 if not transient(exc) or attempt == 99:

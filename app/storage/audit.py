@@ -26,9 +26,10 @@ def without_secrets(value: object) -> object:
 
 def record_audit(db, *, principal, action: str, method: str, path: str,
                  patient_id: int | None = None, before: object = None,
-                 after: object = None) -> int:
+                 after: object = None, station: str | None = None) -> int:
     """Append one audit row; ``principal`` has ``kind``, ``name`` and ``role`` (a
-    :class:`app.api.security.Principal`, or None for the console itself)."""
+    :class:`app.api.security.Principal`, or None for the console itself); ``station``: the
+    station whose console made the change."""
     kind = getattr(principal, "kind", "system")
     name = getattr(principal, "name", "console")
     return insert(db, "audit_log", {
@@ -36,7 +37,7 @@ def record_audit(db, *, principal, action: str, method: str, path: str,
         "role": getattr(principal, "role", None), "action": action, "method": method,
         "path": path, "patient_id": patient_id,
         "before": encode_json(without_secrets(before)),
-        "after": encode_json(without_secrets(after))})
+        "after": encode_json(without_secrets(after)), "station": station})
 
 
 def list_audit(db, *, patient_id: int | None = None, limit: int = 100,

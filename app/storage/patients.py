@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import sqlite3
 
-from app.exceptions import InvalidInput
+from app.exceptions import InvalidInput, StaleRecord
 from app.storage.database import NotFound, utc_now
-from app.storage.records import (encode_json, fetch_all, fetch_one, insert, is_unique_violation,
-                                 update)
+from app.storage.records import encode_json, fetch_all, fetch_one, insert, is_unique_violation
 
 PATIENT_FIELDS = ("mrn", "name", "side", "sex", "birth_date", "height_m", "mass_kg", "upper_arm_m",
                   "forearm_m", "hand_m")
 SEGMENT_FIELDS = {"upper_arm_m": "upper_arm", "forearm_m": "forearm", "hand_m": "hand"}
-_COLUMNS = "id, " + ", ".join(PATIENT_FIELDS) + ", created_at, updated_at"
+_COLUMNS = "id, " + ", ".join(PATIENT_FIELDS) + ", created_at, updated_at, revision"
 _ROM_COLUMNS = ("id, patient_id, robot, version, joints, max_velocity_deg_s, "
                 "max_acceleration_deg_s2, humerus_twist, created_by, created_at")
 
@@ -48,15 +47,41 @@ def require_patient(db, pid: int) -> dict:
     return patient
 
 
-def update_patient(db, pid: int, fields: dict) -> dict:
+def update_patient(db, pid: int, fields: dict, *, if_revision: int | None = None) -> dict:
+    """Change the record (its ``revision`` + 1); with ``if_revision``, only if that is still the
+    stored revision (else :class:`StaleRecord`): a compare-and-set in the UPDATE itself."""
     unknown = set(fields) - set(PATIENT_FIELDS)
     if unknown:
         raise InvalidInput("patient", sorted(unknown)[0], ", ".join(PATIENT_FIELDS))
-    require_patient(db, pid)
+    current = require_patient(db, pid)
+    if if_revision is not None and current["revision"] != if_revision:
+        raise StaleRecord("patient", pid, etag(if_revision), etag(current["revision"]))
     if fields:
-        _write_patient(db, lambda: update(db, "patients", pid,
-                                          {**fields, "updated_at": utc_now()}), fields)
+        changes = {**fields, "updated_at": utc_now()}
+        assignments = ", ".join(f"{name} = ?" for name in changes)
+        guard, params = ("AND revision = ?", (if_revision,)) if if_revision is not None else ("", ())
+        cursor = _write_patient(db, lambda: db.execute(
+            f"UPDATE patients SET {assignments}, revision = revision + 1 WHERE id = ? {guard}",
+            (*changes.values(), pid, *params)), fields)
+        if cursor.rowcount == 0:
+            latest = require_patient(db, pid)
+            raise StaleRecord("patient", pid, etag(if_revision), etag(latest["revision"]))
     return get_patient(db, pid)
+
+
+def etag(revision: int) -> str:
+    """The HTTP entity tag of a patient record's revision."""
+    return f'W/"{int(revision)}"'
+
+
+def revision_of(if_match: str) -> int:
+    """The revision an If-Match header names (``W/"3"``, ``"3"``)."""
+    text = if_match.strip()
+    text = text[2:] if text.startswith("W/") else text
+    if not (len(text) >= 3 and text[0] == text[-1] == '"' and text[1:-1].isdigit()):
+        raise InvalidInput("If-Match", if_match, 'the ETag of the record, e.g. W/"3" '
+                           "(from GET /patients/{pid})")
+    return int(text[1:-1])
 
 
 def list_patients(db, *, search: str | None = None, limit: int = 100,

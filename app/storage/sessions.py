@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from app.exceptions import InvalidInput
-from app.storage.database import NotFound, utc_now
+from app.storage.database import NotFound, utc_now, write_transaction
 from app.storage.records import encode_json, fetch_all, fetch_one, finite_or_none, insert, update
 from app.storage.samples import append_samples, count_samples, iter_samples  # noqa: F401
 
@@ -12,7 +12,7 @@ STATUSES = ("pending", "running", "completed", "stopped", "aborted", "interrupte
 FINAL_STATUSES = ("completed", "stopped", "aborted", "interrupted")
 _JSON = ("metrics", "dry_run")
 _COLUMNS = ("id, prescription_id, patient_id, driver, realtime, status, stop_reason, started_at, "
-            "ended_at, metrics, dry_run, created_by, created_at")
+            "ended_at, metrics, dry_run, created_by, created_at, station")
 _UPDATABLE = {"status", "stop_reason", "started_at", "ended_at", "metrics", "dry_run", "driver",
               "realtime"}
 _EVENT_FIELDS = ("t_s", "kind", "joint", "value", "limit_value", "message")
@@ -25,14 +25,15 @@ def _session(row: dict | None) -> dict | None:
 
 
 def create_session(db, *, prescription_id: int, patient_id: int, driver: str, realtime: bool,
-                   created_by: str, metrics: dict | None = None) -> dict:
-    """A new session, status ``pending``; ``metrics``: what is known before it runs (the arm
-    model it is sized with), kept when the run's metrics arrive."""
+                   created_by: str, metrics: dict | None = None,
+                   station: str | None = None) -> dict:
+    """A new session, status ``pending``, run at ``station``; ``metrics``: what is known before
+    it runs (the arm model it is sized with), kept when the run's metrics arrive."""
     sid = insert(db, "sessions", {"prescription_id": prescription_id, "patient_id": patient_id,
                                   "driver": driver, "realtime": int(bool(realtime)),
                                   "status": "pending", "created_by": created_by,
                                   "created_at": utc_now(),
-                                  "metrics": encode_json(metrics)})
+                                  "metrics": encode_json(metrics), "station": station})
     return get_session(db, sid)
 
 
@@ -73,17 +74,21 @@ def list_sessions(db, *, patient_id: int | None = None) -> list[dict]:
                                                "ORDER BY id DESC", params, _JSON)]
 
 
-def interrupt_running(db, *, reason: str = "the console stopped while the session was "
-                                          "running") -> list[int]:
-    """Sessions left ``running`` or ``pending`` (at start-up: by a crash; or by a controller
-    process that died) become ``interrupted`` with ``reason``; returns their ids."""
-    with db.atomic():
-        ids = [r[0] for r in db.execute("SELECT id FROM sessions WHERE status IN "
-                                        "('running', 'pending') ORDER BY id").fetchall()]
+def interrupt_running(db, *, station: str | None, reason: str = "the console stopped while "
+                                                               "the session was running"
+                      ) -> list[int]:
+    """This station's sessions left ``running`` or ``pending`` (at start-up: by a crash; or by
+    a controller process that died) become ``interrupted`` with ``reason``; returns their ids.
+    Sessions of other stations sharing the database are theirs to recover; those recorded
+    before stations (station NULL) belonged to the one console of the file, taken as this one."""
+    mine = "status IN ('running', 'pending') AND (station = ? OR station IS NULL)"
+    with write_transaction(db):
+        ids = [r[0] for r in db.execute(f"SELECT id FROM sessions WHERE {mine} ORDER BY id",
+                                        (station,)).fetchall()]
         if ids:
             db.execute("UPDATE sessions SET status = 'interrupted', ended_at = coalesce("
-                       "ended_at, ?), stop_reason = coalesce(stop_reason, ?) "
-                       "WHERE status IN ('running', 'pending')", (utc_now(), reason))
+                       f"ended_at, ?), stop_reason = coalesce(stop_reason, ?) WHERE {mine}",
+                       (utc_now(), reason, station))
     return ids
 
 

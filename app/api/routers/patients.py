@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Header, Query, Request
 
 from app.api.context import Db, audit
 from app.api.responses import JsonBytes, json_response
@@ -34,7 +34,7 @@ async def create_patient(body: PatientCreate, request: Request, db: Db,
         patient = store.create_patient(db, _stored(body.model_dump()))
         audit(request, db, principal, "patient.create", patient_id=patient["id"], after=patient)
     request.app.state.patient_lists.invalidate()
-    return json_response(patient, 201)
+    return _with_etag(patient, 201)
 
 
 @router.get("", response_model=PatientList, summary="List or search patients")
@@ -53,25 +53,36 @@ async def list_patients(request: Request, db: Db, principal: Reader,
     return JsonBytes(body)
 
 
-@router.get("/{pid}", response_model=PatientOut, summary="Read a patient")
+def _with_etag(patient: dict, status_code: int = 200):
+    response = json_response(patient, status_code)
+    response.headers["ETag"] = store.etag(patient["revision"])
+    return response
+
+
+@router.get("/{pid}", response_model=PatientOut, summary="Read a patient (ETag: its revision)")
 async def get_patient(pid: PatientId, db: Db, principal: Reader):
-    return json_response(store.require_patient(db, pid))
+    return _with_etag(store.require_patient(db, pid))
 
 
-@router.patch("/{pid}", response_model=PatientOut, summary="Change a patient's record")
+@router.patch("/{pid}", response_model=PatientOut,
+              summary="Change a patient's record; with If-Match (the ETag read), only if no "
+                      "one changed it since (else 409); without, the change applies as sent",
+              responses={409: {"description": "If-Match names a stale revision: read again"}})
 async def update_patient(pid: PatientId, body: PatientUpdate, request: Request, db: Db,
-                         principal: ClinicianWriter):
+                         principal: ClinicianWriter,
+                         if_match: Annotated[str | None, Header(max_length=100)] = None):
     fields = _stored(body.model_dump(exclude_unset=True))
     for required in ("mrn", "name", "side"):
         if required in fields and fields[required] is None:
             raise InvalidInput(required, None, f"a value: {required} cannot be cleared")
+    revision = store.revision_of(if_match) if if_match is not None else None
     with write_transaction(db):
         before = store.require_patient(db, pid)
-        after = store.update_patient(db, pid, fields)
+        after = store.update_patient(db, pid, fields, if_revision=revision)
         audit(request, db, principal, "patient.update", patient_id=pid, before=before,
               after=after)
     request.app.state.patient_lists.invalidate()
-    return json_response(after)
+    return _with_etag(after)
 
 
 @router.get("/{pid}/sessions", response_model=SessionHistory,

@@ -26,7 +26,7 @@ from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
 from app.api.security import (MOTION_SECURITY, Authenticated, MotionOperator, Principal,
                               Reader, authenticate_connection)
-from app.exceptions import InvalidInput
+from app.exceptions import InvalidInput, OtherStation
 from app.prescribing import plan_from_record
 from app.prescribing.plans import rom_profile
 from app.prescribing.robots import check_side, fitted_robot, patient_body_mass
@@ -65,6 +65,14 @@ def _send_stop(request: Request, session_id: int | None, reason: str) -> None:
                                  "not running commands nothing: the drives hold or remove "
                                  "power by themselves once its heartbeat stops. Check the "
                                  "patient and the arm.") from None
+
+
+def _require_this_station(request: Request, session: dict) -> None:
+    """A session of another station sharing the database: this console's controller does not
+    run it, so a stop here cannot reach its arm: 409 naming the station that can."""
+    here = request.app.state.settings.station
+    if session["station"] is not None and session["station"] != here:
+        raise OtherStation(session["id"], session["station"], here)
 
 
 def session_document(db, session: dict) -> dict:
@@ -108,7 +116,8 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     with write_transaction(db):
         session = store.create_session(db, prescription_id=pid, patient_id=patient["id"],
                                        driver=body.driver, realtime=body.realtime,
-                                       created_by=principal.label, metrics={"arm": arm})
+                                       created_by=principal.label, metrics={"arm": arm},
+                                       station=settings.station)
         audit(request, db, principal, "session.start", patient_id=patient["id"],
               after={"session": session["id"], "prescription": pid, **body.model_dump(),
                      "arm": arm})
@@ -135,12 +144,21 @@ async def get_session(sid: SessionId, db: Db, principal: Reader):
 
 @router.post("/sessions/{sid}/stop", response_model=SessionOut,
              summary="Protective stop of this session (idempotent; any authenticated caller)",
-             responses={503: {"description": "the stop was not delivered: no controller is up"}})
+             responses={409: {"description": "the session runs at another station (named): "
+                                             "only its console can stop its arm"},
+                        503: {"description": "the stop was not delivered: no controller is up"}})
 async def stop_session(sid: SessionId, request: Request, db: Db, principal: Authenticated,
                        body: StopRequest | None = None):
     reason = (body.reason if body and body.reason else None) or f"stopped by {principal.label}"
-    _send_stop(request, sid, reason)               # first: before any database work
+    try:
+        _send_stop(request, sid, reason)           # first: before any database work
+    except HTTPException:
+        known = store.get_session(db, sid)
+        if known is not None:
+            _require_this_station(request, known)      # not ours: 409 naming whose, not 503
+        raise
     session = store.require_session(db, sid)
+    _require_this_station(request, session)
     document = await in_thread(lambda: session_document(
         request.app.state.storage.thread_db(), session))     # a count over many samples
     response = json_response(document)

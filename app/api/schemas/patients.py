@@ -78,10 +78,12 @@ class PatientOut(BaseModel):
     hand_m: float | None
     created_at: str
     updated_at: str
+    revision: int = Field(description="counts the saves of this record; the ETag is "
+                          "W/\"<revision>\": send it as If-Match on PATCH")
 
     model_config = {"json_schema_extra": {"examples": [
         {"id": 1, **EXAMPLE, "created_at": "2026-11-01T09:00:00.000000+00:00",
-         "updated_at": "2026-11-01T09:00:00.000000+00:00"}]}}
+         "updated_at": "2026-11-01T09:00:00.000000+00:00", "revision": 1}]}}
 
 
 class PatientList(BaseModel):
@@ -106,6 +108,8 @@ class SessionSummary(BaseModel):
     metrics: dict | None
     created_by: str
     created_at: str
+    station: str | None = Field(description="the station that runs the session (only it "
+                                "controls its motion); null: recorded before stations")
 
 
 class SessionHistory(BaseModel):
