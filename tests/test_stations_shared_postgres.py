@@ -112,8 +112,7 @@ def test_ten_concurrent_rom_saves_from_two_stations_make_ten_consecutive_version
     for thread in threads:
         thread.join()
     assert [r.status_code for r in replies] == [200] * 10, [r.text for r in replies]
-    history = clinicians["B"].get(f"/api/v1/patients/{pid}/rom/history").json()
-    versions = history["versions"] if isinstance(history, dict) else history
+    versions = clinicians["B"].get(f"/api/v1/patients/{pid}/rom/history").json()["versions"]
     assert sorted(v["version"] for v in versions) == list(range(1, 11))
     assert sorted(v["joints"]["elbow_flexion"]["max_deg"] for v in versions) == \
         list(range(90, 100))

@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "app.cli.planning",
     "app.cli.twin",
     "app.cli.server",
+    "app.cli.database",
     "app.cli.simulate",
     "app.cli.report",
     "app.cli.fhir_clients",
