@@ -54,3 +54,27 @@ def new_session(db, *, mrn: str = "S-1") -> dict:
     return sessions.create_session(db, prescription_id=prescription["id"],
                                    patient_id=patient["id"], driver="twin", realtime=True,
                                    created_by="user:c")
+
+
+def session_in_first_schema(db, *, mrn: str = "S-1", status: str = "pending") -> dict:
+    """A session of a new patient written with 0001's columns only (for a database migrated
+    part-way, which the storage functions of today cannot write): ``{"id", "patient_id"}``."""
+    def add(table: str, row: dict) -> int:
+        cursor = db.execute(f"INSERT INTO {table} ({', '.join(row)}) VALUES "
+                            f"({', '.join('?' for _ in row)})", tuple(row.values()))
+        return cursor.lastrowid
+    pid = add("patients", {"mrn": mrn, "name": "Sam", "side": "left", "created_at": "t0",
+                           "updated_at": "t0"})
+    rom = add("rom_profiles", {"patient_id": pid, "robot": "exo6", "version": 1, "joints": "{}",
+                               "max_velocity_deg_s": 20, "max_acceleration_deg_s2": 40,
+                               "created_by": "t", "created_at": "t0"})
+    rx = add("prescriptions", {"patient_id": pid, "robot": "exo6", "exercise": "elbow_lift",
+                               "parameters": "{}", "rom_profile_id": rom, "rom": "{}",
+                               "segments_m": "{}", "plan": "{}", "created_by": "t",
+                               "created_at": "t0"})
+    sid = add("sessions", {"prescription_id": rx, "patient_id": pid, "driver": "twin",
+                           "realtime": 1, "status": status, "created_by": "t",
+                           "created_at": "t0"})
+    if getattr(db, "dialect", "sqlite") == "sqlite":
+        db.conn.commit()
+    return {"id": sid, "patient_id": pid}

@@ -12,7 +12,7 @@ from app.motion.samples import CHANNEL_NAMES
 from app.storage import Storage
 from app.storage import samples as sample_store
 from app.storage.schema import MIGRATION_SET, migration_set
-from tests.storage_fixtures import new_session
+from tests.storage_fixtures import session_in_first_schema
 
 
 def _previous_schema(path) -> Storage:
@@ -47,8 +47,8 @@ def _old_rows(rng, n: int, gap_at: int) -> list[tuple]:
 def test_samples_of_the_previous_schema_convert_bit_for_bit(tmp_path, rng):
     storage = _previous_schema(tmp_path / "old.db")
     db = storage.connect()
-    sid = new_session(db)["id"]
-    other = new_session(db, mrn="S-2")["id"]
+    sid = session_in_first_schema(db)["id"]
+    other = session_in_first_schema(db, mrn="S-2")["id"]
     rows = _old_rows(rng, 2345, gap_at=1500)
     db.conn.executemany("INSERT INTO samples VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                         [(sid, *r) for r in rows] + [(other, *rows[0])])

@@ -1,9 +1,12 @@
-"""API load: authenticated ``GET /api/v1/patients`` (50 patients) under ``wrk``.
+"""API load: authenticated ``GET /api/v1/patients`` (50 patients) under ``wrk``, on each engine.
 
-The console runs as ``rehab serve`` in a subprocess on a fresh database in a temporary folder
-(50 patients, a read token); Debian's ``wrk`` (``apt-get install -y wrk``) loads it at 50 and at
-5 connections, idle and again while a real-time twin session runs. Targets (issue 7): >= 1500
-requests/s at 50 connections with p99 <= 100 ms; p99 <= 10 ms at 5 connections.
+The console runs as ``rehab serve`` in a subprocess on a fresh database (a SQLite file in a
+temporary folder; then a database of a throw-away PostgreSQL cluster, when PostgreSQL's server
+programs are installed) with 50 patients and a read token; Debian's ``wrk`` (``apt-get install
+-y wrk``) loads it at 50 and at 5 connections, idle and again while a real-time twin session
+runs. Targets (issue 7): >= 1500 requests/s at 50 connections with p99 <= 100 ms; p99 <= 10 ms
+at 5 connections; on PostgreSQL (issue 20), at least 0.7x SQLite's requests/s at 50
+connections. Each engine also reports the recorder's samples written per second.
 """
 
 from __future__ import annotations
@@ -21,9 +24,12 @@ import httpx
 
 from app.bench import Timing
 from app.bench.clinician import seed_clinician, signed_in
+from app.bench.recording import recorder_writes
+from app.storage.scratch_cluster import ClusterUnavailable, start_cluster, stop_cluster
 
 PATIENTS = 50
 TARGET_RPS = 1500.0
+PG_SHARE = 0.7                   # PostgreSQL's GET /patients at 50 connections, of SQLite's
 _UNITS = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
 
 
@@ -33,25 +39,44 @@ def run(*, quick: bool) -> list[Timing]:
         raise RuntimeError("the api suite needs wrk: apt-get install -y wrk")
     seconds = 2 if quick else 8
     with tempfile.TemporaryDirectory(prefix="rehab-bench-") as folder:
-        db_path = Path(folder) / "console.db"
-        read_token, password = _seed(db_path)
-        port = _free_port()
-        server = _start(db_path, port)
-        try:
-            url = f"http://127.0.0.1:{port}"
-            _wait(url, read_token, server)
-            timings = _load(wrk, url, read_token, seconds, "")
-            session = _start_session(url, password)
-            if session is not None:
-                timings += _load(wrk, url, read_token, seconds, ", rt session")
-                _check_session(url, password, session)
-        finally:
-            server.terminate()
-            server.wait(timeout=30)
-    return timings
+        timings = _engine(wrk, Path(folder) / "console.db", seconds, "", quick)
+    try:
+        cluster = start_cluster()
+    except ClusterUnavailable:
+        return timings                   # SQLite only: no PostgreSQL server programs here
+    try:
+        sqlite_rps = 1.0 / timings[0].per_item_s
+        pg = _engine(wrk, cluster.new_database(), seconds, ", postgresql", quick,
+                     target_rps=PG_SHARE * sqlite_rps)
+    finally:
+        stop_cluster(cluster)
+    return timings + pg
 
 
-def _seed(db_path: Path) -> tuple[str, str]:
+def _engine(wrk: str, db, seconds: int, engine: str, quick: bool,
+            target_rps: float = TARGET_RPS) -> list[Timing]:
+    """The load (idle, then beside a real-time session) on the database ``db``, and the
+    recorder's writes into it."""
+    read_token, password = _seed(db)
+    port = _free_port()
+    server = _start(db, port)
+    try:
+        url = f"http://127.0.0.1:{port}"
+        _wait(url, read_token, server)
+        timings = _load(wrk, url, read_token, seconds, engine, target_rps)
+        session = _start_session(url, password)
+        if session is not None:
+            timings += _load(wrk, url, read_token, seconds, f"{engine}, rt session",
+                             target_rps)
+            _check_session(url, password, session)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    written = recorder_writes(db, 6_000 if quick else 60_000)
+    return timings + [written._replace(suite="api", name=written.name + engine)]
+
+
+def _seed(db_path: Path | str) -> tuple[str, str]:
     """50 patients, a read token for the load and a clinician for the session: (token,
     the clinician's password)."""
     from app.api.passwords import new_bearer_token, secret_hash
@@ -82,7 +107,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start(db_path: Path, port: int) -> subprocess.Popen:
+def _start(db_path: Path | str, port: int) -> subprocess.Popen:
     env = {**os.environ, "REHAB_ADMIN_PASSWORD": "bench admin password"}
     return subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
                              "--db", str(db_path)], env=env, stdout=subprocess.DEVNULL,
@@ -107,12 +132,13 @@ def _auth(token: str) -> dict:
     return {"Authorization": f"Bearer {token}"}
 
 
-def _load(wrk: str, url: str, token: str, seconds: int, label: str) -> list[Timing]:
+def _load(wrk: str, url: str, token: str, seconds: int, label: str,
+          target_rps: float) -> list[Timing]:
     out = []
     for connections, p99_target in ((50, 0.100), (5, 0.010)):
         rps, p99, requests = _wrk(wrk, url + "/api/v1/patients", token, connections, seconds)
         out.append(Timing("api", f"GET /patients {connections} conns{label}", requests,
-                          "request", 1.0 / rps, 1.0 / TARGET_RPS if connections == 50 else None))
+                          "request", 1.0 / rps, 1.0 / target_rps if connections == 50 else None))
         out.append(Timing("api", f"GET /patients p99 {connections} conns{label}", requests,
                           "request", p99, p99_target))
     return out

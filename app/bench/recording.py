@@ -22,7 +22,7 @@ def run(*, quick: bool) -> list[Timing]:
     rows = 18_001 if quick else ROWS
     with tempfile.TemporaryDirectory(prefix="rehab-bench-recording-") as folder:
         path = Path(folder) / "console.db"
-        timings = [_recorder(path, 6_000 if quick else 60_000)]
+        timings = [recorder_writes(path, 6_000 if quick else 60_000)]
         timings += _exports(path, rows, quick)
     return timings
 
@@ -55,7 +55,9 @@ def _blocks(rows: int, per_block: int):
                           {name: q + i for i, name in enumerate(CHANNEL_NAMES)})
 
 
-def _recorder(path: Path, samples: int) -> Timing:
+def recorder_writes(path: Path | str, samples: int) -> Timing:
+    """Samples written per second by the recorder into the database ``path`` (a SQLite file
+    or a PostgreSQL URL)."""
     from app.sessions.recorder import PendingWrites
     from app.storage import Storage
     storage = Storage(path)

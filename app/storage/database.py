@@ -22,7 +22,7 @@ import sqlite_utils
 
 from app.exceptions import ConsoleError
 from app.storage import postgres
-from app.storage.schema import applied_migrations, check_known, migration_set
+from app.storage.schema import MIGRATIONS_DIR, applied_migrations, check_known, migration_set
 
 BUSY_TIMEOUT_MS = 5000
 PRAGMAS = ("PRAGMA foreign_keys=ON", "PRAGMA synchronous=FULL",
@@ -136,12 +136,13 @@ class Storage:
             db = self._local.db = self.connect()
         return db
 
-    def migrate(self) -> list[str]:
-        """Apply the pending migrations in order; returns the names applied (none: up to date)."""
+    def migrate(self, *, directory: Path = MIGRATIONS_DIR) -> list[str]:
+        """Apply the pending migrations in order; returns the names applied (none: up to date).
+        :class:`SchemaTooNew` when the database has one this code lacks."""
         db = self.connect()
         try:
-            migrations = migration_set()
-            check_known(applied_migrations(db), self.display)
+            migrations = migration_set(directory)
+            check_known(applied_migrations(db), self.display, directory)
             pending = [m.name for m in migrations.pending(db)]
             migrations.apply(db)
             return pending
@@ -187,10 +188,10 @@ class PostgresStorage(Storage):
             db = self._local.db = postgres.PgDatabase(connection_pool=self._pool)
         return db
 
-    def migrate(self) -> list[str]:
+    def migrate(self, *, directory: Path = MIGRATIONS_DIR) -> list[str]:
         db = self.connect()
         try:
-            return postgres.migrate(db, self.display)
+            return postgres.migrate(db, self.display, directory)
         finally:
             db.close()
 

@@ -275,7 +275,7 @@ def applied(db: PgDatabase) -> list[str]:
     return [r[0] for r in db.execute(f"SELECT name FROM {MIGRATIONS_TABLE} ORDER BY id")]
 
 
-def migrate(db: PgDatabase, where: str) -> list[str]:
+def migrate(db: PgDatabase, where: str, directory) -> list[str]:
     """Apply the pending numbered migrations (the functions SQLite runs), each in its own
     transaction under the write lock: consoles starting together migrate once. Returns the
     names applied."""
@@ -286,10 +286,10 @@ def migrate(db: PgDatabase, where: str) -> list[str]:
         db.execute(f"CREATE TABLE IF NOT EXISTS {MIGRATIONS_TABLE} (id INTEGER PRIMARY KEY, "
                    "name TEXT NOT NULL UNIQUE, applied_at TEXT NOT NULL)")
     done = []
-    for name, fn in migration_functions():
+    for name, fn in migration_functions(directory):
         with db.transaction(exclusive=True):
             names = applied(db)
-            check_known(names, where)
+            check_known(names, where, directory)
             if name in names:
                 continue
             fn(db)
