@@ -126,3 +126,16 @@ def test_a_disabled_user_can_no_longer_log_in(api):
     again = httpx.post(str(admin.base_url) + "/api/v1/auth/login",
                        json={"username": "leaver", "password": PASSWORD})
     assert again.status_code == 401
+
+
+def test_a_revoked_token_is_refused_on_its_very_next_request(api):
+    """The token lookup may be cached (PostgreSQL): a revocation still counts at once."""
+    issued = api["admin"].post("/api/v1/tokens", json={"name": "short-lived",
+                                                        "scopes": ["read"]})
+    assert issued.status_code == 201, issued.text
+    headers = {"Authorization": f"Bearer {issued.json()['token']}"}
+    url = str(api["admin"].base_url)
+    for _ in range(3):                                   # warm any cache
+        assert httpx.get(url + "/api/v1/patients", headers=headers).status_code == 200
+    assert api["admin"].delete(f"/api/v1/tokens/{issued.json()['id']}").status_code == 200
+    assert httpx.get(url + "/api/v1/patients", headers=headers).status_code == 401

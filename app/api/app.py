@@ -122,6 +122,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         free_per_address=settings.login_free_attempts_per_address,
         base_s=settings.login_backoff_base_s, max_s=settings.login_backoff_max_s)
     app.state.patient_lists = ResponseCache()
+    app.state.tokens = ResponseCache()            # active bearer tokens, on PostgreSQL
     install_error_handlers(app)
     app.add_middleware(RequireCredentials)
     for module in (patients, rom, prescriptions, robots, exercises, custom_exercises, auth,

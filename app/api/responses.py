@@ -42,13 +42,25 @@ class ResponseCache:
         self._version += 1
         self._entries.clear()
 
-    def _key(self, db, params: tuple) -> tuple:
-        return (id(db.conn), self._version, data_version(db), params)
+    def _key(self, db, params: tuple, version) -> tuple:
+        return (id(db.conn), self._version, data_version(db) if version is None else version,
+                params)
 
-    def get(self, db, params: tuple) -> bytes | None:
-        return self._entries.get(self._key(db, params))
+    def get(self, db, params: tuple, *, version=None):
+        """The entry, if the data is unchanged; ``version``: the request's data version
+        (:func:`request_data_version`), else read now."""
+        return self._entries.get(self._key(db, params, version))
 
-    def put(self, db, params: tuple, body: bytes) -> None:
+    def put(self, db, params: tuple, body, *, version=None) -> None:
         if len(self._entries) >= self.max_entries:
             self._entries.clear()
-        self._entries[self._key(db, params)] = body
+        self._entries[self._key(db, params, version)] = body
+
+
+def request_data_version(connection, db):
+    """The database's data version as this request first read it (read once per request: on
+    PostgreSQL each read is a round trip to the server)."""
+    state = connection.state
+    if getattr(state, "data_version", None) is None:
+        state.data_version = data_version(db)
+    return state.data_version

@@ -21,6 +21,7 @@ from fastapi import Depends, HTTPException, Request
 from starlette.requests import HTTPConnection
 
 from app.api.passwords import new_secret, secret_hash
+from app.api.responses import request_data_version
 from app.storage import users as user_store
 
 COOKIE_NAME = "rehab_session"
@@ -105,12 +106,28 @@ def authenticate_connection(connection: HTTPConnection) -> Principal | None:
     return _resolve(connection)[0]
 
 
+def _active_token(connection: HTTPConnection, db, token_hash: str) -> dict | None:
+    """The unrevoked token with that hash. On PostgreSQL from a cache keyed by the data version
+    (any commit, this console's own included, changes it, so a revocation counts at once) that
+    the request reads once for its other cached reads too: one round trip instead of two. On
+    SQLite a lookup: there the data version ignores this process's own commits."""
+    if connection.app.state.storage.engine != "postgresql":
+        return user_store.active_token(db, token_hash)
+    cache, version = connection.app.state.tokens, request_data_version(connection, db)
+    token = cache.get(db, (token_hash,), version=version)
+    if token is None:
+        token = user_store.active_token(db, token_hash)
+        if token is not None:
+            cache.put(db, (token_hash,), token, version=version)
+    return token
+
+
 def _resolve(connection: HTTPConnection) -> tuple[Principal | None, str | None]:
     """(principal, the session's CSRF token when authenticated by cookie)."""
     db = connection.app.state.storage.thread_db()
     scheme, _, credentials = connection.headers.get("authorization", "").partition(" ")
     if scheme.lower() == "bearer" and credentials.strip():
-        token = user_store.active_token(db, secret_hash(credentials.strip()))
+        token = _active_token(connection, db, secret_hash(credentials.strip()))
         if token is None:
             raise _unauthorised("the bearer token is unknown or revoked")
         return Principal("token", token["name"], None, token_scopes(token["scopes"]),

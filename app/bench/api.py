@@ -41,7 +41,7 @@ def run(*, quick: bool) -> list[Timing]:
     with tempfile.TemporaryDirectory(prefix="rehab-bench-") as folder:
         timings = _engine(wrk, Path(folder) / "console.db", seconds, "", quick)
     try:
-        cluster = start_cluster()
+        cluster = start_cluster(durable=True)
     except ClusterUnavailable:
         return timings                   # SQLite only: no PostgreSQL server programs here
     try:

@@ -11,6 +11,7 @@ and each is used by one thread at a time: :meth:`Storage.thread_db` keeps one pe
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import datetime
 import re
@@ -153,6 +154,14 @@ class Storage:
         """Nothing held (each thread's connection closes with the thread)."""
 
 
+def _in_event_loop() -> bool:
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        return False
+    return True
+
+
 class PostgresStorage(Storage):
     """A PostgreSQL database shared by consoles; ``path`` is its URL. ``thread_db`` handles
     share one connection pool (:data:`app.storage.postgres.POOL_MAX`), made on first use."""
@@ -169,15 +178,22 @@ class PostgresStorage(Storage):
     def display(self) -> str:
         return re.sub(r"://([^:@/]*):[^@/]*@", r"://\1:***@", self.path)
 
-    def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS) -> postgres.PgDatabase:
+    def _open(self, lock_timeout_ms: int = BUSY_TIMEOUT_MS):
         try:
-            conn = postgres.connect(self.path, lock_timeout_ms=lock_timeout_ms)
+            return postgres.connect(self.path, lock_timeout_ms=lock_timeout_ms)
         except sqlite3.OperationalError as exc:
             raise StorageUnavailable(self.display, exc.__cause__ or exc) from None
-        return postgres.PgDatabase(connection=conn)
+
+    def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS) -> postgres.PgDatabase:
+        return postgres.PgDatabase(connection=self._open(lock_timeout_ms))
 
     def thread_db(self) -> postgres.PgDatabase:
+        """The event loop's thread: a connection of its own (it runs every request's short
+        queries, one at a time); any other thread: statements on the shared pool."""
         db = getattr(self._local, "db", None)
+        if db is None and _in_event_loop():
+            db = self._local.db = postgres.PgDatabase(connection=self._open(),
+                                                      reconnect=self._open)
         if db is None:
             with self._pool_lock:
                 if self._pool is None:

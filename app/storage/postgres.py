@@ -31,6 +31,7 @@ a serialization failure to retry. Readers take no lock.
 from __future__ import annotations
 
 import contextlib
+import functools
 import re
 import sqlite3
 
@@ -41,10 +42,12 @@ from psycopg_pool import ConnectionPool
 URL_PREFIXES = ("postgresql://", "postgres://")
 WRITE_LOCK = 20_000_020                # the advisory lock key of "the database's write lock"
 LOCK_TIMEOUT_MS = 5000                 # as SQLite's busy timeout (database.BUSY_TIMEOUT_MS)
-# One connection for the event loop, one for the recorder, the rest for worker threads
-# (anyio's pool runs at most a few database calls at once: each statement borrows a connection
-# only while it runs). Two consoles on a default server (max_connections 100) use 24.
-POOL_MAX = 12
+# The worker threads' pool: each statement borrows a connection only while it runs (a
+# transaction, until it ends), so a few serve anyio's threads. The event loop and the recorder
+# have a connection of their own each: a console uses at most POOL_MAX + 2 (plus one per
+# sample-export, report or Bulk Data process while it runs); a default server
+# (max_connections 100) takes several stations.
+POOL_MAX = 8
 
 # Any transaction's commit changes the snapshot (its xid leaves the in-progress list or moves
 # xmax); the response cache takes it as its "data version".
@@ -82,6 +85,7 @@ def is_postgres_url(target: object) -> bool:
     return isinstance(target, str) and target.startswith(URL_PREFIXES)
 
 
+@functools.lru_cache(maxsize=2048)
 def postgres_sql(sql: str, *, placeholders: bool = True) -> str:
     """The SQLite statement ``sql`` in PostgreSQL's dialect (see the module docstring)."""
     sql = _TRIGGER.sub(lambda m: f"CREATE TRIGGER {m[1]} BEFORE {m[2]} ON {m[3]} FOR EACH ROW "
@@ -171,8 +175,9 @@ class PgDatabase:
     dialect = "postgresql"
 
     def __init__(self, *, connection: psycopg.Connection | None = None,
-                 connection_pool: ConnectionPool | None = None, identity_tables=None):
-        self._own, self._pool = connection, connection_pool
+                 connection_pool: ConnectionPool | None = None, identity_tables=None,
+                 reconnect=None):
+        self._own, self._pool, self._reconnect = connection, connection_pool, reconnect
         self._held: psycopg.Connection | None = None
         self._identity = identity_tables
 
@@ -184,12 +189,17 @@ class PgDatabase:
     def in_transaction(self) -> bool:
         return self._held is not None
 
+    def _own_connection(self) -> psycopg.Connection:
+        if self._own.broken and self._reconnect is not None:    # the server restarted
+            self._own = self._reconnect()
+        return self._own
+
     @contextlib.contextmanager
     def _connection(self):
         if self._held is not None:
             yield self._held
         elif self._own is not None:
-            yield self._own
+            yield self._own_connection()
         else:
             with self._pool.connection() as conn:
                 yield conn
@@ -237,7 +247,8 @@ class PgDatabase:
             return
         try:
             with contextlib.ExitStack() as stack:
-                conn = self._own or stack.enter_context(self._pool.connection())
+                conn = (self._own_connection() if self._own is not None
+                        else stack.enter_context(self._pool.connection()))
                 stack.enter_context(conn.transaction())
                 if exclusive:
                     conn.execute("SELECT pg_advisory_xact_lock(%s)", (WRITE_LOCK,))

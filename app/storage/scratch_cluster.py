@@ -4,7 +4,8 @@
 system user when run as root: PostgreSQL refuses to run as root), starts ``postgres`` on a free
 local port with its unix socket in that folder; :func:`stop_cluster` stops it and removes the
 folder. ``Cluster.new_database()`` is a new database (from a template migrated once, unless
-``migrated=False``). Durability is off (fsync, full-page writes): a scratch cluster only.
+``migrated=False``). For tests durability is off (fsync, synchronous commit, full-page writes); the benchmark's is
+durable, as a hospital's server.
 """
 
 from __future__ import annotations
@@ -68,7 +69,9 @@ class Cluster:
                               **options)
 
 
-def start_cluster() -> Cluster:
+def start_cluster(*, durable: bool = False) -> Cluster:
+    """A new cluster; ``durable``: fsync and synchronous commit on, as a real server runs (for
+    benchmarks), else off (tests: nothing of it outlives the run)."""
     missing = [name for name in BINARIES if shutil.which(name) is None]
     if missing:
         raise ClusterUnavailable(f"PostgreSQL binaries not on the PATH: {', '.join(missing)} "
@@ -80,8 +83,9 @@ def start_cluster() -> Cluster:
     cluster.run(["initdb", "-D", str(folder / "data"), "-U", SUPERUSER, "-A", "trust",
                  "-E", "UTF8", "--locale=C.UTF-8", "--no-sync"])
     options = (f"-p {cluster.port} -k {folder} -c listen_addresses=127.0.0.1 "
-               "-c fsync=off -c synchronous_commit=off -c full_page_writes=off "
                "-c max_connections=300 -c shared_buffers=64MB")
+    if not durable:
+        options += " -c fsync=off -c synchronous_commit=off -c full_page_writes=off"
     cluster.run(["pg_ctl", "-D", str(folder / "data"), "-l", str(folder / "server.log"),
                  "-o", options, "-w", "-t", "60", "start"])
     with cluster.admin() as conn:

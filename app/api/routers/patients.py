@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Header, Query, Request
 
 from app.api.context import Db, audit
-from app.api.responses import JsonBytes, json_response
+from app.api.responses import JsonBytes, json_response, request_data_version
 from app.api.schemas.common import PathId, Text
 from app.api.schemas.patients import (PatientCreate, PatientList, PatientOut, PatientUpdate,
                                       SessionHistory)
@@ -43,13 +43,13 @@ async def list_patients(request: Request, db: Db, principal: Reader,
                             description="part of the name or MRN (case-insensitive)")] = None,
                         limit: Annotated[int, Query(ge=1, le=1000)] = 100,
                         offset: Annotated[int, Query(ge=0, le=10 ** 9)] = 0):
-    cache = request.app.state.patient_lists
-    body = cache.get(db, (q, limit, offset))
+    cache, version = request.app.state.patient_lists, request_data_version(request, db)
+    body = cache.get(db, (q, limit, offset), version=version)
     if body is None:
         rows, total = store.list_patients(db, search=q, limit=limit, offset=offset)
         body = json_response({"patients": rows, "total": total, "limit": limit,
                               "offset": offset}).body
-        cache.put(db, (q, limit, offset), body)
+        cache.put(db, (q, limit, offset), body, version=version)
     return JsonBytes(body)
 
 
