@@ -21,6 +21,7 @@ from starlette.exceptions import HTTPException
 
 from app.exceptions import (Conflict, ConsoleError, InvalidInput, JointLimitViolation, LimitViolation,
                             MotionRefused, RateLimitViolation, TrajectoryRefused)
+from app.storage import StorageUnavailable
 from app.storage.audit import SECRET_MARKERS
 
 log = logging.getLogger(__name__)
@@ -93,6 +94,8 @@ def _status(request: Request, exc: ConsoleError) -> int:
     from app.safety.supervisor import ResumeRefused
     if isinstance(exc, (ResumeRefused, Conflict)):
         return 409
+    if isinstance(exc, StorageUnavailable):
+        return 503
     if isinstance(exc, LookupError):
         named_in_path = isinstance(exc, InvalidInput) and exc.field in request.path_params
         return 404 if named_in_path or not isinstance(exc, InvalidInput) else 422

@@ -6,6 +6,7 @@ view is told) and queues its writes here. :meth:`PendingWrites.write` then write
 safety events first, each in a transaction of its own; then the samples, one transaction per
 session; then the session rows (status, dry run, the end), each after the samples before it.
 A transient error (``database is locked`` or ``busy``: another process holds the write lock;
+``database unavailable``: the PostgreSQL server restarting, the connection opened again;
 ``disk I/O error``) leaves everything queued and backs off (50 ms doubling to 1 s); the
 recorder's connection waits at most ``BUSY_TIMEOUT_MS`` a try, so it keeps draining the queue
 and feeding the live view while the lock is held. Any other error is not retried: the write is
@@ -33,7 +34,8 @@ BUSY_TIMEOUT_MS = 100          # a try waits this long for the write lock, then 
 RETRY_FIRST_S = 0.05
 RETRY_MAX_S = 1.0
 LOST = "recording_lost"
-_TRANSIENT = ("locked", "busy", "disk i/o error", "unable to open")
+_TRANSIENT = ("locked", "busy", "disk i/o error", "unable to open",
+              "database unavailable")        # PostgreSQL: the server restarting, reconnected
 
 
 def transient(exc: BaseException) -> bool:

@@ -185,15 +185,17 @@ class PostgresStorage(Storage):
             raise StorageUnavailable(self.display, exc.__cause__ or exc) from None
 
     def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS) -> postgres.PgDatabase:
-        return postgres.PgDatabase(connection=self._open(lock_timeout_ms))
+        """A connection of its own, opened again on the first statement after it broke (the
+        server restarted; the statement that met the break failed)."""
+        return postgres.PgDatabase(connection=self._open(lock_timeout_ms),
+                                   reconnect=lambda: self._open(lock_timeout_ms))
 
     def thread_db(self) -> postgres.PgDatabase:
         """The event loop's thread: a connection of its own (it runs every request's short
         queries, one at a time); any other thread: statements on the shared pool."""
         db = getattr(self._local, "db", None)
         if db is None and _in_event_loop():
-            db = self._local.db = postgres.PgDatabase(connection=self._open(),
-                                                      reconnect=self._open)
+            db = self._local.db = self.connect()
         if db is None:
             with self._pool_lock:
                 if self._pool is None:
