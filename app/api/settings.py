@@ -96,7 +96,7 @@ class Settings(BaseModel):
         return db_target(value)
 
     @model_validator(mode="after")
-    def _push_needs_a_server(self) -> "Settings":
+    def _push_needs_a_server(self) -> Settings:
         if self.fhir_push_on_finish and not self.fhir_push_url:
             raise ValueError("fhir_push_on_finish needs fhir_push_url, the FHIR server's base URL")
         return self

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.exceptions import ConsoleError, InvalidInput
 
 

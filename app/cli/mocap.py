@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.cli import Result, add_command
 from app.api.settings import db_target
+from app.cli.command import Result, add_command
 from app.cli.arguments import finite_float
 from app.kinematics import known_robots, load_robot
 from app.mocap.marker_map import ROLES
@@ -39,7 +39,7 @@ def register(commands) -> None:
 def _import(args: argparse.Namespace) -> Result:
     from app.mocap import import_motion
     robot = load_robot(args.robot)
-    rom, db = None, None
+    db = None
     if args.patient is not None:
         from app.cli.server import _storage
         from app.exceptions import InvalidInput

@@ -182,7 +182,7 @@ class PgDatabase:
         self._identity = identity_tables
 
     @property
-    def conn(self) -> "PgDatabase":
+    def conn(self) -> PgDatabase:
         return self          # sqlite_utils code reaches the connection as ``db.conn``
 
     @property
