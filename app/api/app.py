@@ -44,10 +44,10 @@ async def _lifespan(app: FastAPI):
     settings, storage = app.state.settings, app.state.storage
     applied = storage.migrate()
     if applied:
-        log.info("database %s: applied %s", storage.path, ", ".join(applied))
+        log.info("database %s: applied %s", storage.display, ", ".join(applied))
     db = storage.connect()
     try:
-        interrupted = interrupt_running(db)
+        interrupted = interrupt_running(db, station=settings.station)
     finally:
         db.close()
     if interrupted:
@@ -76,6 +76,7 @@ async def _lifespan(app: FastAPI):
         if app.state.sessions is not None:
             app.state.sessions.shutdown()
         app.state.reports.close()
+        storage.close()
 
 
 def _render_reports_at_the_end(app: FastAPI) -> None:
@@ -110,6 +111,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         free_per_address=settings.login_free_attempts_per_address,
         base_s=settings.login_backoff_base_s, max_s=settings.login_backoff_max_s)
     app.state.patient_lists = ResponseCache()
+    app.state.tokens = ResponseCache()            # active bearer tokens, on PostgreSQL
     install_error_handlers(app)
     app.add_middleware(RequireCredentials)
     for module in (patients, rom, prescriptions, robots, exercises, custom_exercises, auth,

@@ -19,13 +19,13 @@ __all__ = ["Result", "add_command", "build_parser", "main"]
 
 def build_parser() -> argparse.ArgumentParser:
     # Each module defines ``register(commands)``; add a module here to add its commands.
-    from app.cli import (accuracy, bench, fhir_clients, kinematics, mocap, planning, report,
-                         server, simulate, twin)
+    from app.cli import (accuracy, bench, database, fhir_clients, kinematics, mocap, planning,
+                         report, server, simulate, twin)
     parser = Parser(prog="rehab", description="The open clinician console for upper-limb "
                                                "rehabilitation exoskeletons.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (kinematics, bench, accuracy, planning, twin, server, simulate, report,
-                   fhir_clients, mocap):
+    for module in (kinematics, bench, accuracy, planning, twin, server, database, simulate,
+                   report, fhir_clients, mocap):
         module.register(commands)
     return parser
 
