@@ -9,15 +9,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TypeAlias
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.kinematics.model import DHLink
+from app.kinematics.vectors import Component, Vec3
+
+LinkConstants: TypeAlias = tuple[tuple[float, float, float, float], ...]
+Frame: TypeAlias = tuple[Vec3, Vec3, Vec3, Vec3]
+"""A frame as four column vectors (x, y, z, p) of the base frame."""
+PerJoint: TypeAlias = Sequence[Component] | NDArray[np.float64]
+"""One item per joint: floats (one configuration) or the rows of a (dof, ...) array."""
 
 _SNAP = 1e-12
 
 
-def link_constants(links: Sequence[DHLink]) -> tuple[tuple[float, float, float, float], ...]:
+def link_constants(links: Sequence[DHLink]) -> LinkConstants:
     """Per link ``(d, a, cos alpha, sin alpha)``, with cos/sin snapped to exact 0/±1 near them."""
     def snap(v: float) -> float:
         for exact in (0.0, 1.0, -1.0):
@@ -28,7 +37,8 @@ def link_constants(links: Sequence[DHLink]) -> tuple[tuple[float, float, float, 
                  for link in links)
 
 
-def walk(constants, cos_q, sin_q, *, keep_all: bool = True) -> list:
+def walk(constants: LinkConstants, cos_q: PerJoint, sin_q: PerJoint, *,
+         keep_all: bool = True) -> list[Frame]:
     """Frames of the chain: base frame, then the frame after each joint.
 
     cos_q, sin_q: sequences of ``dof`` items, floats or arrays of one batch shape.
@@ -38,7 +48,7 @@ def walk(constants, cos_q, sin_q, *, keep_all: bool = True) -> list:
     y0, y1, y2 = 0.0, 1.0, 0.0
     z0, z1, z2 = 0.0, 0.0, 1.0
     p0, p1, p2 = 0.0, 0.0, 0.0
-    frames = [((x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2))]
+    frames: list[Frame] = [((x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2))]
     for (d, a, ca, sa), c, s in zip(constants, cos_q, sin_q):
         if d:
             p0, p1, p2 = p0 + d * z0, p1 + d * z1, p2 + d * z2
@@ -62,7 +72,7 @@ def walk(constants, cos_q, sin_q, *, keep_all: bool = True) -> list:
     return frames
 
 
-def cos_sin(q: np.ndarray) -> tuple[Sequence, Sequence, tuple[int, ...]]:
+def cos_sin(q: NDArray[np.float64]) -> tuple[PerJoint, PerJoint, tuple[int, ...]]:
     """cos and sin of q (..., dof) as per-joint items; floats for one configuration."""
     if q.ndim == 1:
         values = q.tolist()
@@ -71,12 +81,12 @@ def cos_sin(q: np.ndarray) -> tuple[Sequence, Sequence, tuple[int, ...]]:
     return np.cos(q_joint_first), np.sin(q_joint_first), q.shape[:-1]
 
 
-def origin(frame: tuple, batch: tuple[int, ...]) -> np.ndarray:
+def origin(frame: Frame, batch: tuple[int, ...]) -> NDArray[np.float64]:
     """A frame's origin as an array (..., 3)."""
     return np.stack([np.broadcast_to(c, batch) for c in frame[3]], axis=-1)
 
 
-def matrices(frames: list, batch: tuple[int, ...]) -> np.ndarray:
+def matrices(frames: list[Frame], batch: tuple[int, ...]) -> NDArray[np.float64]:
     """Stack frames into homogeneous matrices (..., len(frames), 4, 4)."""
     out = np.zeros(batch + (len(frames), 4, 4))
     for k, (x, y, z, p) in enumerate(frames):
@@ -89,7 +99,7 @@ def matrices(frames: list, batch: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def jacobian_from_frames(frames: list, batch: tuple[int, ...]) -> np.ndarray:
+def jacobian_from_frames(frames: list[Frame], batch: tuple[int, ...]) -> NDArray[np.float64]:
     """Geometric Jacobian (..., 6, dof) in the base frame, rows [v; w], from ``walk`` frames."""
     dof = len(frames) - 1
     end = frames[-1][3]

@@ -32,14 +32,17 @@ furthest along +x. It is read from the elbow axis, so it is defined with the elb
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import NamedTuple, TypeAlias
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import ModelFileError
 from app.kinematics.chain import cos_sin, link_constants, origin, walk
 from app.kinematics.model import RobotModel
-from app.kinematics.vectors import ArrayMath, ScalarMath, cross, dot, rotate_columns_x
+from app.kinematics.vectors import (ArrayMath, Columns3, Component, MathNamespace, ScalarMath,
+                                    Vec3, cross, dot, rotate_columns_x)
 
 _EPS_SINGULAR = 1e-9
 _EPS_REACH = 1e-10
@@ -48,18 +51,21 @@ _EPS_FOLD = 1e-12
 _TAU = 2.0 * math.pi
 _LIMIT_TOL = 1e-9
 
+Branch: TypeAlias = tuple[tuple[Component, ...], Component]
+"""One IK branch: its joint angles (one component per joint) and whether it is valid."""
+
 
 class IKBatch(NamedTuple):
     """Every branch for a batch of poses: q (N, B, dof) [rad], valid (N, B)."""
 
-    q: np.ndarray
-    valid: np.ndarray
+    q: NDArray[np.float64]
+    valid: NDArray[np.bool_]
 
 
 class ClosedFormIK:
     """The closed-form solver for one robot model (see the module docstring)."""
 
-    def __init__(self, model: RobotModel, q_limits: np.ndarray):
+    def __init__(self, model: RobotModel, q_limits: NDArray[np.float64]):
         _check_structure(model)
         self.constants = link_constants(model.links)
         self.dof = len(model.links)
@@ -74,21 +80,21 @@ class ClosedFormIK:
         self.lo, self.hi = (row.tolist() for row in q_limits)
 
     # -- public entry points ------------------------------------------------------------------
-    def solve_one(self, T: np.ndarray, *, swivel: float | None,
-                  q_ref: np.ndarray | None) -> np.ndarray:
+    def solve_one(self, T: NDArray[np.float64], *, swivel: float | None,
+                  q_ref: NDArray[np.float64] | None) -> NDArray[np.float64]:
         """T (4, 4) -> every valid solution (k, dof)."""
         rows = T.tolist()
-        R = tuple(tuple(rows[i][j] for i in range(3)) for j in range(3))   # columns
+        R = _rotation_columns(rows)
         p = (rows[0][3], rows[1][3], rows[2][3])
         ref = [0.0] * self.dof if q_ref is None else q_ref.tolist()
         found = [q for q, ok in self._branches(ScalarMath, R, p, swivel, ref) if ok]
         return np.array(found, dtype=float).reshape(-1, self.dof)
 
-    def solve(self, T: np.ndarray, *, swivel: np.ndarray | None,
-              q_ref: np.ndarray | None) -> IKBatch:
+    def solve(self, T: NDArray[np.float64], *, swivel: NDArray[np.float64] | None,
+              q_ref: NDArray[np.float64] | None) -> IKBatch:
         """T (N, 4, 4); swivel (N,) [rad] (7-DOF); q_ref (N, dof) or None -> IKBatch."""
         Tc = np.ascontiguousarray(np.moveaxis(T, 0, -1))           # (4, 4, N)
-        R = tuple(tuple(Tc[i, j] for i in range(3)) for j in range(3))
+        R = _rotation_columns(Tc)
         p = (Tc[0, 3], Tc[1, 3], Tc[2, 3])
         n = T.shape[0]
         ref = [np.zeros(n)] * self.dof if q_ref is None else list(np.moveaxis(q_ref, -1, 0))
@@ -99,7 +105,8 @@ class ClosedFormIK:
         return IKBatch(q=q, valid=valid)
 
     # -- the solution ---------------------------------------------------------------------------
-    def _branches(self, xp, R, p, swivel, ref) -> list[tuple[tuple, object]]:
+    def _branches(self, xp: MathNamespace, R: Columns3, p: Vec3, swivel: Component,
+                  ref: Sequence[Component]) -> list[Branch]:
         """Every branch as (q tuple, valid) for poses given as column tuples R, point p."""
         d3, d5 = self.d3, self.d5
         s1, s2, s3, s4 = self.sigma[:4]
@@ -155,7 +162,8 @@ class ClosedFormIK:
                       (None, None, dot(r4[2], hand[1])),
                       (dot(r4[0], hand[2]), dot(r4[1], hand[2]), dot(r4[2], hand[2])))
                 if self.dof == 7:
-                    wrist_sol = self._euler3(xp, Mw, self.sigma[4], self.sigma[5], ref[4])
+                    wrist_sol: Sequence[tuple[Component, ...]] = self._euler3(
+                        xp, Mw, self.sigma[4], self.sigma[5], ref[4])
                     wrist_ok = True
                 else:
                     wrist_sol = [_euler2(xp, Mw, self.sigma[4])]
@@ -168,7 +176,9 @@ class ClosedFormIK:
                         out.append((arm + (t4,) + wr, base_ok & arm_ok & wr_ok))
         return out
 
-    def _elbow_angles_exo6(self, xp, R, wrist, centre, rho, u, v, ref) -> list:
+    def _elbow_angles_exo6(self, xp: MathNamespace, R: Columns3, wrist: Vec3, centre: Vec3,
+                           rho: Component, u: Vec3, v: Vec3,
+                           ref: Sequence[Component]) -> list[tuple[Component, Component]]:
         """Where the elbow circle meets 'forearm perpendicular to the wrist axis' (<= 2)."""
         ax = self.wrist_axis
         w = tuple(ax[0] * R[0][i] + ax[1] * R[1][i] + ax[2] * R[2][i] for i in range(3))
@@ -191,7 +201,8 @@ class ClosedFormIK:
             angles = [xp.where(degenerate, ref_swivel, a) for a in angles]
         return [(a, ok) for a in angles]
 
-    def _euler3(self, xp, M, sa: float, sb: float, ref) -> list[tuple]:
+    def _euler3(self, xp: MathNamespace, M: Columns3, sa: float, sb: float,
+                ref: Component) -> list[Vec3]:
         """Solve M = Rz(a) Rx(sa·90°) Rz(b) Rx(sb·90°) Rz(c) (M as columns) -> 2 x (a, b, c).
 
         Branches: sin b >= 0 and sin b <= 0. Where sin b = 0 only a ± c is fixed; a = ref.
@@ -217,21 +228,23 @@ class ClosedFormIK:
             sols = [tuple(xp.where(singular, f, s) for f, s in zip(fixed, sol)) for sol in sols]
         return sols
 
-    def _wrap(self, xp, q, joint: int):
+    def _wrap(self, xp: MathNamespace, q: Component, joint: int) -> tuple[Component, Component]:
         """Shift q by whole turns into joint's limits; (wrapped, within)."""
         (wrapped,), within = self._wrap_all(xp, (q,), joint)
         return wrapped, within
 
-    def _wrap_all(self, xp, angles: tuple, first: int):
+    def _wrap_all(self, xp: MathNamespace, angles: tuple[Component, ...],
+                  first: int) -> tuple[tuple[Component, ...], Component]:
         """Shift angles of joints first, first+1, ... into their limits; (wrapped, all within)."""
-        ok, out = True, []
+        ok: Component = True
+        out: list[Component] = []
         for q, lo, hi in zip(angles, self.lo[first:], self.hi[first:]):
             w = lo + (q - lo + _LIMIT_TOL) % _TAU - _LIMIT_TOL
             ok = ok & (w <= hi + _LIMIT_TOL)
             out.append(xp.clip(w, lo, hi))
         return tuple(out), ok
 
-    def swivel_of(self, q) -> np.ndarray | float:
+    def swivel_of(self, q: ArrayLike) -> NDArray[np.float64] | float:
         """Swivel angle [rad] of configurations q (..., dof) (or a per-joint list).
 
         Taken from the elbow axis z3, which defines the elbow plane even with the elbow straight:
@@ -242,7 +255,8 @@ class ClosedFormIK:
         c, s, batch = cos_sin(q)
         frames = walk(self.constants, c, s)
         shoulder, wrist = origin(frames[1], batch), origin(frames[5], batch)
-        z3 = tuple(np.broadcast_to(v, batch) for v in frames[3][2])
+        z3x, z3y, z3z = (np.broadcast_to(v, batch) for v in frames[3][2])
+        z3 = (z3x, z3y, z3z)
         sw = tuple(np.moveaxis(wrist - shoulder, -1, 0))
         norm = np.sqrt(dot(sw, sw))
         n = tuple(v / norm for v in sw)
@@ -253,12 +267,18 @@ class ClosedFormIK:
         return float(out) if not batch else out
 
 
-def _euler2(xp, M, sa: float) -> tuple:
+def _rotation_columns(T: Sequence[Sequence[Component]] | NDArray[np.float64]) -> Columns3:
+    """The rotation block of T (4, 4) (nested lists, or an array (4, 4, N)) as its 3 columns."""
+    x, y, z = (tuple(T[i][j] for i in range(3)) for j in range(3))
+    return x, y, z
+
+
+def _euler2(xp: MathNamespace, M: Columns3, sa: float) -> tuple[Component, Component]:
     """Solve M = Rz(a) Rx(sa·90°) Rz(b) (M as columns) -> (a, b); needs M[2][2] = 0."""
     return (xp.atan2(sa * M[2][0], -sa * M[2][1]), xp.atan2(sa * M[0][2], sa * M[1][2]))
 
 
-def circle_basis(xp, n: tuple) -> tuple[tuple, tuple]:
+def circle_basis(xp: MathNamespace, n: Vec3) -> tuple[Vec3, Vec3]:
     """Unit vectors u, v normal to the unit vector n: u toward -z (else +x), v = n x u."""
     u = (n[2] * n[0], n[2] * n[1], n[2] * n[2] - 1.0)        # -z minus its part along n
     norm = xp.sqrt(xp.maximum(1.0 - n[2] * n[2], 0.0))

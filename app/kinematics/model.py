@@ -14,6 +14,7 @@ import math
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, TypeAlias, TypeVar
 
 from app.exceptions import ModelFileError, UnknownRobot
 from app.resources import data_dir
@@ -24,6 +25,10 @@ JOINT_ORDER = ("shoulder_abduction", "shoulder_flexion", "shoulder_rotation", "e
                "forearm_rotation", "wrist_flexion", "wrist_deviation")
 SEGMENTS = ("upper_arm", "forearm", "hand")
 _DECELERATIONS = ("stop_decel_deg_s2", "emergency_decel_deg_s2")
+
+TomlTable: TypeAlias = dict[str, Any]
+"""A parsed TOML table: its values are whatever the file holds until a reader checks them."""
+_Kind = TypeVar("_Kind")
 
 
 @dataclass(frozen=True)
@@ -123,7 +128,7 @@ def load_model(robot_id: str, *, models_dir: Path = MODELS_DIR) -> RobotModel:
     return parse_model(path)
 
 
-def read_toml(path: Path, error: type[ModelFileError] = ModelFileError) -> dict:
+def read_toml(path: Path, error: type[ModelFileError] = ModelFileError) -> TomlTable:
     """A model, twin or exercise file's table; ``error`` (naming the file) when it is not
     valid UTF-8 TOML."""
     try:
@@ -188,7 +193,7 @@ def parse_model(path: Path) -> RobotModel:
                       humerus_twist=_humerus_twist(field, data))
 
 
-def _humerus_twist(field: _FieldReader, data: dict) -> TwistSpec:
+def _humerus_twist(field: _FieldReader, data: TomlTable) -> TwistSpec:
     """The ``[humerus_twist]`` table: the default anatomical range of the humerus twist
     (internal positive), which a patient's ROM profile may narrow."""
     where = "humerus_twist"
@@ -207,20 +212,20 @@ class _FieldReader:
     def __init__(self, source: str):
         self.source = source
 
-    def _raw(self, table: dict, key: str, where: str) -> tuple[str, object]:
+    def _raw(self, table: TomlTable, key: str, where: str) -> tuple[str, object]:
         name = f"{where}.{key}" if where else key
         if key not in table:
             raise ModelFileError(self.source, name, "missing")
         return name, table[key]
 
-    def get(self, table: dict, key: str, kind: type, where: str = ""):
+    def get(self, table: TomlTable, key: str, kind: type[_Kind], where: str = "") -> _Kind:
         name, value = self._raw(table, key, where)
         if isinstance(value, bool) or not isinstance(value, kind):
             raise ModelFileError(self.source, name,
                                  f"got {value!r}; must be of type {kind.__name__}")
         return value
 
-    def number(self, table: dict, key: str, where: str = "") -> float:
+    def number(self, table: TomlTable, key: str, where: str = "") -> float:
         name, value = self._raw(table, key, where)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ModelFileError(self.source, name, f"got {value!r}; must be a number")
@@ -228,13 +233,13 @@ class _FieldReader:
             raise ModelFileError(self.source, name, f"got {value}; must be finite")
         return float(value)
 
-    def length(self, table: dict, section: str, key: str) -> float:
+    def length(self, table: TomlTable, section: str, key: str) -> float:
         value = self.number(self.get(table, section, dict), key, section)
         if value <= 0:
             raise ModelFileError(self.source, f"{section}.{key}", f"got {value}; must be > 0")
         return value
 
-    def length_or_segment(self, row: dict, key: str, where: str,
+    def length_or_segment(self, row: TomlTable, key: str, where: str,
                           segments: dict[str, float]) -> tuple[float, str | None]:
         if isinstance(row.get(key), str):
             segment = row[key]

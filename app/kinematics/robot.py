@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import InvalidInput, JointLimitViolation
 from app.kinematics import chain
@@ -45,7 +47,7 @@ class Robot:
         return Robot(self.model.with_segments(**lengths_m))
 
     # -- forward kinematics -------------------------------------------------------------------
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """q (..., dof) [rad] -> T_base_hand (..., 4, 4) [m]."""
         q = self._q_array(q)
         if q.ndim == 1:
@@ -55,31 +57,32 @@ class Robot:
                              [x[2], y[2], z[2], p[2]], [0.0, 0.0, 0.0, 1.0]])
         return _in_chunks(q, (4, 4), self._fk_block)
 
-    def _fk_block(self, q: np.ndarray) -> np.ndarray:
+    def _fk_block(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         c, s, batch = chain.cos_sin(q)
         end = chain.walk(self._constants, c, s, keep_all=False)[-1]
         return chain.matrices([end], batch)[..., 0, :, :]
 
-    def frames(self, q) -> np.ndarray:
+    def frames(self, q: ArrayLike) -> NDArray[np.float64]:
         """q (..., dof) -> T_base_i (..., dof + 1, 4, 4): the base frame, then each joint's frame
         (frame i moves with joint i; the last is the hand)."""
         q = self._q_array(q)
         c, s, batch = chain.cos_sin(q)
         return chain.matrices(chain.walk(self._constants, c, s), batch)
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """q (..., dof) -> geometric Jacobian (..., 6, dof) in the base frame, rows [v; ω]."""
         q = self._q_array(q)
         if q.ndim == 1:
             return self._jacobian_block(q)
         return _in_chunks(q, (6, self.dof), self._jacobian_block)
 
-    def _jacobian_block(self, q: np.ndarray) -> np.ndarray:
+    def _jacobian_block(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         c, s, batch = chain.cos_sin(q)
         return chain.jacobian_from_frames(chain.walk(self._constants, c, s), batch)
 
     # -- inverse kinematics -------------------------------------------------------------------
-    def ik(self, T, *, swivel: float | None = None, q_ref=None) -> np.ndarray:
+    def ik(self, T: ArrayLike, *, swivel: float | None = None,
+           q_ref: ArrayLike | None = None) -> NDArray[np.float64]:
         """Every closed-form solution within the device limits: T (4, 4) -> (k, dof), k >= 0.
 
         Sorted by distance to ``q_ref`` when given. For exo7, ``swivel`` [rad] picks the elbow
@@ -90,7 +93,7 @@ class Robot:
             raise InvalidInput("T", T.shape, "a 4x4 homogeneous matrix")
         ref = None if q_ref is None else self._q_array(q_ref)
         if self.dof == 7 and swivel is None:
-            swivel = 0.0 if ref is None else self._ik.swivel_of(ref)
+            swivel = 0.0 if ref is None else float(self._ik.swivel_of(ref))
         q = self._ik.solve_one(T, swivel=None if swivel is None else float(swivel), q_ref=ref)
         if len(q) > 1:
             q = _unique(q)
@@ -98,7 +101,8 @@ class Robot:
             q = q[np.argsort(np.linalg.norm(q - ref, axis=-1), kind="stable")]
         return q
 
-    def ik_batch(self, T, *, swivel=None, q_ref=None) -> IKBatch:
+    def ik_batch(self, T: ArrayLike, *, swivel: ArrayLike | None = None,
+                 q_ref: ArrayLike | None = None) -> IKBatch:
         """All branches for many poses: T (N, 4, 4) -> IKBatch(q (N, B, dof), valid (N, B))."""
         T = np.asarray(T, dtype=float)
         if T.ndim != 3 or T.shape[1:] != (4, 4):
@@ -110,21 +114,23 @@ class Robot:
         sw = None if swivel is None else np.broadcast_to(np.asarray(swivel, float), (n,))
         return self._ik.solve(T, swivel=sw, q_ref=ref)
 
-    def swivel(self, q) -> np.ndarray | float:
+    def swivel(self, q: ArrayLike) -> NDArray[np.float64] | float:
         """Swivel angle [rad] of configurations q (..., dof): the elbow's angle on its circle
         about shoulder->wrist, 0 with the elbow lowest."""
         return self._ik.swivel_of(self._q_array(q))
 
     # -- anatomical angles and limits ---------------------------------------------------------
-    def anatomical_from_q(self, q) -> np.ndarray:
+    def anatomical_from_q(self, q: ArrayLike) -> NDArray[np.float64]:
         """Joint angles q (..., dof) [rad] -> anatomical angles (..., dof) [rad]."""
-        return self._offset + self._sign * np.asarray(q, dtype=float)
+        angles: NDArray[np.float64] = self._offset + self._sign * np.asarray(q, dtype=float)
+        return angles
 
-    def q_from_anatomical(self, angles) -> np.ndarray:
+    def q_from_anatomical(self, angles: ArrayLike) -> NDArray[np.float64]:
         """Anatomical angles (..., dof) [rad] -> joint angles q (..., dof) [rad]."""
-        return self._sign * (np.asarray(angles, dtype=float) - self._offset)
+        q: NDArray[np.float64] = self._sign * (np.asarray(angles, dtype=float) - self._offset)
+        return q
 
-    def check_limits(self, q, *, tol: float = 1e-9) -> None:
+    def check_limits(self, q: ArrayLike, *, tol: float = 1e-9) -> None:
         """Raise :class:`JointLimitViolation` naming the first joint of q (dof,) outside the
         device limits (tolerance ``tol`` rad)."""
         q = self._q_array(q)
@@ -133,17 +139,19 @@ class Robot:
                 raise JointLimitViolation(joint.id, math.degrees(self.anatomical_from_q(q)[i]),
                                           joint.min_deg, joint.max_deg)
 
-    def joints_within_limits(self, q, *, tol: float = 1e-9) -> np.ndarray:
+    def joints_within_limits(self, q: ArrayLike, *, tol: float = 1e-9) -> NDArray[np.bool_]:
         """q (..., dof) -> bool (..., dof): each joint inside its device limits (tolerance
         ``tol`` rad): the one device-limit test."""
         q = np.asarray(q, dtype=float)
-        return (q >= self.q_limits[0] - tol) & (q <= self.q_limits[1] + tol)
+        inside: NDArray[np.bool_] = (q >= self.q_limits[0] - tol) & (q <= self.q_limits[1] + tol)
+        return inside
 
-    def within_limits(self, q, *, tol: float = 1e-9) -> np.ndarray:
+    def within_limits(self, q: ArrayLike, *, tol: float = 1e-9) -> NDArray[np.bool_]:
         """q (..., dof) -> bool (...): every joint inside the device limits."""
-        return np.all(self.joints_within_limits(q, tol=tol), axis=-1)
+        inside: NDArray[np.bool_] = np.all(self.joints_within_limits(q, tol=tol), axis=-1)
+        return inside
 
-    def _q_array(self, q) -> np.ndarray:
+    def _q_array(self, q: ArrayLike) -> NDArray[np.float64]:
         q = np.asarray(q, dtype=float)
         if q.ndim == 0 or q.shape[-1] != self.dof:
             raise InvalidInput("q", f"shape {q.shape}", f"(..., {self.dof}) joint angles in rad")
@@ -153,7 +161,9 @@ class Robot:
 _CHUNK = 32768   # configurations per block: keeps the per-component temporaries in cache
 
 
-def _in_chunks(q: np.ndarray, item_shape: tuple[int, ...], block) -> np.ndarray:
+def _in_chunks(q: NDArray[np.float64], item_shape: tuple[int, ...],
+               block: Callable[[NDArray[np.float64]], NDArray[np.float64]]
+               ) -> NDArray[np.float64]:
     """Apply ``block`` ((M, dof) -> (M, *item_shape)) over q (..., dof) in cache-sized blocks."""
     flat = q.reshape(-1, q.shape[-1])
     if len(flat) <= _CHUNK:
@@ -164,8 +174,8 @@ def _in_chunks(q: np.ndarray, item_shape: tuple[int, ...], block) -> np.ndarray:
     return out.reshape(q.shape[:-1] + item_shape)
 
 
-def _unique(q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    keep = []
+def _unique(q: NDArray[np.float64], tol: float = 1e-9) -> NDArray[np.float64]:
+    keep: list[NDArray[np.float64]] = []
     for row in q:
         if all(np.max(np.abs(row - k)) > tol for k in keep):
             keep.append(row)

@@ -23,9 +23,15 @@ it against the decomposition computed from the FK frames.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import ModelFileError
+
+if TYPE_CHECKING:                       # robot.py imports this module to build its twist
+    from app.kinematics.robot import Robot
 
 _PLANE, _ROTATION = 0, 2          # joint indices: plane of elevation, humerus rotation
 _PARALLEL_TOL = 1e-9
@@ -34,7 +40,7 @@ _PARALLEL_TOL = 1e-9
 class HumerusTwist:
     """``twist(q)``: q (..., dof) [rad] -> the humerus twist (...) [rad], internal positive."""
 
-    def __init__(self, robot):
+    def __init__(self, robot: Robot):
         neutral = robot.q_from_anatomical(np.zeros(robot.dof))
         frames = robot.frames(neutral)
         axis = frames[1, :3, 3] - frames[3, :3, 3]        # elbow -> shoulder centre, neutral
@@ -47,20 +53,21 @@ class HumerusTwist:
                                  "about the hanging humerus, joint 3 about the humerus")
         mirror = 1.0 if robot.model.side == "right" else -1.0
         self._s1, self._s3 = mirror * round(s1), mirror * round(s3)
-        self._bias = -(self._s1 * neutral[_PLANE] + self._s3 * neutral[_ROTATION])
+        self._bias = -(self._s1 * float(neutral[_PLANE]) + self._s3 * float(neutral[_ROTATION]))
         self._weights = np.zeros(robot.dof)          # the closed form as one dot product
         self._weights[[_PLANE, _ROTATION]] = self._s1, self._s3
 
-    def __call__(self, q) -> np.ndarray:
-        return np.asarray(q, dtype=float) @ self._weights + self._bias
+    def __call__(self, q: ArrayLike) -> NDArray[np.float64]:
+        twist: NDArray[np.float64] = np.asarray(q, dtype=float) @ self._weights + self._bias
+        return twist
 
-    def scalar(self, q) -> float:
+    def scalar(self, q: NDArray[np.float64]) -> float:
         """The twist of one configuration q (dof,), as a Python float."""
         return self._s1 * float(q[_PLANE]) + self._s3 * float(q[_ROTATION]) + self._bias
 
 
-def swing_twist_angle(R_base_humerus: np.ndarray, R_base_neutral: np.ndarray,
-                      axis: np.ndarray) -> np.ndarray:
+def swing_twist_angle(R_base_humerus: NDArray[np.float64], R_base_neutral: NDArray[np.float64],
+                      axis: NDArray[np.float64]) -> NDArray[np.float64]:
     """The twist angle (...) [rad] of the rotation R·R_nᵀ about unit ``axis`` (3,), from the
     rotation matrices (..., 3, 3) directly: 2·atan2(v·axis, w) of its quaternion (w, v), in
     (-π, π]. Singular where the swing is π. The reference the closed form is tested against."""
@@ -69,4 +76,5 @@ def swing_twist_angle(R_base_humerus: np.ndarray, R_base_neutral: np.ndarray,
     two_w_squared = 0.5 * (1.0 + trace)                   # 2 w²  (w >= 0)
     sin_axis = 0.5 * np.stack([Rw[..., 2, 1] - Rw[..., 1, 2], Rw[..., 0, 2] - Rw[..., 2, 0],
                                Rw[..., 1, 0] - Rw[..., 0, 1]], axis=-1)   # 2 w v
-    return 2.0 * np.arctan2(sin_axis @ axis, two_w_squared)
+    angle: NDArray[np.float64] = 2.0 * np.arctan2(sin_axis @ axis, two_w_squared)
+    return angle

@@ -7,8 +7,33 @@ The closed-form solvers are written once on component tuples; each component is 
 from __future__ import annotations
 
 import math
+from typing import Any, Protocol, TypeAlias
 
 import numpy as np
+
+# One component: a Python float (one pose) or an array of the batch shape (many poses). The
+# solvers are written once over both; numpy's stubs cannot say "float in, float out; array in,
+# array out" through a namespace chosen at run time, so a component's arithmetic is typed Any.
+Component: TypeAlias = Any
+Vec3: TypeAlias = tuple[Component, Component, Component]
+Columns3: TypeAlias = tuple[Vec3, Vec3, Vec3]
+"""A rotation as its three column vectors (x, y, z)."""
+
+
+class MathNamespace(Protocol):
+    """The math a solver runs on: the class :class:`ScalarMath` for one pose (Python floats),
+    the class :class:`ArrayMath` for a batch (arrays, elementwise)."""
+
+    def sqrt(self, x: Component, /) -> Component: ...
+    def cos(self, x: Component, /) -> Component: ...
+    def sin(self, x: Component, /) -> Component: ...
+    def atan2(self, y: Component, x: Component, /) -> Component: ...
+    def acos(self, x: Component, /) -> Component: ...
+    def hypot(self, x: Component, y: Component, /) -> Component: ...
+    def clip(self, x: Component, lo: Component, hi: Component, /) -> Component: ...
+    def maximum(self, a: Component, b: Component, /) -> Component: ...
+    def where(self, cond: Component, a: Component, b: Component, /) -> Component: ...
+    def any(self, cond: Component, /) -> bool: ...
 
 
 class ScalarMath:
@@ -26,11 +51,11 @@ class ScalarMath:
         return a if a > b else b
 
     @staticmethod
-    def where(cond, a, b):
+    def where(cond: bool, a: float, b: float) -> float:
         return a if cond else b
 
     @staticmethod
-    def any(cond) -> bool:
+    def any(cond: bool) -> bool:
         return bool(cond)
 
 
@@ -42,19 +67,20 @@ class ArrayMath:
     clip, maximum, where = staticmethod(np.clip), staticmethod(np.maximum), staticmethod(np.where)
 
     @staticmethod
-    def any(cond) -> bool:
+    def any(cond: Component) -> bool:
         return bool(np.any(cond))
 
 
-def dot(a: tuple, b: tuple):
+
+def dot(a: Vec3, b: Vec3) -> Component:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def cross(a: tuple, b: tuple) -> tuple:
+def cross(a: Vec3, b: Vec3) -> Vec3:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def rotate_columns_x(R: tuple, c: float, s: float) -> tuple:
+def rotate_columns_x(R: Columns3, c: float, s: float) -> Columns3:
     """Columns of R · Rx(t) with cos t = c, sin t = s; exact swaps for the ±90° twists."""
     x, y, z = R
     if c == 0.0 and s in (1.0, -1.0):
