@@ -83,6 +83,7 @@ class LimitViolation(TrajectoryRefused, MotionRefused):
             field, quantity, lo, hi, unit, t_s)
         self.limit, self.si = limit, si
         when = "" if t_s is None else f" at t={t_s:.3f} s"
+        self.value: float | str          # the repr of a non-finite value, else the value
         if quantity == "finite":
             self.value, self.allowed = repr(value), "a finite number"
             message = f"{field} has a non-finite value ({value!r}){when}; {limit} need finite values"
@@ -105,7 +106,7 @@ class RomViolation(LimitViolation, JointLimitViolation):
     """A planned trajectory leaves the ROM limits (the patient's ROM within the device limits)."""
 
     def __init__(self, joint: str, angle_deg: float, lo_deg: float, hi_deg: float, *,
-                 t_s: float | None, limit: str = "ROM limits", si=None):
+                 t_s: float | None, limit: str = "ROM limits", si: tuple[float, float, float] | None = None):
         self.joint, self.angle_deg, self.lo_deg, self.hi_deg = joint, angle_deg, lo_deg, hi_deg
         LimitViolation.__init__(self, joint, "angle", angle_deg, lo_deg, hi_deg, "deg", t_s=t_s,
                                 limit=limit, si=si)
@@ -115,7 +116,7 @@ class TwistViolation(LimitViolation):
     """A motion turns the humerus about its long axis beyond the allowed twist."""
 
     def __init__(self, twist_deg: float, lo_deg: float, hi_deg: float, *, t_s: float | None,
-                 si=None):
+                 si: tuple[float, float, float] | None = None):
         LimitViolation.__init__(self, "humerus_twist", "twist", twist_deg, lo_deg, hi_deg,
                                 "deg", t_s=t_s, si=si,
                                 limit="the humerus twist range (internal positive)")
@@ -125,7 +126,7 @@ class RateLimitViolation(LimitViolation):
     """A planned trajectory exceeds the velocity or acceleration cap of the ROM profile."""
 
     def __init__(self, joint: str, quantity: str, value: float, cap: float, unit: str, *,
-                 t_s: float | None, si=None):
+                 t_s: float | None, si: tuple[float, float, float] | None = None):
         self.joint, self.cap = joint, cap
         LimitViolation.__init__(self, joint, quantity, value, -cap, cap, unit, t_s=t_s, si=si)
 

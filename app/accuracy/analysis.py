@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.modes import MODES, check_mode, pose_covariance, pose_error
 from app.accuracy.motion import DEFAULT_SAMPLES, motion_array, paper_motion
@@ -29,34 +30,34 @@ class ErrorAnalysis:
     """
 
     robot_id: str
-    t: np.ndarray
-    q: np.ndarray
-    budget: np.ndarray
-    errors: Mapping[str, np.ndarray]
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    budget: NDArray[np.float64]
+    errors: Mapping[str, NDArray[np.float64]]
     sensitivity: Sensitivity
     parameters: tuple[Parameter, ...]
-    jacobian: np.ndarray
+    jacobian: NDArray[np.float64]
     custom_motion: bool
 
-    def max_abs(self, mode: str) -> np.ndarray:
+    def max_abs(self, mode: str) -> NDArray[np.float64]:
         """Maximum absolute error over the motion (6,), [m] then [rad]; the angle maxima leave
         out gimbal-locked samples (NaN if every sample is locked)."""
         return largest_abs(self.errors[check_mode(mode)])
 
     @property
-    def gimbal_locked(self) -> np.ndarray:
+    def gimbal_locked(self) -> NDArray[np.bool_]:
         """bool (n,): samples at beta = ±pi/2, where the angle errors are undefined."""
         return np.isnan(self.jacobian[:, 3, 0])
 
-    def rss_std(self) -> np.ndarray:
+    def rss_std(self) -> NDArray[np.float64]:
         """The ``rss`` curve (n, 6), from the stored Jacobian whichever modes were run."""
         return np.sqrt(np.diagonal(pose_covariance(self.jacobian, self.budget), axis1=-2,
                                    axis2=-1))
 
 
-def analyse_errors(robot: Robot, budget: np.ndarray | Mapping[str, object], *, q=None, t=None,
+def analyse_errors(robot: Robot, budget: NDArray[np.float64] | Mapping[str, object], *, q=None, t=None,
                    samples: int = DEFAULT_SAMPLES, modes: tuple[str, ...] = MODES,
-                   J: np.ndarray | None = None) -> ErrorAnalysis:
+                   J: NDArray[np.float64] | None = None) -> ErrorAnalysis:
     """Pose errors of ``robot`` with ``budget`` over a motion, in each of ``modes``.
 
     ``budget``: (4, dof) magnitudes [rad, m] in ``KINDS`` order, or a mapping from kind to a
@@ -85,14 +86,14 @@ def analyse_errors(robot: Robot, budget: np.ndarray | Mapping[str, object], *, q
                          custom_motion=custom)
 
 
-def largest_abs(values: np.ndarray) -> np.ndarray:
+def largest_abs(values: NDArray[np.float64]) -> NDArray[np.float64]:
     """Largest |value| over the first axis, NaN (undefined) samples left out; NaN if all are."""
     magnitude = np.abs(values)
     largest = np.where(np.isnan(magnitude), -np.inf, magnitude).max(axis=0)
     return np.where(np.isneginf(largest), np.nan, largest)
 
 
-def _times(t, n: int) -> np.ndarray:
+def _times(t, n: int) -> NDArray[np.float64]:
     t = np.asarray(t, dtype=float)
     if t.shape != (n,) or not np.all(np.isfinite(t)):
         raise InvalidInput("t", f"shape {t.shape}", f"({n},) finite sample times, one per q row")

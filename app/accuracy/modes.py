@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.perturbed_fk import dh_table, pose_deviation
 from app.exceptions import InvalidInput
@@ -29,8 +30,8 @@ def check_mode(mode: object) -> str:
     return mode
 
 
-def pose_error(robot: Robot, q: np.ndarray, budget: np.ndarray, mode: str, *,
-               J: np.ndarray | None = None) -> np.ndarray:
+def pose_error(robot: Robot, q: NDArray[np.float64], budget: NDArray[np.float64], mode: str, *,
+               J: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Pose error (n, 6) over the motion q (n, dof): [m] x, y, z then [rad] alpha, beta, gamma.
 
     budget (4, dof) as :func:`app.accuracy.parameters.budget_from`; ``J`` (n, 6, 4 dof), the
@@ -49,7 +50,7 @@ def pose_error(robot: Robot, q: np.ndarray, budget: np.ndarray, mode: str, *,
     return np.sqrt((J * J) @ (delta * delta))
 
 
-def pose_covariance(J: np.ndarray, budget: np.ndarray) -> np.ndarray:
+def pose_covariance(J: NDArray[np.float64], budget: NDArray[np.float64]) -> NDArray[np.float64]:
     """First-order pose covariance ``J Sigma J^T`` (n, 6, 6) for independent parameter errors
     with standard deviations ``budget`` (4, dof); units m² / m·rad / rad² as the rows of J."""
     variance = budget.reshape(-1) ** 2

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.perturbed_fk import dh_table, pose_deviation, pose_from_dh
 from app.accuracy.inputs import check_count
@@ -23,18 +24,18 @@ class MonteCarloEstimate(NamedTuple):
     """mean (n, 6) and covariance (n, 6, 6) of the pose error over ``draws`` draws (``seed``);
     rows/columns [m] x, y, z then [rad] alpha, beta, gamma (NaN at gimbal-locked samples)."""
 
-    mean: np.ndarray
-    covariance: np.ndarray
+    mean: NDArray[np.float64]
+    covariance: NDArray[np.float64]
     draws: int
     seed: int
 
     @property
-    def std(self) -> np.ndarray:
+    def std(self) -> NDArray[np.float64]:
         """Standard deviation (n, 6) of each pose component."""
         return np.sqrt(np.diagonal(self.covariance, axis1=-2, axis2=-1))
 
 
-def monte_carlo_covariance(robot: Robot, q: np.ndarray, budget: np.ndarray, *, draws: int,
+def monte_carlo_covariance(robot: Robot, q: NDArray[np.float64], budget: NDArray[np.float64], *, draws: int,
                            seed: int = 0) -> MonteCarloEstimate:
     """Estimate the pose-error covariance over the motion q (n, dof) from ``draws`` draws."""
     draws = check_count("draws", draws, minimum=2)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.inputs import check_count
 from app.exceptions import InvalidInput
@@ -12,7 +13,7 @@ from app.exceptions import InvalidInput
 DEFAULT_SAMPLES = 2001
 
 
-def paper_motion(samples: int = DEFAULT_SAMPLES, *, dof: int = 7) -> tuple[np.ndarray, np.ndarray]:
+def paper_motion(samples: int = DEFAULT_SAMPLES, *, dof: int = 7) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The exo7 paper's joint motion law (BRIEF §4) sampled over t in [0, 2 pi].
 
     theta_i = (pi/2) cos t (i = 1, 4, 5, 7); theta_2 = -pi/4 + (3 pi/4) sin 2t;
@@ -35,7 +36,7 @@ def check_samples(samples: object) -> int:
     return check_count("samples", samples, minimum=1)
 
 
-def motion_array(q, dof: int) -> np.ndarray:
+def motion_array(q, dof: int) -> NDArray[np.float64]:
     """A caller's motion, checked: q (n, dof) or (dof,) [rad] -> (n, dof) finite, n >= 1."""
     try:
         q = np.asarray(q, dtype=float)

@@ -29,13 +29,14 @@ exo7 are exactly there) get NaN angle rows: the angle errors are undefined, not 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.kinematics import Robot
 
 GIMBAL_LOCK_COS = 1e-9
 
 
-def pose_parameter_jacobian(robot: Robot, q) -> np.ndarray:
+def pose_parameter_jacobian(robot: Robot, q) -> NDArray[np.float64]:
     """q (..., dof) [rad] -> J (..., 6, 4 * dof).
 
     Rows: position x, y, z [m per unit], X-Y-Z fixed angles alpha, beta, gamma [rad per unit].
@@ -59,7 +60,7 @@ def pose_parameter_jacobian(robot: Robot, q) -> np.ndarray:
     return J.reshape(J.shape[:-2] + (4 * dof,))
 
 
-def xyz_fixed_rate_matrix(R: np.ndarray) -> np.ndarray:
+def xyz_fixed_rate_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
     """E (..., 3, 3) with d[alpha, beta, gamma] = E omega when R (..., 3, 3) turns at omega.
 
     The chain rule through alpha = atan2(-r23, r33), beta = asin(r13), gamma = atan2(-r12, r11)
@@ -93,12 +94,12 @@ def xyz_fixed_rate_matrix(R: np.ndarray) -> np.ndarray:
     return E
 
 
-def gimbal_locked(R: np.ndarray) -> np.ndarray:
+def gimbal_locked(R: NDArray[np.float64]) -> NDArray[np.bool_]:
     """R (..., 3, 3) -> bool (...): beta within ``GIMBAL_LOCK_COS`` of ±pi/2 (|cos beta| below)."""
     return np.hypot(R[..., 0, 0], R[..., 0, 1]) < GIMBAL_LOCK_COS
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+def _cross(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
     """Cross products of column vectors: u, v (..., 3, k) -> (..., 3, k)."""
     u0, u1, u2 = u[..., 0, :], u[..., 1, :], u[..., 2, :]
     v0, v1, v2 = v[..., 0, :], v[..., 1, :], v[..., 2, :]

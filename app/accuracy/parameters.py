@@ -13,6 +13,7 @@ from typing import NamedTuple
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.inputs import check_magnitude
 from app.exceptions import InvalidInput
@@ -41,7 +42,7 @@ def parameters_of(joint_names: tuple[str, ...]) -> tuple[Parameter, ...]:
 
 
 def budget_from(dof: int, *, length_error_m: float = 0.0, angle_error_rad: float = 0.0,
-                per_parameter: np.ndarray | Mapping[str, object] | None = None) -> np.ndarray:
+                per_parameter: NDArray[np.float64] | Mapping[str, object] | None = None) -> NDArray[np.float64]:
     """The error budget ``(4, dof)``: ``length_error_m`` on every d and a, ``angle_error_rad`` on
     every theta and alpha (the paper's uniform budget), replaced by ``per_parameter`` where given.
 
@@ -65,7 +66,7 @@ def budget_from(dof: int, *, length_error_m: float = 0.0, angle_error_rad: float
     return _magnitudes("budget", per_parameter, (len(KINDS), dof))
 
 
-def _magnitudes(field: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+def _magnitudes(field: str, value: object, shape: tuple[int, ...]) -> NDArray[np.float64]:
     try:
         array = np.broadcast_to(np.asarray(value, dtype=float), shape).copy()
     except (TypeError, ValueError):

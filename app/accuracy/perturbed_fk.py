@@ -8,12 +8,13 @@ parameter is an array broadcast over the batch.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.parameter_jacobian import gimbal_locked
 from app.kinematics import Robot, xyz_fixed_from_matrix
 
 
-def dh_table(robot: Robot) -> np.ndarray:
+def dh_table(robot: Robot) -> NDArray[np.float64]:
     """The nominal table ``(4, dof)``: rows theta offset (0: q is the D-H theta), d [m], a [m],
     alpha [rad], in ``KINDS`` order."""
     links = robot.model.links
@@ -21,7 +22,7 @@ def dh_table(robot: Robot) -> np.ndarray:
                      [link.alpha for link in links]])
 
 
-def pose_from_dh(q: np.ndarray, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pose_from_dh(q: NDArray[np.float64], table: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """End pose of the chain ``T_i = Rz(q_i + theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``.
 
     q (..., dof) [rad]; table (..., 4, dof) as :func:`dh_table` (broadcast against q).
@@ -51,13 +52,13 @@ def pose_from_dh(q: np.ndarray, table: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return position, R
 
 
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
+def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     """Angles [rad] wrapped to (-pi, pi]."""
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
 
 
-def pose_deviation(q: np.ndarray, table: np.ndarray, delta: np.ndarray,
-                   nominal: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def pose_deviation(q: NDArray[np.float64], table: NDArray[np.float64], delta: NDArray[np.float64],
+                   nominal: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> NDArray[np.float64]:
     """Exact pose error of the table perturbed by ``delta`` (..., 4, dof), against ``table``.
 
     Returns (..., 6): position error [m], then the X-Y-Z fixed angle errors [rad], each angle

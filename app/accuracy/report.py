@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.analysis import ErrorAnalysis, analyse_errors, largest_abs
 from app.accuracy.inputs import check_count, check_magnitude
@@ -110,14 +111,14 @@ def paper_study_report(*, samples: int = DEFAULT_SAMPLES, study: Study | None = 
                                for what, ratio in doubling.items()}}
 
 
-def axes_dict(values: np.ndarray, *, scale: bool = True) -> dict[str, float]:
+def axes_dict(values: NDArray[np.float64], *, scale: bool = True) -> dict[str, float]:
     """A pose vector (6,) [m, rad] -> {"x_mm", ..., "gamma_rad"} (mm when ``scale``); an
     undefined value (NaN, or a ratio to zero) is None, JSON null."""
     values = values * _TO_PUBLIC if scale else values
     return dict(zip(AXIS_KEYS, _json_numbers(values)))
 
 
-def _json_numbers(values: np.ndarray) -> list:
+def _json_numbers(values: NDArray[np.float64]) -> list:
     return [v if math.isfinite(v) else None for v in values.tolist()]
 
 
@@ -144,7 +145,7 @@ def by_parameter(analysis: ErrorAnalysis) -> list[dict]:
     return rows
 
 
-def monte_carlo_dict(estimate: MonteCarloEstimate, rss_std: np.ndarray) -> dict:
+def monte_carlo_dict(estimate: MonteCarloEstimate, rss_std: NDArray[np.float64]) -> dict:
     """The Monte-Carlo check of ``rss`` (n, 6): largest std over the motion, beside rss's."""
     return {"draws": estimate.draws, "seed": estimate.seed,
             "max_std": axes_dict(largest_abs(estimate.std)),
@@ -152,13 +153,13 @@ def monte_carlo_dict(estimate: MonteCarloEstimate, rss_std: np.ndarray) -> dict:
             "max_abs_mean": axes_dict(largest_abs(estimate.mean))}
 
 
-def _ranks(order: np.ndarray) -> np.ndarray:
+def _ranks(order: NDArray[np.intp]) -> NDArray[np.intp]:
     ranks = np.empty_like(order)
     ranks[order] = np.arange(1, len(order) + 1)
     return ranks
 
 
-def _si_budget(budget: Mapping[str, object] | None) -> dict[str, object] | None:
+def _si_budget(budget: Mapping[str, object] | None) -> dict[str, NDArray[np.float64]] | None:
     if budget is None:
         return None
     if not isinstance(budget, Mapping):
@@ -174,7 +175,7 @@ def _si_budget(budget: Mapping[str, object] | None) -> dict[str, object] | None:
     return out
 
 
-def _numbers(field: str, value: object) -> np.ndarray:
+def _numbers(field: str, value: object) -> NDArray[np.float64]:
     try:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):

@@ -16,24 +16,25 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 
 class Sensitivity(NamedTuple):
     """Per parameter, flat kind-major order (4 * dof,), as described in the module docstring."""
 
-    max_position_m: np.ndarray
-    max_orientation_rad: np.ndarray
-    position_share: np.ndarray
-    orientation_share: np.ndarray
-    peak_position_share: np.ndarray
-    peak_orientation_share: np.ndarray
+    max_position_m: NDArray[np.float64]
+    max_orientation_rad: NDArray[np.float64]
+    position_share: NDArray[np.float64]
+    orientation_share: NDArray[np.float64]
+    peak_position_share: NDArray[np.float64]
+    peak_orientation_share: NDArray[np.float64]
 
-    def ranking(self, *, by: str = "position_share") -> np.ndarray:
+    def ranking(self, *, by: str = "position_share") -> NDArray[np.intp]:
         """Flat parameter indices, the largest share first (stable for ties)."""
         return np.argsort(-getattr(self, by), kind="stable")
 
 
-def sensitivity_from_jacobian(J: np.ndarray, budget: np.ndarray) -> Sensitivity:
+def sensitivity_from_jacobian(J: NDArray[np.float64], budget: NDArray[np.float64]) -> Sensitivity:
     """J (n, 6, 4 dof) of a motion and budget (4, dof) -> :class:`Sensitivity`."""
     contribution = J * budget.reshape(-1)
     # Gimbal-locked samples (NaN angle rows) have no angle error to share: left out.
@@ -49,13 +50,13 @@ def sensitivity_from_jacobian(J: np.ndarray, budget: np.ndarray) -> Sensitivity:
         peak_orientation_share=_peak_share(orientation))
 
 
-def _variance_share(part: np.ndarray) -> np.ndarray:
+def _variance_share(part: NDArray[np.float64]) -> NDArray[np.float64]:
     per_parameter = np.einsum("nik,nik->k", part, part)
     total = per_parameter.sum()
     return per_parameter / total if total > 0 else np.zeros_like(per_parameter)
 
 
-def _peak_share(part: np.ndarray) -> np.ndarray:
+def _peak_share(part: NDArray[np.float64]) -> NDArray[np.float64]:
     error = part.sum(axis=2)
     norm2 = np.einsum("ni,ni->n", error, error)
     peak = int(np.argmax(norm2))

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.analysis import ErrorAnalysis, analyse_errors
 from app.accuracy.modes import MODES
@@ -32,7 +33,7 @@ class Study(NamedTuple):
     analyses: tuple[ErrorAnalysis, ...]
     modes: tuple[str, ...]
 
-    def table(self) -> np.ndarray:
+    def table(self) -> NDArray[np.float64]:
         """Maximum absolute errors (cases, modes, 6): [m] x, y, z then [rad] alpha, beta, gamma."""
         return np.array([[analysis.max_abs(mode) for mode in self.modes]
                          for analysis in self.analyses])

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.exceptions import InvalidInput
 from app.mocap.recording import MarkerRecording
@@ -33,7 +34,7 @@ class GapReport:
 
 
 def fill_gaps(recording: MarkerRecording, labels: list[str], *,
-              max_gap_s: float = DEFAULT_MAX_GAP_S) -> tuple[dict[str, np.ndarray],
+              max_gap_s: float = DEFAULT_MAX_GAP_S) -> tuple[dict[str, NDArray[np.float64]],
                                                               list[GapReport]]:
     """{label: (n, 3) path without gaps} for ``labels``, and what was filled."""
     paths, reports = {}, []
@@ -59,8 +60,8 @@ def fill_gaps(recording: MarkerRecording, labels: list[str], *,
     return paths, reports
 
 
-def lowpass(paths: np.ndarray, rate_hz: float, cutoff_hz: float = DEFAULT_CUTOFF_HZ
-            ) -> np.ndarray:
+def lowpass(paths: NDArray[np.float64], rate_hz: float, cutoff_hz: float = DEFAULT_CUTOFF_HZ
+            ) -> NDArray[np.float64]:
     """Zero-lag 4th-order Butterworth low-pass of (n, ...) along axis 0."""
     if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < rate_hz / 2):
         raise InvalidInput("cutoff_hz", cutoff_hz, f"> 0 and below half the frame rate "
@@ -77,7 +78,7 @@ def lowpass(paths: np.ndarray, rate_hz: float, cutoff_hz: float = DEFAULT_CUTOFF
     return y[pad:pad + len(x)]
 
 
-def _butter2(cutoff_hz: float, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+def _butter2(cutoff_hz: float, rate_hz: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A 2nd-order Butterworth low-pass by the bilinear transform (prewarped)."""
     k = math.tan(math.pi * cutoff_hz / rate_hz)
     norm = 1.0 + math.sqrt(2.0) * k + k * k
@@ -86,7 +87,7 @@ def _butter2(cutoff_hz: float, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
     return b, a
 
 
-def _biquad(x: np.ndarray, b: np.ndarray, a: np.ndarray) -> np.ndarray:
+def _biquad(x: NDArray[np.float64], b: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Direct form II transposed along axis 0, started at rest on the first value."""
     y = np.empty_like(x)
     gain = b.sum() / a.sum()
@@ -102,13 +103,13 @@ def _biquad(x: np.ndarray, b: np.ndarray, a: np.ndarray) -> np.ndarray:
     return y
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     """[(start, stop)) of each run of True."""
     edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
     return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()))
 
 
-def _hermite(path: np.ndarray, start: int, stop: int) -> np.ndarray:
+def _hermite(path: NDArray[np.float64], start: int, stop: int) -> NDArray[np.float64]:
     """Cubic Hermite through frames start-1 and stop, slopes from their seen neighbours."""
     i0, i1 = start - 1, stop
     p0, p1 = path[i0], path[i1]

@@ -16,8 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.exceptions import InvalidInput, RomViolation
+from app.kinematics import Robot
 from app.mocap.c3d_file import read_c3d
 from app.mocap.cleaning import DEFAULT_CUTOFF_HZ, DEFAULT_MAX_GAP_S, GapReport, fill_gaps, lowpass
 from app.mocap.joint_angles import JointAngles, fitted_segments, solve_joint_angles
@@ -49,10 +51,10 @@ class MotionImport:
     gaps: list[GapReport]
     gh_method: str
     angles: JointAngles
-    anatomical_deg: np.ndarray
+    anatomical_deg: NDArray[np.float64]
     keyframes: list[dict]
     plan: ExercisePlan
-    robot: object
+    robot: Robot
     clamped: dict[str, int]
 
     def exercise_record(self, name: str) -> dict:
@@ -175,8 +177,8 @@ def _fitted_keyframes(robot, keyframes: list[dict], plan: ExercisePlan) -> list[
     return out
 
 
-def _clamp_measurement_noise(rom: RomProfile, anatomical_deg: np.ndarray, clamp_deg: float
-                             ) -> tuple[np.ndarray, dict[str, int]]:
+def _clamp_measurement_noise(rom: RomProfile, anatomical_deg: NDArray[np.float64], clamp_deg: float
+                             ) -> tuple[NDArray[np.float64], dict[str, int]]:
     """Samples within ``clamp_deg`` beyond the ROM put on it; {joint: samples moved}."""
     lo, hi = rom.lo_deg, rom.hi_deg
     near = ((anatomical_deg < lo) & (anatomical_deg >= lo - clamp_deg)) | \

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.kinematics.ik import ClosedFormIK, circle_basis
 from app.kinematics.vectors import ArrayMath
@@ -30,9 +31,9 @@ class JointAngles:
     """q (n, dof) [rad]; reached (n,) a solution existed; within (n, dof) inside the device
     limits; segments_m the fitted lengths."""
 
-    q: np.ndarray
-    reached: np.ndarray
-    within: np.ndarray
+    q: NDArray[np.float64]
+    reached: NDArray[np.bool_]
+    within: NDArray[np.bool_]
     segments_m: dict[str, float]
 
 
@@ -72,8 +73,8 @@ def solve_joint_angles(robot, arm: ArmPaths) -> JointAngles:
     return JointAngles(q, reached, within, dict(lengths))
 
 
-def _hand_frames(fore: np.ndarray, radial: np.ndarray, hand_dir: np.ndarray | None, *,
-                 deviation: bool) -> np.ndarray:
+def _hand_frames(fore: NDArray[np.float64], radial: NDArray[np.float64], hand_dir: NDArray[np.float64] | None, *,
+                 deviation: bool) -> NDArray[np.float64]:
     """(n, 3, 3) the anatomical hand frame: y toward the wrist (proximal), z radial."""
     z_fore = _unit(radial - np.sum(radial * fore, axis=1, keepdims=True) * fore)
     if hand_dir is None:
@@ -88,7 +89,7 @@ def _hand_frames(fore: np.ndarray, radial: np.ndarray, hand_dir: np.ndarray | No
     return np.stack([np.cross(y, z), y, z], axis=-1)
 
 
-def _calibration(robot) -> tuple[np.ndarray, np.ndarray]:
+def _calibration(robot) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """R_anat_hand -> R_robot_hand (3, 3) and the hand point from the wrist centre in the
     robot's hand frame (3,), both from the landmark model at the neutral posture."""
     q0 = neutral_q(robot)
@@ -109,7 +110,7 @@ def _unbounded_solver(robot) -> ClosedFormIK:
     return ClosedFormIK(robot.model, np.stack([mid - math.pi, mid + math.pi]))
 
 
-def _swivel(robot, centre, elbow, wrist, elbow_axis) -> np.ndarray:
+def _swivel(robot, centre, elbow, wrist, elbow_axis) -> NDArray[np.float64]:
     """(n,) swivel angle [rad] of the measured elbow, in the robot's convention."""
     sw = wrist - centre
     n = _unit(sw)
@@ -135,12 +136,12 @@ def _axis_sign(robot) -> float:
     return 1.0 if np.dot(np.cross(axis, n), e) > 0 else -1.0
 
 
-def _continuous(q: np.ndarray, valid: np.ndarray, q_start: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
+def _continuous(q: NDArray[np.float64], valid: NDArray[np.bool_], q_start: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Branches q (n, B, dof), valid (n, B) -> the path nearest frame to frame (n, dof) and
     whether each frame had a solution (frames without hold the previous one)."""
     out = np.empty((q.shape[0], q.shape[2]))
-    reached = valid.any(axis=1)
+    reached: NDArray[np.bool_] = np.any(valid, axis=1)
     previous = q_start
     for i in range(len(q)):
         if reached[i]:
@@ -153,5 +154,5 @@ def _continuous(q: np.ndarray, valid: np.ndarray, q_start: np.ndarray
     return out, reached
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.exceptions import InvalidInput
 from app.trajectory.library import ExerciseTemplate, TemplateKeyframe
@@ -32,7 +33,7 @@ class CapturedKeyframe:
     stop: bool
 
 
-def extract_keyframes(t_s: np.ndarray, anatomical_deg: np.ndarray, *,
+def extract_keyframes(t_s: NDArray[np.float64], anatomical_deg: NDArray[np.float64], *,
                       tolerance_deg: float = DEFAULT_TOLERANCE_DEG) -> list[CapturedKeyframe]:
     """(n,), (n, dof) -> keyframes, the first and last samples always among them."""
     if not (np.isfinite(tolerance_deg) and tolerance_deg > 0):

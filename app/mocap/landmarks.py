@@ -13,6 +13,7 @@ fixed in the base frame, about the shoulder centre.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 EPICONDYLE_HALF_WIDTH_M = 0.035
 STYLOID_HALF_WIDTH_M = 0.028
@@ -27,22 +28,22 @@ THORAX_ABOUT_SHOULDER_M = {
 ELBOW_FRAME, FOREARM_FRAME = 3, 5
 
 
-def shoulder_centre_m(robot) -> np.ndarray:
+def shoulder_centre_m(robot) -> NDArray[np.float64]:
     """(3,) the shoulder centre in the base frame (where axes 1-3 meet: frame 1's origin)."""
     return robot.frames(neutral_q(robot))[1, :3, 3]
 
 
-def neutral_q(robot) -> np.ndarray:
+def neutral_q(robot) -> NDArray[np.float64]:
     return robot.q_from_anatomical(np.zeros(robot.dof))
 
 
-def landmarks_base(robot, q: np.ndarray) -> dict[str, np.ndarray]:
+def landmarks_base(robot, q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
     """q (n, dof) [rad] -> role -> (n, 3) marker positions in the base frame [m]."""
     q = np.atleast_2d(q)
     frames = robot.frames(q)                                   # (n, dof + 1, 4, 4)
     rest = robot.frames(neutral_q(robot))
 
-    def riding(frame: int, offset_base: np.ndarray, at: int | None = None) -> np.ndarray:
+    def riding(frame: int, offset_base: NDArray[np.float64], at: int | None = None) -> NDArray[np.float64]:
         at = frame if at is None else at
         point0 = rest[at, :3, 3] + offset_base
         local = rest[frame, :3, :3].T @ (point0 - rest[frame, :3, 3])

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.exceptions import InvalidInput
 
@@ -19,7 +20,7 @@ class MarkerRecording:
     """labels (m,) exactly as in the file; positions_m (n, m, 3) [m], NaN in gaps; rate_hz."""
 
     labels: tuple[str, ...]
-    positions_m: np.ndarray
+    positions_m: NDArray[np.float64]
     rate_hz: float
     source: str = ""
     file_format: str = ""
@@ -41,10 +42,10 @@ class MarkerRecording:
         return self.positions_m.shape[0]
 
     @property
-    def t_s(self) -> np.ndarray:
+    def t_s(self) -> NDArray[np.float64]:
         """(n,) time of each frame from the first [s]."""
         return np.arange(self.frames) / self.rate_hz
 
-    def marker(self, label: str) -> np.ndarray:
+    def marker(self, label: str) -> NDArray[np.float64]:
         """(n, 3) [m] of one marker, by its label exactly as in the file."""
         return self.positions_m[:, self.labels.index(label)]

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 _GH_BELOW_ACROMION_M = 0.05      # our estimate when the sphere fit is not determined
 _SPHERE_MIN_SPREAD = 0.02        # smallest singular value / largest of the elbow's spread
@@ -29,16 +30,16 @@ class ArmPaths:
     y anterior, z up), origin at GH: elbow and wrist centres, epicondyle and styloid axes
     (unit, lateral and radial), hand marker (or None)."""
 
-    elbow: np.ndarray
-    wrist: np.ndarray
-    elbow_axis: np.ndarray
-    radial_axis: np.ndarray
-    hand: np.ndarray | None
+    elbow: NDArray[np.float64]
+    wrist: NDArray[np.float64]
+    elbow_axis: NDArray[np.float64]
+    radial_axis: NDArray[np.float64]
+    hand: NDArray[np.float64] | None
     gh_method: str
-    gh_thorax_m: np.ndarray
+    gh_thorax_m: NDArray[np.float64]
 
 
-def thorax_rotation(ij, px, c7, t8) -> tuple[np.ndarray, np.ndarray]:
+def thorax_rotation(ij, px, c7, t8) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(n, 3) markers -> R_lab_base (n, 3, 3) with base axes as columns, and the origin IJ."""
     up = 0.5 * (ij + c7) - 0.5 * (px + t8)
     y = _unit(up)
@@ -48,7 +49,7 @@ def thorax_rotation(ij, px, c7, t8) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([z, x, y], axis=-1), ij
 
 
-def arm_in_thorax(markers: dict[str, np.ndarray]) -> ArmPaths:
+def arm_in_thorax(markers: dict[str, NDArray[np.float64]]) -> ArmPaths:
     """Role -> (n, 3) lab paths -> the arm about GH in thorax-aligned base axes."""
     R, origin = thorax_rotation(markers["sternum"], markers["xiphoid"], markers["c7"],
                                 markers["t8"])
@@ -73,7 +74,7 @@ def arm_in_thorax(markers: dict[str, np.ndarray]) -> ArmPaths:
                     hand=hand, gh_method=method, gh_thorax_m=gh)
 
 
-def _sphere_centre(points: np.ndarray) -> tuple[np.ndarray | None, str]:
+def _sphere_centre(points: NDArray[np.float64]) -> tuple[NDArray[np.float64] | None, str]:
     """Least-squares sphere through points (n, 3): |p|² = 2 p·c + (r² - |c|²)."""
     spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
     if not spread[-1] > _SPHERE_MIN_SPREAD * spread[0]:
@@ -89,8 +90,8 @@ def _sphere_centre(points: np.ndarray) -> tuple[np.ndarray | None, str]:
     return centre, "functional: the centre of the elbow's sphere in the thorax frame"
 
 
-def _geometric_sphere(points: np.ndarray, centre: np.ndarray, radius: float,
-                      iterations: int = 20) -> np.ndarray:
+def _geometric_sphere(points: NDArray[np.float64], centre: NDArray[np.float64], radius: float,
+                      iterations: int = 20) -> NDArray[np.float64]:
     """Gauss-Newton on the distances |p - c| - r: the algebraic fit is biased toward a
     smaller sphere by noise on a partial sphere, the geometric one is not (to first order)."""
     x = np.append(centre, radius)
@@ -106,5 +107,5 @@ def _geometric_sphere(points: np.ndarray, centre: np.ndarray, radius: float,
     return x[:3] if np.all(np.isfinite(x)) else centre
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.mocap.landmarks import landmarks_base
 from app.mocap.marker_map import ROLES
@@ -27,11 +28,11 @@ class SyntheticRecording:
     """The recording and its truth: q (n, dof) [rad] per frame, and the marker map."""
 
     recording: MarkerRecording
-    q: np.ndarray
+    q: NDArray[np.float64]
     marker_map: dict[str, str]
 
 
-def synthetic_recording(robot, q: np.ndarray, rate_hz: float, *, prefix: str = "",
+def synthetic_recording(robot, q: NDArray[np.float64], rate_hz: float, *, prefix: str = "",
                         noise_m: float = 0.0, gaps: tuple[tuple[str, float, float], ...] = (),
                         lab_yaw_deg: float = 30.0, lab_offset_m=(1.2, -0.4, 1.1),
                         seed: int = 0, with_hand: bool = True,
@@ -64,7 +65,7 @@ def synthetic_recording(robot, q: np.ndarray, rate_hz: float, *, prefix: str = "
                               {r: prefix + LABELS[r] for r in roles})
 
 
-def touch_abdomen_back_q(robot, rate_hz: float = 100.0) -> np.ndarray:
+def touch_abdomen_back_q(robot, rate_hz: float = 100.0) -> NDArray[np.float64]:
     """The touch abdomen and back motion, three times in 20 s, as the robot's planner makes it
     from the template (the paper's captured motion): q (n, dof) at ``rate_hz``."""
     from app.trajectory import RomProfile, plan_exercise

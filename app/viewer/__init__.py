@@ -7,11 +7,23 @@ commanded pose; preview, live and replay views, one per browser.
 ``LiveViewer`` is the server, ``ArmRig`` one drawn arm. Nothing here imports the API.
 """
 
+from collections.abc import Callable
+from typing import Protocol
+
+from app.storage import Storage
 from app.viewer.rig import ArmRig, node_names
 from app.viewer.server import LiveViewer
+from app.viewer.view import LiveMessage
 
 
-def start_viewer(*, storage, host: str, port: int, sessions=None) -> LiveViewer:
+class LiveMessages(Protocol):
+    """What the viewer subscribes to (the session manager, which sits above the viewer)."""
+
+    def add_listener(self, listener: Callable[[int, LiveMessage], None]) -> None: ...
+
+
+def start_viewer(*, storage: Storage, host: str, port: int,
+                 sessions: LiveMessages | None = None) -> LiveViewer:
     """Start the viewer on ``port`` and subscribe it to the session manager's live messages
     (``sessions``: the manager, if motion runs)."""
     viewer = LiveViewer(storage=storage, host=host, port=port).start()

@@ -9,20 +9,28 @@ so composing the local poses from the root gives ``robot.frames(q)`` exactly.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import NamedTuple, TypeAlias
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.kinematics import DHLink
+
+
+Mesh: TypeAlias = tuple[NDArray[np.float32], NDArray[np.uint32]]
+"""A triangle mesh: vertices (v, 3) float32 [m], faces (f, 3) uint32 (indices of vertices)."""
 
 
 class LinkShape(NamedTuple):
     """Link i drawn in frame i: the polyline from frame i-1's origin to frame i's (``points``,
     (k, 3), zero-length pieces dropped) and the patient segment it carries, if any."""
 
-    points: np.ndarray
+    points: NDArray[np.float64]
     segment: str | None
 
 
-def wxyz_from_matrix(R) -> np.ndarray:
+def wxyz_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) (w, x, y, z), w >= 0."""
     R = np.asarray(R, dtype=float)
     m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
@@ -41,10 +49,11 @@ def wxyz_from_matrix(R) -> np.ndarray:
         np.stack([d02 / s, s10 / s, s / 4, s21 / s], -1),
         np.stack([d10 / s, s02 / s, s21 / s, s / 4], -1)])
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0, -q, q)
+    wxyz: NDArray[np.float64] = np.where(q[..., :1] < 0, -q, q)
+    return wxyz
 
 
-def matrix_from_wxyz(wxyz) -> np.ndarray:
+def matrix_from_wxyz(wxyz: ArrayLike) -> NDArray[np.float64]:
     """Quaternions (..., 4) (w, x, y, z) -> rotation matrices (..., 3, 3)."""
     w, x, y, z = np.moveaxis(np.asarray(wxyz, dtype=float), -1, 0)
     return np.stack([
@@ -53,7 +62,7 @@ def matrix_from_wxyz(wxyz) -> np.ndarray:
         np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
 
 
-def pose_matrix(wxyz, position) -> np.ndarray:
+def pose_matrix(wxyz: ArrayLike, position: ArrayLike) -> NDArray[np.float64]:
     """(4,) quaternion and (3,) position -> the 4x4 homogeneous transform."""
     T = np.eye(4)
     T[:3, :3] = matrix_from_wxyz(wxyz)
@@ -61,7 +70,7 @@ def pose_matrix(wxyz, position) -> np.ndarray:
     return T
 
 
-def local_poses(T_base_frames) -> tuple[np.ndarray, np.ndarray]:
+def local_poses(T_base_frames: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``robot.frames(q)`` (..., n + 1, 4, 4) -> each frame relative to the one before it, as
     (wxyz (..., n, 4), position (..., n, 3)): the poses of the scene's joint nodes."""
     T = np.asarray(T_base_frames, dtype=float)
@@ -71,7 +80,7 @@ def local_poses(T_base_frames) -> tuple[np.ndarray, np.ndarray]:
     return wxyz_from_matrix(R_rel), p_rel
 
 
-def link_shapes(links) -> list[LinkShape]:
+def link_shapes(links: Sequence[DHLink]) -> list[LinkShape]:
     """Each D-H link (``robot.model.links``) drawn in its own frame i: frame i-1's origin is at
     ``-Rx(alpha)^T (a, 0, d)``, the point after ``Tz(d)`` at ``(-a, 0, 0)``, frame i's at 0."""
     shapes = []
@@ -87,16 +96,16 @@ def link_shapes(links) -> list[LinkShape]:
     return shapes
 
 
-def tube_mesh(points, radius: float, *, sides: int = 10) -> tuple[np.ndarray, np.ndarray]:
+def tube_mesh(points: ArrayLike, radius: float, *, sides: int = 10) -> Mesh:
     """A closed tube along the polyline ``points`` (k >= 2, 3) -> (vertices (v, 3) float32,
     faces (f, 3) uint32): one capped cylinder per piece. Every line of the scene is one: opaque
     meshes are what software-rendered WebGL draws cheapest."""
-    points = np.asarray(points, dtype=float)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
-    points = points[keep]
-    vertices, faces = [], []
+    path = np.asarray(points, dtype=float)
+    path = path[np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])]
+    vertices: list[NDArray[np.float64]] = []
+    faces: list[NDArray[np.intp]] = []
     angle = np.linspace(0, 2 * np.pi, sides, endpoint=False)
-    for p0, p1 in zip(points[:-1], points[1:]):
+    for p0, p1 in zip(path[:-1], path[1:]):
         axis = (p1 - p0) / np.linalg.norm(p1 - p0)
         helper = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
         u = np.cross(axis, helper)
@@ -116,9 +125,11 @@ def tube_mesh(points, radius: float, *, sides: int = 10) -> tuple[np.ndarray, np
     return np.vstack(vertices).astype(np.float32), np.vstack(faces).astype(np.uint32)
 
 
-def merge_meshes(meshes) -> tuple[np.ndarray, np.ndarray]:
+def merge_meshes(meshes: Sequence[Mesh]) -> Mesh:
     """[(vertices, faces), ...] -> one (vertices, faces): one draw call instead of several."""
-    vertices, faces, offset = [], [], 0
+    vertices: list[NDArray[np.float32]] = []
+    faces: list[NDArray[np.uint32]] = []
+    offset = 0
     for v, f in meshes:
         vertices.append(v)
         faces.append(f + offset)
@@ -126,13 +137,13 @@ def merge_meshes(meshes) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(vertices).astype(np.float32), np.vstack(faces).astype(np.uint32)
 
 
-def arc_points(lo: float, hi: float, radius: float, *, steps: int = 24) -> np.ndarray:
+def arc_points(lo: float, hi: float, radius: float, *, steps: int = 24) -> NDArray[np.float64]:
     """Points (steps, 3) of the xy-plane arc from angle ``lo`` to ``hi`` [rad]: a joint's range
     about its axis z, drawn in the frame the joint turns in."""
     theta = np.linspace(lo, hi, max(2, steps))
     return radius * np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], -1)
 
 
-def wxyz_about_z(angle: float) -> np.ndarray:
+def wxyz_about_z(angle: float) -> NDArray[np.float64]:
     """The rotation by ``angle`` [rad] about z as (w, x, y, z)."""
     return np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])

@@ -10,8 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import viser
+from numpy.typing import ArrayLike, NDArray
 
-from app.viewer.geometry import (link_shapes, local_poses, merge_meshes, pose_matrix,
+from app.kinematics import Robot
+
+from app.viewer.geometry import (Mesh, link_shapes, local_poses, merge_meshes, pose_matrix,
                                   tube_mesh, wxyz_from_matrix)
 
 LINK_RADIUS_M = 0.014
@@ -38,9 +42,10 @@ COMMANDED = RigStyle(link=(90, 190, 90), opacity=0.4, skin_opacity=None,
                      hand_marker=(60, 170, 60))      # the ghost: links only
 
 
-def node_names(robot, root: str) -> list[str]:
+def node_names(robot: Robot, root: str) -> list[str]:
     """The scene names of the joint nodes, in chain order: ``root/j1``, ``root/j1/j2``, ..."""
-    names, name = [], root
+    names: list[str] = []
+    name = root
     for joint in robot.joint_names:
         name = f"{name}/{joint}"
         names.append(name)
@@ -50,7 +55,8 @@ def node_names(robot, root: str) -> list[str]:
 class ArmRig:
     """An arm drawn in ``scene`` (a Viser SceneApi) under ``root``; ``show(q)`` poses it."""
 
-    def __init__(self, scene, robot, *, root: str, style: RigStyle = MEASURED):
+    def __init__(self, scene: viser.SceneApi, robot: Robot, *, root: str,
+                 style: RigStyle = MEASURED):
         self.robot, self.root, self.style = robot, root, style
         self.names = node_names(robot, root)
         frames = robot.frames(np.mean(robot.q_limits, axis=0))      # drawn there until shown
@@ -62,14 +68,14 @@ class ArmRig:
         self._q = np.mean(robot.q_limits, axis=0)
         self._draw(scene)
 
-    def _draw(self, scene) -> None:
+    def _draw(self, scene: viser.SceneApi) -> None:
         """One opaque mesh per node (its link, and the housing of the joint turning about its
         z), one per patient segment: few draw calls, which software-rendered WebGL needs."""
         style = self.style
         housing = tube_mesh([[0, 0, -HOUSING_LENGTH_M / 2], [0, 0, HOUSING_LENGTH_M / 2]],
                             HOUSING_RADIUS_M)
         shapes = link_shapes(self.robot.model.links)
-        parts = {self.root: [housing]}
+        parts: dict[str, list[Mesh]] = {self.root: [housing]}
         for name, shape in zip(self.names, shapes):
             parts[name] = [tube_mesh(shape.points, LINK_RADIUS_M)] if len(shape.points) > 1 else []
             if name != self.names[-1]:
@@ -89,20 +95,20 @@ class ArmRig:
                             color=style.hand_marker, opacity=style.opacity,
                             cast_shadow=False, receive_shadow=False)
 
-    def show(self, q) -> None:
+    def show(self, q: ArrayLike) -> None:
         """Pose the arm at q (dof,) [rad]; call inside ``server.atomic()`` to draw it at once.
         Only the joints that moved are sent (a single-joint exercise sends one node)."""
-        q = np.asarray(q, dtype=float)
-        moved = np.abs(q - self._q) > SAME_ANGLE_RAD
+        q_now = np.asarray(q, dtype=float)
+        moved = np.abs(q_now - self._q) > SAME_ANGLE_RAD
         if not moved.any():
             return
-        wxyz, position = local_poses(self.robot.frames(q))
+        wxyz, position = local_poses(self.robot.frames(q_now))
         for i in np.flatnonzero(moved):
             self.nodes[i].wxyz = wxyz[i]
             self.nodes[i].position = position[i]
-        self._q = np.where(moved, q, self._q)
+        self._q = np.where(moved, q_now, self._q)
 
-    def node_poses(self) -> np.ndarray:
+    def node_poses(self) -> NDArray[np.float64]:
         """The joint nodes' poses composed from the root: (dof + 1, 4, 4), comparable with
         ``robot.frames(q)``."""
         T = pose_matrix(self.base.wxyz, self.base.position)

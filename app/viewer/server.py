@@ -22,8 +22,10 @@ import time
 
 import viser
 
+from app.storage import Storage
+
 from app.viewer.sources import MODES, load_scene
-from app.viewer.view import ClientView
+from app.viewer.view import ClientView, LiveMessage
 
 log = logging.getLogger(__name__)
 
@@ -34,10 +36,11 @@ INBOX_SIZE = 256                  # ~5 s of 50 Hz messages; a stalled render thr
 class LiveViewer:
     """The viewer: ``start()``, ``scene_path(mode, id)``, ``offer(sid, message)``, ``stop()``."""
 
-    def __init__(self, *, storage, host: str = "127.0.0.1", port: int = 8080):
+    def __init__(self, *, storage: Storage, host: str = "127.0.0.1", port: int = 8080):
         self.storage, self.host, self.requested_port = storage, host, port
         self._key = secrets.token_bytes(32)
-        self._inbox: collections.deque = collections.deque(maxlen=INBOX_SIZE)
+        self._inbox: collections.deque[tuple[int, LiveMessage]] = collections.deque(
+            maxlen=INBOX_SIZE)
         self._views: dict[int, ClientView] = {}
         self._lock = threading.Lock()          # guards _views only
         self._running = False
@@ -64,12 +67,12 @@ class LiveViewer:
             return
         self._running = False
         self._thread.join(timeout=2)
-        self.server.stop()
+        self._started().stop()
 
     @property
     def port(self) -> int:
         """The port actually bound (Viser takes the next free one when the asked one is busy)."""
-        return self.server.get_port()
+        return self._started().get_port()
 
     # -- what the dashboard and the session manager call -----------------------------------------
     def scene_path(self, mode: str, item_id: int) -> str:
@@ -78,7 +81,7 @@ class LiveViewer:
             raise ValueError(f"unknown view mode {mode!r}; one of {', '.join(MODES)}")
         return f"/{mode}/{int(item_id)}/{self._ticket(mode, int(item_id))}"
 
-    def offer(self, session_id: int, message: dict) -> None:
+    def offer(self, session_id: int, message: LiveMessage) -> None:
         """The session manager's listener: returns at once, whatever the render thread does."""
         self._inbox.append((session_id, message))
 
@@ -94,6 +97,11 @@ class LiveViewer:
         with self._lock:
             return {cid: (v.data.mode, v.data.item_id) for cid, v in self._views.items()}
 
+    def _started(self) -> viser.ViserServer:
+        if self.server is None:
+            raise RuntimeError("the viewer is not started: call start() first")
+        return self.server
+
     # -- clients --------------------------------------------------------------------------------
     def _ticket(self, mode: str, item_id: int) -> str:
         digest = hmac.new(self._key, f"{mode}/{item_id}".encode(), hashlib.sha256).digest()
@@ -108,8 +116,8 @@ class LiveViewer:
             return None
         return mode, item_id
 
-    def _connected(self, client) -> None:
-        wanted = self._requested(_request_path(self.server, client.client_id))
+    def _connected(self, client: viser.ClientHandle) -> None:
+        wanted = self._requested(_request_path(self._started(), client.client_id))
         if wanted is None:
             client.gui.add_markdown("Open the 3D view from the console's dashboard: this link "
                                     "is not one it gave.")
@@ -128,10 +136,10 @@ class LiveViewer:
             db.close()
         with self._lock:
             self._views[client.client_id] = view
-        if client.client_id not in self.server.get_clients():    # it left while being built
+        if client.client_id not in self._started().get_clients():    # it left while being built
             self._disconnected(client)
 
-    def _disconnected(self, client) -> None:
+    def _disconnected(self, client: viser.ClientHandle) -> None:
         with self._lock:
             self._views.pop(client.client_id, None)
 
@@ -149,8 +157,8 @@ class LiveViewer:
             time.sleep(max(0.0, period - (time.monotonic() - now)))
 
     def _render(self, dt_s: float) -> None:
-        poses: dict[int, dict] = {}
-        changes: dict[int, list[dict]] = {}
+        poses: dict[int, LiveMessage] = {}
+        changes: dict[int, list[LiveMessage]] = {}
         while self._inbox:
             session_id, message = self._inbox.popleft()
             if "q_deg" in message:

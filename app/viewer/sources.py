@@ -4,14 +4,20 @@ motion (preview), a session's recording (replay), a session's context (live)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+from sqlite_utils import Database
+
+from app.kinematics import Robot
 
 from app.prescribing import plan_from_record
 from app.prescribing.robots import fitted_robot
 from app.storage import prescriptions as prescription_store
 from app.storage import samples as sample_store
 from app.storage import sessions as session_store
+from app.trajectory import Samples
 
 PREVIEW_RATE_HZ = 30.0
 MODES = ("preview", "live", "replay")
@@ -25,19 +31,19 @@ class SceneData:
 
     mode: str
     item_id: int
-    robot: object
+    robot: Robot
     title: str
-    rom_deg: dict
-    q_path: np.ndarray
-    t_s: np.ndarray
-    q: np.ndarray
-    q_cmd: np.ndarray | None
+    rom_deg: dict[str, Any]
+    q_path: NDArray[np.float64]
+    t_s: NDArray[np.float64]
+    q: NDArray[np.float64]
+    q_cmd: NDArray[np.float64] | None
     session_id: int | None = None
     status: str | None = None
     stop_reason: str | None = None
 
 
-def load_scene(db, mode: str, item_id: int) -> SceneData:
+def load_scene(db: Database, mode: str, item_id: int) -> SceneData:
     """The content of a ``preview`` (item: prescription id), ``live`` or ``replay`` (item:
     session id) view; raises ``NotFound`` for an unknown id."""
     if mode == "preview":
@@ -60,7 +66,7 @@ def load_scene(db, mode: str, item_id: int) -> SceneData:
     raise ValueError(f"unknown view mode {mode!r}; one of {', '.join(MODES)}")
 
 
-def _preview(db, prescription_id: int) -> SceneData:
+def _preview(db: Database, prescription_id: int) -> SceneData:
     prescription = prescription_store.require_prescription(db, prescription_id)
     plan = _planned(prescription)
     robot = fitted_robot(prescription["robot"], prescription["segments_m"])
@@ -70,16 +76,18 @@ def _preview(db, prescription_id: int) -> SceneData:
                      q=plan.q, q_cmd=None)
 
 
-def _planned(prescription: dict):
+def _planned(prescription: dict[str, Any]) -> Samples:
     """The stored plan re-made (against its own ROM snapshot) and sampled for drawing."""
     return plan_from_record(prescription).sample(PREVIEW_RATE_HZ)
 
 
-def _recording(db, session_id: int, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _recording(db: Database, session_id: int, dof: int
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """t_s (n,), q and q_cmd (n, dof) [rad] as stored (a non-finite value is NaN)."""
     block = sample_store.read_samples(db, session_id, dof)
     return block.t_s, block.values["q"], block.values["q_cmd"]
 
 
-def _exercise(prescription: dict) -> str:
-    return prescription["exercise"].replace("_", " ")
+def _exercise(prescription: dict[str, Any]) -> str:
+    exercise: str = prescription["exercise"]
+    return exercise.replace("_", " ")

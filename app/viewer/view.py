@@ -8,8 +8,11 @@ Every method but the GUI callbacks runs on the viewer's render thread; the callb
 from __future__ import annotations
 
 import time
+from typing import Any, TypeAlias
 
 import numpy as np
+import viser
+from numpy.typing import NDArray
 
 from app.viewer.overlays import RomOverlay, active_joints, add_hand_path, add_surroundings
 from app.viewer.rig import COMMANDED, MEASURED, ArmRig
@@ -20,10 +23,14 @@ RATE_WINDOW_S = 2.0
 CAMERA_POSITION_M = (0.8, 0.95, 0.3)
 
 
+LiveMessage: TypeAlias = dict[str, Any]
+"""A session's live message as the session manager sends it (see :meth:`ClientView.live`)."""
+
+
 class ClientView:
     """The scene and mode of one connected client."""
 
-    def __init__(self, client, data: SceneData):
+    def __init__(self, client: viser.ClientHandle, data: SceneData):
         self.client, self.data = client, data
         robot, scene = data.robot, client.scene
         root = f"/{robot.id}"
@@ -40,7 +47,8 @@ class ClientView:
         client.camera.position = shoulder + np.array(CAMERA_POSITION_M)
         client.camera.look_at = shoulder + np.array([0.0, 0.15, -0.25])
         client.camera.up_direction = (0.0, 0.0, 1.0)
-        self.t_s, self.playing, self._scrub_to = float(data.t_s[0]), False, None
+        self.t_s, self.playing = float(data.t_s[0]), False
+        self._scrub_to: float | None = None
         self._last_slider = 0.0
         self._live_times: list[float] = []
         self.updates = 0
@@ -56,7 +64,8 @@ class ClientView:
         if self.ghost is not None:
             legend = "Measured: blue; commanded: green ghost. " + legend
         gui.add_markdown(legend)
-        self.slider = self.play = None
+        self.slider: viser.GuiSliderHandle[float] | None = None
+        self.play: viser.GuiButtonHandle | None = None
         if data.mode in ("preview", "replay") and len(data.t_s) > 1:
             t0, t1 = float(data.t_s[0]), float(data.t_s[-1])
             self.slider = gui.add_slider("Time (s)", min=round(t0, 2), max=round(t1, 2),
@@ -64,13 +73,13 @@ class ClientView:
             self.play = gui.add_button("Play")
 
             @self.slider.on_update
-            def _(event) -> None:
+            def _(event: viser.GuiEvent[viser.GuiSliderHandle[float]]) -> None:
                 if event.client is not None:          # the user scrubbed; ours are None
                     self.playing = False
                     self._scrub_to = float(event.target.value)
 
             @self.play.on_click
-            def _(event) -> None:
+            def _(event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
                 self.playing = not self.playing
                 if self.playing and self.t_s >= float(self.data.t_s[-1]):
                     self._scrub_to = float(self.data.t_s[0])
@@ -102,9 +111,11 @@ class ClientView:
         now = time.monotonic()
         if self.slider is not None and now - self._last_slider >= SLIDER_EVERY_S:
             self._last_slider = now
-            self.slider.value = round(self.t_s, 2)
+            # viser 1.1's value property has a setter (the GUI syncs on assignment), but the
+            # slider's props class declares `value` again, which mypy reads as read-only.
+            self.slider.value = round(self.t_s, 2)  # type: ignore[misc]
 
-    def live(self, message: dict) -> None:
+    def live(self, message: LiveMessage) -> None:
         """Apply one live message ({t_s, q_deg, q_cmd_deg, status} or a status change)."""
         if "q_deg" in message:
             self._pose(np.radians(message["q_deg"]), np.radians(message["q_cmd_deg"]))
@@ -125,7 +136,7 @@ class ClientView:
             return 0.0
         return (len(times) - 1) / max(times[-1] - times[0], 1e-9)
 
-    def _pose(self, q, q_cmd) -> None:
+    def _pose(self, q: NDArray[np.float64], q_cmd: NDArray[np.float64] | None) -> None:
         if not np.all(np.isfinite(q)):
             return
         with self.client.atomic():
