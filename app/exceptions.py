@@ -106,7 +106,8 @@ class RomViolation(LimitViolation, JointLimitViolation):
     """A planned trajectory leaves the ROM limits (the patient's ROM within the device limits)."""
 
     def __init__(self, joint: str, angle_deg: float, lo_deg: float, hi_deg: float, *,
-                 t_s: float | None, limit: str = "ROM limits", si: tuple[float, float, float] | None = None):
+                 t_s: float | None, limit: str = "ROM limits",
+                 si: tuple[float, float, float] | None = None):
         self.joint, self.angle_deg, self.lo_deg, self.hi_deg = joint, angle_deg, lo_deg, hi_deg
         LimitViolation.__init__(self, joint, "angle", angle_deg, lo_deg, hi_deg, "deg", t_s=t_s,
                                 limit=limit, si=si)

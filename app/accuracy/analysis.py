@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from collections.abc import Mapping
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.accuracy.modes import MODES, check_mode, pose_covariance, pose_error
 from app.accuracy.motion import DEFAULT_SAMPLES, motion_array, paper_motion
@@ -55,7 +55,8 @@ class ErrorAnalysis:
                                    axis2=-1))
 
 
-def analyse_errors(robot: Robot, budget: NDArray[np.float64] | Mapping[str, object], *, q=None, t=None,
+def analyse_errors(robot: Robot, budget: NDArray[np.float64] | Mapping[str, object], *,
+                   q: ArrayLike | None = None, t: ArrayLike | None = None,
                    samples: int = DEFAULT_SAMPLES, modes: tuple[str, ...] = MODES,
                    J: NDArray[np.float64] | None = None) -> ErrorAnalysis:
     """Pose errors of ``robot`` with ``budget`` over a motion, in each of ``modes``.
@@ -68,20 +69,21 @@ def analyse_errors(robot: Robot, budget: NDArray[np.float64] | Mapping[str, obje
     samples. ``J`` is the motion's parameter Jacobian, when the caller reuses it across budgets.
     """
     custom = q is not None
-    if not custom:
-        t, q = paper_motion(samples, dof=robot.dof)
+    if q is None:
+        t_motion, q_motion = paper_motion(samples, dof=robot.dof)
     else:
-        q = motion_array(q, robot.dof)
-        t = np.arange(q.shape[0], dtype=float) if t is None else _times(t, q.shape[0])
-    budget = budget_from(robot.dof, per_parameter=budget)
+        q_motion = motion_array(q, robot.dof)
+        n = q_motion.shape[0]
+        t_motion = np.arange(n, dtype=float) if t is None else _times(t, n)
+    delta = budget_from(robot.dof, per_parameter=budget)
     if J is None:
-        J = pose_parameter_jacobian(robot, q)
-    elif J.shape != (q.shape[0], 6, 4 * robot.dof):
-        raise InvalidInput("J", f"shape {J.shape}", f"({q.shape[0]}, 6, {4 * robot.dof}): "
+        J = pose_parameter_jacobian(robot, q_motion)
+    elif J.shape != (q_motion.shape[0], 6, 4 * robot.dof):
+        raise InvalidInput("J", f"shape {J.shape}", f"({q_motion.shape[0]}, 6, {4 * robot.dof}): "
                                                    "the parameter Jacobian of this motion")
-    errors = {mode: pose_error(robot, q, budget, check_mode(mode), J=J) for mode in modes}
-    return ErrorAnalysis(robot_id=robot.id, t=t, q=q, budget=budget, errors=errors,
-                         sensitivity=sensitivity_from_jacobian(J, budget),
+    errors = {mode: pose_error(robot, q_motion, delta, check_mode(mode), J=J) for mode in modes}
+    return ErrorAnalysis(robot_id=robot.id, t=t_motion, q=q_motion, budget=delta, errors=errors,
+                         sensitivity=sensitivity_from_jacobian(J, delta),
                          parameters=parameters_of(robot.joint_names), jacobian=J,
                          custom_motion=custom)
 
@@ -93,8 +95,9 @@ def largest_abs(values: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(np.isneginf(largest), np.nan, largest)
 
 
-def _times(t, n: int) -> NDArray[np.float64]:
-    t = np.asarray(t, dtype=float)
-    if t.shape != (n,) or not np.all(np.isfinite(t)):
-        raise InvalidInput("t", f"shape {t.shape}", f"({n},) finite sample times, one per q row")
-    return t
+def _times(t: ArrayLike, n: int) -> NDArray[np.float64]:
+    times = np.asarray(t, dtype=float)
+    if times.shape != (n,) or not np.all(np.isfinite(times)):
+        raise InvalidInput("t", f"shape {times.shape}",
+                           f"({n},) finite sample times, one per q row")
+    return times

@@ -54,4 +54,5 @@ def pose_covariance(J: NDArray[np.float64], budget: NDArray[np.float64]) -> NDAr
     """First-order pose covariance ``J Sigma J^T`` (n, 6, 6) for independent parameter errors
     with standard deviations ``budget`` (4, dof); units m² / m·rad / rad² as the rows of J."""
     variance = budget.reshape(-1) ** 2
-    return np.einsum("nik,k,njk->nij", J, variance, J, optimize=True)
+    covariance: NDArray[np.float64] = np.einsum("nik,k,njk->nij", J, variance, J, optimize=True)
+    return covariance

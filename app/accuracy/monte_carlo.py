@@ -35,7 +35,8 @@ class MonteCarloEstimate(NamedTuple):
         return np.sqrt(np.diagonal(self.covariance, axis1=-2, axis2=-1))
 
 
-def monte_carlo_covariance(robot: Robot, q: NDArray[np.float64], budget: NDArray[np.float64], *, draws: int,
+def monte_carlo_covariance(robot: Robot, q: NDArray[np.float64], budget: NDArray[np.float64], *,
+                           draws: int,
                            seed: int = 0) -> MonteCarloEstimate:
     """Estimate the pose-error covariance over the motion q (n, dof) from ``draws`` draws."""
     draws = check_count("draws", draws, minimum=2)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.accuracy.inputs import check_count
 from app.exceptions import InvalidInput
@@ -13,7 +13,8 @@ from app.exceptions import InvalidInput
 DEFAULT_SAMPLES = 2001
 
 
-def paper_motion(samples: int = DEFAULT_SAMPLES, *, dof: int = 7) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def paper_motion(samples: int = DEFAULT_SAMPLES, *,
+                 dof: int = 7) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The exo7 paper's joint motion law (BRIEF §4) sampled over t in [0, 2 pi].
 
     theta_i = (pi/2) cos t (i = 1, 4, 5, 7); theta_2 = -pi/4 + (3 pi/4) sin 2t;
@@ -36,16 +37,17 @@ def check_samples(samples: object) -> int:
     return check_count("samples", samples, minimum=1)
 
 
-def motion_array(q, dof: int) -> NDArray[np.float64]:
+def motion_array(q: ArrayLike, dof: int) -> NDArray[np.float64]:
     """A caller's motion, checked: q (n, dof) or (dof,) [rad] -> (n, dof) finite, n >= 1."""
     try:
-        q = np.asarray(q, dtype=float)
+        motion = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
         raise InvalidInput("q", q, f"an array (n, {dof}) of joint angles in rad") from None
-    if q.ndim == 1:
-        q = q[None]
-    if q.ndim != 2 or q.shape[1] != dof or q.shape[0] < 1:
-        raise InvalidInput("q", f"shape {q.shape}", f"(n, {dof}) joint angles in rad, n >= 1")
-    if not np.all(np.isfinite(q)):
+    if motion.ndim == 1:
+        motion = motion[None]
+    if motion.ndim != 2 or motion.shape[1] != dof or motion.shape[0] < 1:
+        raise InvalidInput("q", f"shape {motion.shape}",
+                           f"(n, {dof}) joint angles in rad, n >= 1")
+    if not np.all(np.isfinite(motion)):
         raise InvalidInput("q", "non-finite values", "finite joint angles in rad")
-    return q
+    return motion

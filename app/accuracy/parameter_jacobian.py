@@ -29,14 +29,14 @@ exo7 are exactly there) get NaN angle rows: the angle errors are undefined, not 
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.kinematics import Robot
 
 GIMBAL_LOCK_COS = 1e-9
 
 
-def pose_parameter_jacobian(robot: Robot, q) -> NDArray[np.float64]:
+def pose_parameter_jacobian(robot: Robot, q: ArrayLike) -> NDArray[np.float64]:
     """q (..., dof) [rad] -> J (..., 6, 4 * dof).
 
     Rows: position x, y, z [m per unit], X-Y-Z fixed angles alpha, beta, gamma [rad per unit].

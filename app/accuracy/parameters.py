@@ -42,7 +42,8 @@ def parameters_of(joint_names: tuple[str, ...]) -> tuple[Parameter, ...]:
 
 
 def budget_from(dof: int, *, length_error_m: float = 0.0, angle_error_rad: float = 0.0,
-                per_parameter: NDArray[np.float64] | Mapping[str, object] | None = None) -> NDArray[np.float64]:
+                per_parameter: NDArray[np.float64] | Mapping[str, object] | None = None
+                ) -> NDArray[np.float64]:
     """The error budget ``(4, dof)``: ``length_error_m`` on every d and a, ``angle_error_rad`` on
     every theta and alpha (the paper's uniform budget), replaced by ``per_parameter`` where given.
 

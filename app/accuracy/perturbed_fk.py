@@ -22,7 +22,8 @@ def dh_table(robot: Robot) -> NDArray[np.float64]:
                      [link.alpha for link in links]])
 
 
-def pose_from_dh(q: NDArray[np.float64], table: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def pose_from_dh(q: NDArray[np.float64], table: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """End pose of the chain ``T_i = Rz(q_i + theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``.
 
     q (..., dof) [rad]; table (..., 4, dof) as :func:`dh_table` (broadcast against q).
@@ -58,7 +59,8 @@ def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def pose_deviation(q: NDArray[np.float64], table: NDArray[np.float64], delta: NDArray[np.float64],
-                   nominal: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> NDArray[np.float64]:
+                   nominal: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+                   ) -> NDArray[np.float64]:
     """Exact pose error of the table perturbed by ``delta`` (..., 4, dof), against ``table``.
 
     Returns (..., 6): position error [m], then the X-Y-Z fixed angle errors [rad], each angle

@@ -3,19 +3,27 @@
 from __future__ import annotations
 
 import itertools
+import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TypeAlias
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.accuracy.analysis import ErrorAnalysis
 from app.accuracy.study import Study
 from app.exceptions import InvalidInput
 
+Curve: TypeAlias = tuple[str, NDArray[np.float64], NDArray[np.float64]]
+"""One line per panel: its label, t (n,) and the pose errors (n, 6) [m, rad]."""
+
 _PANELS = (("x", "mm", 1e3), ("y", "mm", 1e3), ("z", "mm", 1e3),
            ("α", "rad", 1.0), ("β", "rad", 1.0), ("γ", "rad", 1.0))
 
 
-def plot_analysis(path, analysis: ErrorAnalysis, *, modes: tuple[str, ...] | None = None,
+def plot_analysis(path: str | os.PathLike[str], analysis: ErrorAnalysis, *,
+                  modes: tuple[str, ...] | None = None,
                   t_label: str = "t [rad]") -> Path:
     """Write the error curves of ``analysis`` (every mode it holds, or ``modes``) to a PNG."""
     modes = tuple(analysis.errors) if modes is None else modes
@@ -26,7 +34,7 @@ def plot_analysis(path, analysis: ErrorAnalysis, *, modes: tuple[str, ...] | Non
     return _write(path, curves, title=title, t_label=t_label)
 
 
-def plot_study(path, study: Study, *, mode: str = "paper") -> Path:
+def plot_study(path: str | os.PathLike[str], study: Study, *, mode: str = "paper") -> Path:
     """Write the study's error curves in one mode, one line per case, to a PNG."""
     curves = [(f"L = {case.length_error_m * 1e3:g} mm, A = {case.angle_error_rad:g} rad",
                analysis.t, analysis.errors[mode])
@@ -35,10 +43,11 @@ def plot_study(path, study: Study, *, mode: str = "paper") -> Path:
     return _write(path, curves, title=title, t_label="t [rad]")
 
 
-def _write(path, curves, *, title: str, t_label: str) -> Path:
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InvalidInput("plot", str(path), "a file path in an existing directory")
+def _write(path: str | os.PathLike[str], curves: Sequence[Curve], *, title: str,
+           t_label: str) -> Path:
+    png = Path(path)
+    if not png.parent.is_dir():
+        raise InvalidInput("plot", str(png), "a file path in an existing directory")
     # Imported here: the rest of the console does not pay matplotlib's import time.
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -58,7 +67,7 @@ def _write(path, curves, *, title: str, t_label: str) -> Path:
     axes.flat[0].legend(fontsize="small")
     figure.suptitle(title)
     try:
-        figure.savefig(path, format="png", dpi=100)
+        figure.savefig(png, format="png", dpi=100)
     except OSError as exc:
-        raise InvalidInput("plot", str(path), f"a writable file path ({exc.strerror})") from None
-    return path
+        raise InvalidInput("plot", str(png), f"a writable file path ({exc.strerror})") from None
+    return png

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.accuracy.analysis import ErrorAnalysis, analyse_errors, largest_abs
 from app.accuracy.inputs import check_count, check_magnitude
@@ -29,10 +30,11 @@ _TO_PUBLIC = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 
 
 def error_analysis_report(robot_id: str, *, length_error_mm: float, angle_error_rad: float,
-                          mode: str = "paper", samples: int = DEFAULT_SAMPLES, q_deg=None,
-                          t_s=None, budget: Mapping[str, object] | None = None,
+                          mode: str = "paper", samples: int = DEFAULT_SAMPLES,
+                          q_deg: ArrayLike | None = None, t_s: ArrayLike | None = None,
+                          budget: Mapping[str, object] | None = None,
                           monte_carlo_draws: int = 0, seed: int = 0,
-                          series: bool = False) -> dict:
+                          series: bool = False) -> dict[str, Any]:
     """Error analysis of one robot and budget in one mode, as the contract's JSON shape.
 
     ``length_error_mm`` on every d and a, ``angle_error_rad`` on every theta and alpha; ``budget``
@@ -50,7 +52,8 @@ def error_analysis_report(robot_id: str, *, length_error_mm: float, angle_error_
 
 
 def analyse_request(robot_id: str, *, length_error_mm: float, angle_error_rad: float,
-                    mode: str = "paper", samples: int = DEFAULT_SAMPLES, q_deg=None, t_s=None,
+                    mode: str = "paper", samples: int = DEFAULT_SAMPLES,
+                    q_deg: ArrayLike | None = None, t_s: ArrayLike | None = None,
                     budget: Mapping[str, object] | None = None) -> tuple[Robot, ErrorAnalysis]:
     """Check a request in public units (as :func:`error_analysis_report`) and run it."""
     robot = load_robot(robot_id)
@@ -67,7 +70,7 @@ def analyse_request(robot_id: str, *, length_error_mm: float, angle_error_rad: f
 
 def report_from_analysis(robot: Robot, analysis: ErrorAnalysis, mode: str, *,
                          series: bool = False, monte_carlo_draws: int = 0,
-                         seed: int = 0) -> dict:
+                         seed: int = 0) -> dict[str, Any]:
     """The JSON shape of one analysis in ``mode`` (see :func:`error_analysis_report`)."""
     allowed = "0 (off) or a whole number >= 2"
     if check_count("monte_carlo_draws", monte_carlo_draws, minimum=0, allowed=allowed) == 1:
@@ -92,7 +95,8 @@ def report_from_analysis(robot: Robot, analysis: ErrorAnalysis, mode: str, *,
     return report
 
 
-def paper_study_report(*, samples: int = DEFAULT_SAMPLES, study: Study | None = None) -> dict:
+def paper_study_report(*, samples: int = DEFAULT_SAMPLES,
+                       study: Study | None = None) -> dict[str, Any]:
     """The paper's three cases x four modes, the effect of doubling L and A, and the ranking."""
     study = paper_study(samples=samples) if study is None else study
     table = study.table()
@@ -111,18 +115,18 @@ def paper_study_report(*, samples: int = DEFAULT_SAMPLES, study: Study | None = 
                                for what, ratio in doubling.items()}}
 
 
-def axes_dict(values: NDArray[np.float64], *, scale: bool = True) -> dict[str, float]:
+def axes_dict(values: NDArray[np.float64], *, scale: bool = True) -> dict[str, float | None]:
     """A pose vector (6,) [m, rad] -> {"x_mm", ..., "gamma_rad"} (mm when ``scale``); an
     undefined value (NaN, or a ratio to zero) is None, JSON null."""
     values = values * _TO_PUBLIC if scale else values
     return dict(zip(AXIS_KEYS, _json_numbers(values)))
 
 
-def _json_numbers(values: NDArray[np.float64]) -> list:
+def _json_numbers(values: NDArray[np.float64]) -> list[float | None]:
     return [v if math.isfinite(v) else None for v in values.tolist()]
 
 
-def by_parameter(analysis: ErrorAnalysis) -> list[dict]:
+def by_parameter(analysis: ErrorAnalysis) -> list[dict[str, Any]]:
     """One row per D-H parameter with its budget, contributions, shares and ranks (1 = most)."""
     s = analysis.sensitivity
     position_rank = _ranks(s.ranking(by="position_share"))
@@ -145,7 +149,7 @@ def by_parameter(analysis: ErrorAnalysis) -> list[dict]:
     return rows
 
 
-def monte_carlo_dict(estimate: MonteCarloEstimate, rss_std: NDArray[np.float64]) -> dict:
+def monte_carlo_dict(estimate: MonteCarloEstimate, rss_std: NDArray[np.float64]) -> dict[str, Any]:
     """The Monte-Carlo check of ``rss`` (n, 6): largest std over the motion, beside rss's."""
     return {"draws": estimate.draws, "seed": estimate.seed,
             "max_std": axes_dict(largest_abs(estimate.std)),

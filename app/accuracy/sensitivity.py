@@ -62,4 +62,5 @@ def _peak_share(part: NDArray[np.float64]) -> NDArray[np.float64]:
     peak = int(np.argmax(norm2))
     if norm2[peak] == 0:
         return np.zeros(part.shape[2])
-    return error[peak] @ part[peak] / norm2[peak]
+    shares: NDArray[np.float64] = error[peak] @ part[peak] / norm2[peak]
+    return shares

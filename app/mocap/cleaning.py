@@ -87,7 +87,8 @@ def _butter2(cutoff_hz: float, rate_hz: float) -> tuple[NDArray[np.float64], NDA
     return b, a
 
 
-def _biquad(x: NDArray[np.float64], b: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
+def _biquad(x: NDArray[np.float64], b: NDArray[np.float64],
+            a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Direct form II transposed along axis 0, started at rest on the first value."""
     y = np.empty_like(x)
     gain = b.sum() / a.sum()
@@ -120,4 +121,5 @@ def _hermite(path: NDArray[np.float64], start: int, stop: int) -> NDArray[np.flo
     s = (np.arange(start, stop) - i0)[:, None] / h
     h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
     h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
+    filled: NDArray[np.float64] = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
+    return filled

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from app.mocap.keyframe_extraction import exercise_from_keyframes
 from app.storage.custom_exercises import CUSTOM_PREFIX
 from app.trajectory.library import ExerciseTemplate
 
 
-def template_from_record(record: dict) -> ExerciseTemplate:
+def template_from_record(record: dict[str, Any]) -> ExerciseTemplate:
     """The stored record (app.storage.custom_exercises) -> a template for plan_exercise."""
     source = (f"motion capture {record['source_name']} (sha256 {record['source_sha256'][:12]})"
               if record["source_kind"] != "composed" else "composed by a clinician")

@@ -14,6 +14,7 @@ import dataclasses
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,12 +53,12 @@ class MotionImport:
     gh_method: str
     angles: JointAngles
     anatomical_deg: NDArray[np.float64]
-    keyframes: list[dict]
+    keyframes: list[dict[str, Any]]
     plan: ExercisePlan
     robot: Robot
     clamped: dict[str, int]
 
-    def exercise_record(self, name: str) -> dict:
+    def exercise_record(self, name: str) -> dict[str, Any]:
         """What a stored custom exercise holds (storage adds id, patient, version)."""
         return {"name": name, "robot": self.robot.id, "source_kind": self.recording.file_format,
                 "source_name": self.recording.source, "source_sha256": self.sha256,
@@ -67,7 +68,7 @@ class MotionImport:
                              "fit": [c.describe() for c in self.plan.fit]},
                 "keyframes": self.keyframes}
 
-    def document(self, *, plan_rate_hz: float = PLAN_RATE_HZ) -> dict:
+    def document(self, *, plan_rate_hz: float = PLAN_RATE_HZ) -> dict[str, Any]:
         """The ``rehab mocap import --json`` object."""
         robot, angles = self.robot, self.angles
         outside = []
@@ -118,7 +119,8 @@ def read_recording(path: str | Path) -> MarkerRecording:
     return reader(path)
 
 
-def import_motion(path: str | Path, robot, marker_map, *, rom: RomProfile | None = None,
+def import_motion(path: str | Path, robot: Robot, marker_map: list[str] | dict[str, str], *,
+                  rom: RomProfile | None = None,
                   fit_fraction: float | None = None, max_gap_s: float = DEFAULT_MAX_GAP_S,
                   cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                   tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
@@ -164,7 +166,8 @@ def import_motion(path: str | Path, robot, marker_map, *, rom: RomProfile | None
                         keyframes, plan, fitted, clamped)
 
 
-def _fitted_keyframes(robot, keyframes: list[dict], plan: ExercisePlan) -> list[dict]:
+def _fitted_keyframes(robot: Robot, keyframes: list[dict[str, Any]],
+                      plan: ExercisePlan) -> list[dict[str, Any]]:
     """The keyframes as the fit moved them (what is stored, so the saved exercise is the
     fitted one); a closing keyframe the template dropped takes the first's posture."""
     first_cycle = {k.name: k for k in plan.keyframes if k.cycle == 0}
@@ -188,7 +191,8 @@ def _clamp_measurement_noise(rom: RomProfile, anatomical_deg: NDArray[np.float64
                  for j, c in enumerate(near.sum(axis=0)) if c}
 
 
-def _refuse_beyond(robot, rom: RomProfile, t_s, anatomical_deg, reached) -> None:
+def _refuse_beyond(robot: Robot, rom: RomProfile, t_s: NDArray[np.float64],
+                   anatomical_deg: NDArray[np.float64], reached: NDArray[np.bool_]) -> None:
     """The first captured sample outside the ROM (within the device limits), by time."""
     lo, hi = rom.lo_deg, rom.hi_deg
     outside = ((anatomical_deg < lo - 1e-6) | (anatomical_deg > hi + 1e-6)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from app.kinematics import Robot
 from app.kinematics.ik import ClosedFormIK, circle_basis
 from app.kinematics.vectors import ArrayMath
 from app.mocap.landmarks import ELBOW_FRAME, landmarks_base, neutral_q, shoulder_centre_m
@@ -46,7 +47,7 @@ def fitted_segments(arm: ArmPaths, default_hand_m: float) -> dict[str, float]:
     return {"upper_arm": upper, "forearm": forearm, "hand": hand}
 
 
-def solve_joint_angles(robot, arm: ArmPaths) -> JointAngles:
+def solve_joint_angles(robot: Robot, arm: ArmPaths) -> JointAngles:
     """The arm's paths -> joint angles of ``robot`` (already fitted to the segments)."""
     lengths = robot.model.segments_m
     centre = shoulder_centre_m(robot)
@@ -73,7 +74,8 @@ def solve_joint_angles(robot, arm: ArmPaths) -> JointAngles:
     return JointAngles(q, reached, within, dict(lengths))
 
 
-def _hand_frames(fore: NDArray[np.float64], radial: NDArray[np.float64], hand_dir: NDArray[np.float64] | None, *,
+def _hand_frames(fore: NDArray[np.float64], radial: NDArray[np.float64],
+                 hand_dir: NDArray[np.float64] | None, *,
                  deviation: bool) -> NDArray[np.float64]:
     """(n, 3, 3) the anatomical hand frame: y toward the wrist (proximal), z radial."""
     z_fore = _unit(radial - np.sum(radial * fore, axis=1, keepdims=True) * fore)
@@ -89,7 +91,7 @@ def _hand_frames(fore: NDArray[np.float64], radial: NDArray[np.float64], hand_di
     return np.stack([np.cross(y, z), y, z], axis=-1)
 
 
-def _calibration(robot) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _calibration(robot: Robot) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """R_anat_hand -> R_robot_hand (3, 3) and the hand point from the wrist centre in the
     robot's hand frame (3,), both from the landmark model at the neutral posture."""
     q0 = neutral_q(robot)
@@ -104,13 +106,14 @@ def _calibration(robot) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return R_anat.T @ R_hand, R_hand.T @ (frames[-1, :3, 3] - frames[5, :3, 3])
 
 
-def _unbounded_solver(robot) -> ClosedFormIK:
+def _unbounded_solver(robot: Robot) -> ClosedFormIK:
     """The robot's solver with a 2π window centred on each joint's range for its limits."""
     mid = robot.q_limits.mean(axis=0)
     return ClosedFormIK(robot.model, np.stack([mid - math.pi, mid + math.pi]))
 
 
-def _swivel(robot, centre, elbow, wrist, elbow_axis) -> NDArray[np.float64]:
+def _swivel(robot: Robot, centre: NDArray[np.float64], elbow: NDArray[np.float64],
+            wrist: NDArray[np.float64], elbow_axis: NDArray[np.float64]) -> NDArray[np.float64]:
     """(n,) swivel angle [rad] of the measured elbow, in the robot's convention."""
     sw = wrist - centre
     n = _unit(sw)
@@ -120,11 +123,12 @@ def _swivel(robot, centre, elbow, wrist, elbow_axis) -> NDArray[np.float64]:
                              -1.0, 1.0))
     e = np.where((bend > _STRAIGHT_BEND_RAD)[:, None], e_pos, e_axis)
     u, v = circle_basis(ArrayMath, tuple(n.T))
-    return np.arctan2(np.sum(e * np.stack(v, axis=1), axis=1),
-                      np.sum(e * np.stack(u, axis=1), axis=1))
+    swivel: NDArray[np.float64] = np.arctan2(np.sum(e * np.stack(v, axis=1), axis=1),
+                                             np.sum(e * np.stack(u, axis=1), axis=1))
+    return swivel
 
 
-def _axis_sign(robot) -> float:
+def _axis_sign(robot: Robot) -> float:
     """+1 or -1: the sign that makes (epicondyle axis x shoulder->wrist) point to the elbow."""
     q = robot.q_from_anatomical(np.radians([20, 40, 10, 60] + [0] * (robot.dof - 4)))
     marks = landmarks_base(robot, q[None])
@@ -155,4 +159,5 @@ def _continuous(q: NDArray[np.float64], valid: NDArray[np.bool_], q_start: NDArr
 
 
 def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    unit: NDArray[np.float64] = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return unit

@@ -12,6 +12,7 @@ stretches them only where the caps need it (and says so).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +53,8 @@ def extract_keyframes(t_s: NDArray[np.float64], anatomical_deg: NDArray[np.float
                              bool(speed[i] <= rest or i in (0, n - 1))) for i in keep]
 
 
-def _simplify(t_s, angles, candidates, tolerance_deg) -> list[int]:
+def _simplify(t_s: NDArray[np.float64], angles: NDArray[np.float64], candidates: NDArray[np.intp],
+              tolerance_deg: float) -> list[int]:
     """Ramer-Douglas-Peucker in joint space, keyframes only at candidate samples."""
     kept = {int(candidates[0]), int(candidates[-1])}
     stack = [(int(candidates[0]), int(candidates[-1]))]
@@ -74,8 +76,8 @@ def _simplify(t_s, angles, candidates, tolerance_deg) -> list[int]:
     return sorted(kept)
 
 
-def exercise_from_keyframes(exercise_id: str, name: str, robot_id: str, keyframes: list[dict],
-                            *, source: str, description: str = "",
+def exercise_from_keyframes(exercise_id: str, name: str, robot_id: str,
+                            keyframes: list[dict[str, Any]], *, source: str, description: str = "",
                             repetitions: int = 1, hold_s: float = 0.0) -> ExerciseTemplate:
     """Stored keyframes ``{"name", "t_s", "posture_deg": {joint: deg}, "stop", "dwell_s"}`` ->
     a template the planner takes like a shipped one. The cycle returns to the first keyframe: a

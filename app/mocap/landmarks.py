@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from app.kinematics import Robot
+
 EPICONDYLE_HALF_WIDTH_M = 0.035
 STYLOID_HALF_WIDTH_M = 0.028
 # Thorax and acromion about the right shoulder centre (base axes), our adult figures.
@@ -28,26 +30,30 @@ THORAX_ABOUT_SHOULDER_M = {
 ELBOW_FRAME, FOREARM_FRAME = 3, 5
 
 
-def shoulder_centre_m(robot) -> NDArray[np.float64]:
+def shoulder_centre_m(robot: Robot) -> NDArray[np.float64]:
     """(3,) the shoulder centre in the base frame (where axes 1-3 meet: frame 1's origin)."""
-    return robot.frames(neutral_q(robot))[1, :3, 3]
+    centre: NDArray[np.float64] = robot.frames(neutral_q(robot))[1, :3, 3]
+    return centre
 
 
-def neutral_q(robot) -> NDArray[np.float64]:
+def neutral_q(robot: Robot) -> NDArray[np.float64]:
     return robot.q_from_anatomical(np.zeros(robot.dof))
 
 
-def landmarks_base(robot, q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+def landmarks_base(robot: Robot, q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
     """q (n, dof) [rad] -> role -> (n, 3) marker positions in the base frame [m]."""
     q = np.atleast_2d(q)
     frames = robot.frames(q)                                   # (n, dof + 1, 4, 4)
     rest = robot.frames(neutral_q(robot))
 
-    def riding(frame: int, offset_base: NDArray[np.float64], at: int | None = None) -> NDArray[np.float64]:
+    def riding(frame: int, offset_base: NDArray[np.float64],
+               at: int | None = None) -> NDArray[np.float64]:
         at = frame if at is None else at
         point0 = rest[at, :3, 3] + offset_base
         local = rest[frame, :3, :3].T @ (point0 - rest[frame, :3, 3])
-        return np.einsum("nij,j->ni", frames[:, frame, :3, :3], local) + frames[:, frame, :3, 3]
+        path: NDArray[np.float64] = (np.einsum("nij,j->ni", frames[:, frame, :3, :3], local)
+                                     + frames[:, frame, :3, 3])
+        return path
 
     ex, ey = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
     out = {

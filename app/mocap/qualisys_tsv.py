@@ -74,7 +74,7 @@ def write_qualisys_tsv(recording: MarkerRecording, path: str | Path) -> None:
     Path(path).write_text("\n".join(out) + "\n", encoding="utf-8")
 
 
-def _header_number(header: dict, key: str, path: Path) -> float:
+def _header_number(header: dict[str, list[str]], key: str, path: Path) -> float:
     values = header.get(key, [])
     if not values or not _is_number(values[0]) or not float(values[0]) > 0:
         raise InvalidInput(f"{path.name}: {key}", values[0] if values else None,

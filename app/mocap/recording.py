@@ -25,7 +25,7 @@ class MarkerRecording:
     source: str = ""
     file_format: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         p = np.asarray(self.positions_m, dtype=float)
         if p.ndim != 3 or p.shape[1:] != (len(self.labels), 3):
             raise InvalidInput("positions_m", f"shape {p.shape}",
@@ -39,7 +39,7 @@ class MarkerRecording:
 
     @property
     def frames(self) -> int:
-        return self.positions_m.shape[0]
+        return int(self.positions_m.shape[0])
 
     @property
     def t_s(self) -> NDArray[np.float64]:

@@ -39,7 +39,8 @@ class ArmPaths:
     gh_thorax_m: NDArray[np.float64]
 
 
-def thorax_rotation(ij, px, c7, t8) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def thorax_rotation(ij: NDArray[np.float64], px: NDArray[np.float64], c7: NDArray[np.float64],
+                    t8: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(n, 3) markers -> R_lab_base (n, 3, 3) with base axes as columns, and the origin IJ."""
     up = 0.5 * (ij + c7) - 0.5 * (px + t8)
     y = _unit(up)
@@ -54,8 +55,9 @@ def arm_in_thorax(markers: dict[str, NDArray[np.float64]]) -> ArmPaths:
     R, origin = thorax_rotation(markers["sternum"], markers["xiphoid"], markers["c7"],
                                 markers["t8"])
 
-    def local(p):
-        return np.einsum("nji,nj->ni", R, p - origin)
+    def local(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        in_base: NDArray[np.float64] = np.einsum("nji,nj->ni", R, p - origin)
+        return in_base
 
     elbow = 0.5 * (local(markers["elbow_lateral"]) + local(markers["elbow_medial"]))
     wrist = 0.5 * (local(markers["wrist_radial"]) + local(markers["wrist_ulnar"]))
@@ -108,4 +110,5 @@ def _geometric_sphere(points: NDArray[np.float64], centre: NDArray[np.float64], 
 
 
 def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    unit: NDArray[np.float64] = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return unit

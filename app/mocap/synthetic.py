@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from app.kinematics import Robot
+
 from app.mocap.landmarks import landmarks_base
 from app.mocap.marker_map import ROLES
 from app.mocap.recording import MarkerRecording
@@ -32,9 +34,10 @@ class SyntheticRecording:
     marker_map: dict[str, str]
 
 
-def synthetic_recording(robot, q: NDArray[np.float64], rate_hz: float, *, prefix: str = "",
+def synthetic_recording(robot: Robot, q: NDArray[np.float64], rate_hz: float, *, prefix: str = "",
                         noise_m: float = 0.0, gaps: tuple[tuple[str, float, float], ...] = (),
-                        lab_yaw_deg: float = 30.0, lab_offset_m=(1.2, -0.4, 1.1),
+                        lab_yaw_deg: float = 30.0,
+                        lab_offset_m: tuple[float, float, float] = (1.2, -0.4, 1.1),
                         seed: int = 0, with_hand: bool = True,
                         extra_markers: int = 2) -> SyntheticRecording:
     """Markers for the trajectory q (n, dof) sampled at ``rate_hz``.
@@ -65,7 +68,7 @@ def synthetic_recording(robot, q: NDArray[np.float64], rate_hz: float, *, prefix
                               {r: prefix + LABELS[r] for r in roles})
 
 
-def touch_abdomen_back_q(robot, rate_hz: float = 100.0) -> NDArray[np.float64]:
+def touch_abdomen_back_q(robot: Robot, rate_hz: float = 100.0) -> NDArray[np.float64]:
     """The touch abdomen and back motion, three times in 20 s, as the robot's planner makes it
     from the template (the paper's captured motion): q (n, dof) at ``rate_hz``."""
     from app.trajectory import RomProfile, plan_exercise

@@ -66,8 +66,8 @@ class RomOverlay:
                   DEVICE_COLOUR)
             _tube(scene, f"{name}/patient", arc_points(*patient, ROM_RADIUS_M), 0.007, ROM_COLOUR)
             needle = scene.add_frame(f"{name}/needle", show_axes=False)
-            _tube(scene, f"{name}/needle/line", [[0.0, 0.0, 0.0], [ROM_RADIUS_M * 1.2, 0.0, 0.0]], 0.004,
-                  NEEDLE_COLOUR)
+            _tube(scene, f"{name}/needle/line", [[0.0, 0.0, 0.0], [ROM_RADIUS_M * 1.2, 0.0, 0.0]],
+                  0.004, NEEDLE_COLOUR)
             self.needles.append(needle)
 
     def show(self, q: NDArray[np.float64]) -> None:
