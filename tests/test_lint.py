@@ -1,5 +1,6 @@
-"""The house is linted: ``ruff check`` (its rules in pyproject.toml) passes on the whole
-checkout, run here so that the README's test command runs it."""
+"""The house is linted and typed: ``ruff check`` (its rules in pyproject.toml) passes on the
+whole checkout, ``mypy`` (its packages and strictness in pyproject.toml) on the packages it
+lists, ESLint on the dashboard; run here so that the README's test command runs them."""
 
 import shutil
 import subprocess
@@ -10,10 +11,23 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_ruff_finds_nothing():
-    ruff = shutil.which("ruff", path=str(Path(sys.executable).parent)) or shutil.which("ruff")
+    ruff = _venv_tool("ruff")
     assert ruff, "ruff is not installed: pip install -e '.[test]'"
     result = subprocess.run([ruff, "check", "--output-format", "concise", str(ROOT)],
                             capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def _venv_tool(name: str) -> str | None:
+    return shutil.which(name, path=str(Path(sys.executable).parent)) or shutil.which(name)
+
+
+def test_mypy_finds_nothing():
+    mypy = _venv_tool("mypy")
+    assert mypy, "mypy is not installed: pip install -e '.[test]'"
+    # No file arguments: the `files` list and the per-package strictness come from pyproject.toml.
+    result = subprocess.run([mypy, "--no-error-summary", "--no-pretty"], capture_output=True,
+                            text=True, cwd=ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
 
 

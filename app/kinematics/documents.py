@@ -5,15 +5,18 @@ shape of ``rehab robots|fk|ik --json`` and of ``GET /robots``, ``POST /robots/{r
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.exceptions import InvalidInput
 from app.kinematics.robot import Robot
 from app.kinematics.rotations import pose_from_position_xyz_fixed, xyz_fixed_from_matrix
 
 
-def robot_document(robot: Robot) -> dict:
+def robot_document(robot: Robot) -> dict[str, Any]:
     """The model: device limits (anatomical and joint coordinates, deg) and segment lengths."""
     q_min, q_max = np.degrees(robot.q_limits)
     joints = [{"id": j.id, "min_deg": j.min_deg, "max_deg": j.max_deg,
@@ -28,7 +31,8 @@ def robot_document(robot: Robot) -> dict:
                               "limits_source": twist.limits_source}}
 
 
-def fk_document(robot: Robot, q_deg, *, field: str = "q_deg") -> dict:
+def fk_document(robot: Robot, q_deg: Sequence[float], *,
+                field: str = "q_deg") -> dict[str, Any]:
     """The hand pose of joint angles ``q_deg`` (dof,) [deg]; ``field``: the input's name in
     an error (``--q-deg`` on the command line)."""
     if len(q_deg) != robot.dof:
@@ -45,7 +49,8 @@ def fk_document(robot: Robot, q_deg, *, field: str = "q_deg") -> dict:
             "outside_device_limits": outside}
 
 
-def ik_document(robot: Robot, position_m, xyz_fixed_rad, swivel_deg: float | None) -> dict:
+def ik_document(robot: Robot, position_m: ArrayLike, xyz_fixed_rad: ArrayLike,
+                swivel_deg: float | None) -> dict[str, Any]:
     """Every joint solution within the device limits for a hand pose (exo7: at the swivel)."""
     T = pose_from_position_xyz_fixed(position_m, xyz_fixed_rad)
     solutions = robot.ik(T, swivel=None if swivel_deg is None else math.radians(swivel_deg))

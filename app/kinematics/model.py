@@ -95,7 +95,7 @@ class RobotModel:
     default_segments_m: dict[str, float]
     source: str
     stops: StopSpec
-    humerus_twist: TwistSpec | None = None     # the coupled limit (app.kinematics.twist)
+    humerus_twist: TwistSpec     # the coupled limit (app.kinematics.twist); every file has it
 
     def with_segments(self, **lengths_m: float) -> RobotModel:
         """The same robot with patient segment lengths [m] (upper_arm, forearm, hand)."""

@@ -3,27 +3,28 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 
-def xyz_fixed_from_matrix(R: np.ndarray) -> np.ndarray:
+def xyz_fixed_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     """R (..., 3, 3) -> [alpha, beta, gamma] (..., 3) [rad], beta in [-pi/2, pi/2].
 
     alpha = atan2(-r23, r33), beta = asin(r13), gamma = atan2(-r12, r11) (BRIEF §4); beta is taken
     as atan2(r13, hypot(r11, r12)) so it stays accurate near ±pi/2.
     """
-    R = np.asarray(R, dtype=float)
-    alpha = np.arctan2(-R[..., 1, 2], R[..., 2, 2])
-    beta = np.arctan2(R[..., 0, 2], np.hypot(R[..., 0, 0], R[..., 0, 1]))
-    gamma = np.arctan2(-R[..., 0, 1], R[..., 0, 0])
+    M = np.asarray(R, dtype=float)
+    alpha = np.arctan2(-M[..., 1, 2], M[..., 2, 2])
+    beta = np.arctan2(M[..., 0, 2], np.hypot(M[..., 0, 0], M[..., 0, 1]))
+    gamma = np.arctan2(-M[..., 0, 1], M[..., 0, 0])
     return np.stack([alpha, beta, gamma], axis=-1)
 
 
-def matrix_from_xyz_fixed(angles: np.ndarray) -> np.ndarray:
+def matrix_from_xyz_fixed(angles: ArrayLike) -> NDArray[np.float64]:
     """[alpha, beta, gamma] (..., 3) [rad] -> R = Rx(alpha) Ry(beta) Rz(gamma) (..., 3, 3)."""
-    angles = np.asarray(angles, dtype=float)
-    ca, cb, cg = np.cos(angles[..., 0]), np.cos(angles[..., 1]), np.cos(angles[..., 2])
-    sa, sb, sg = np.sin(angles[..., 0]), np.sin(angles[..., 1]), np.sin(angles[..., 2])
-    R = np.empty(angles.shape[:-1] + (3, 3))
+    abc = np.asarray(angles, dtype=float)
+    ca, cb, cg = np.cos(abc[..., 0]), np.cos(abc[..., 1]), np.cos(abc[..., 2])
+    sa, sb, sg = np.sin(abc[..., 0]), np.sin(abc[..., 1]), np.sin(abc[..., 2])
+    R = np.empty(abc.shape[:-1] + (3, 3))
     R[..., 0, 0] = cb * cg
     R[..., 0, 1] = -cb * sg
     R[..., 0, 2] = sb
@@ -36,12 +37,13 @@ def matrix_from_xyz_fixed(angles: np.ndarray) -> np.ndarray:
     return R
 
 
-def pose_from_position_xyz_fixed(position_m: np.ndarray, angles_rad: np.ndarray) -> np.ndarray:
+def pose_from_position_xyz_fixed(position_m: ArrayLike,
+                                 angles_rad: ArrayLike) -> NDArray[np.float64]:
     """Homogeneous T (..., 4, 4) from a position (..., 3) [m] and X-Y-Z fixed angles (..., 3)."""
-    position_m = np.asarray(position_m, dtype=float)
+    p = np.asarray(position_m, dtype=float)
     R = matrix_from_xyz_fixed(angles_rad)
-    T = np.zeros(np.broadcast_shapes(position_m.shape, R.shape[:-1]) [:-1] + (4, 4))
+    T = np.zeros(np.broadcast_shapes(p.shape, R.shape[:-1]) [:-1] + (4, 4))
     T[..., :3, :3] = R
-    T[..., :3, 3] = position_m
+    T[..., :3, 3] = p
     T[..., 3, 3] = 1.0
     return T
