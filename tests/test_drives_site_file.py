@@ -64,11 +64,11 @@ def _sub(pattern, replacement, count=1):
      "one of absolute, incremental"),
     (_sub(r"^brake = true$", 'brake = "yes"'), "joints[0].brake", "true or false"),
     (_sub(r"^following_error_window_deg = .*$", "following_error_window_deg = 0"),
-     "following_error_window_deg", "finite number in 0.01..90"),
+     "following_error_window_deg", "in 0.01..90"),
     (_sub(r"^sync_echo_timeout_ms = .*$", "sync_echo_timeout_ms = 4"),
-     "sync_echo_timeout_ms", "finite number in 8..100"),           # under two periods
+     "sync_echo_timeout_ms", "in 8..100"),           # under two periods
     (_sub(r"^sync_echo_timeout_ms = .*$", "sync_echo_timeout_ms = 500"),
-     "sync_echo_timeout_ms", "finite number in 8..100"),           # beyond the drives' own
+     "sync_echo_timeout_ms", "in 8..100"),           # beyond the drives' own
     (lambda t: t.split("[[joints]]")[0] + "[[joints]]" + t.split("[[joints]]")[1], "joints",
      "one [[joints]] table per joint"),
     (lambda t: t.replace("bitrate = 1000000", "bitrate = 1000000\n[[joints"), "(file)",

@@ -9,12 +9,12 @@ with a message naming the file and the field, and what would be valid.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from app.drives.units import DriveUnits, JointUnits
 from app.exceptions import InvalidInput, ModelFileError
+from app.model_files import Fields, read_toml
 from app.resources import data_dir
 
 DRIVES_DIR = data_dir("models") / "drives"
@@ -95,19 +95,14 @@ def load_site(robot, path: str | Path | None = None) -> DriveSite:
     """The site file of ``robot`` (a loaded Robot): ``path`` or models/drives/<robot.id>.toml."""
     path = Path(path) if path is not None else DRIVES_DIR / f"{robot.id}.toml"
     source = str(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
+    if not path.is_file():
         raise SiteFileError(source, "(file)", f"no site file for robot {robot.id!r}; create it "
-                            f"(see models/drives/ for examples)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SiteFileError(source, "(file)", f"not valid TOML: {exc}") from None
-    field = _Fields(source, data)
-    field.known(_TOP, "")
-    if data.get("robot") != robot.id:
-        raise SiteFileError(source, "robot", f"got {data.get('robot')!r}; this file is read "
-                            f"for robot {robot.id!r}")
+                            f"(see models/drives/ for examples)")
+    field = Fields(source, read_toml(path, SiteFileError), error=SiteFileError)
+    field.known(_TOP)
+    if field.data.get("robot") != robot.id:
+        field.fail("robot", f"got {field.data.get('robot')!r}; this file is read for robot "
+                            f"{robot.id!r}")
     eds_path = (path.parent / field.text("eds")).resolve()
     if not eds_path.is_file():
         raise SiteFileError(source, "eds", f"no file {eds_path}")
@@ -134,84 +129,37 @@ def load_site(robot, path: str | Path | None = None) -> DriveSite:
     # At least two periods (the bus's own bound), at most the drives' own console timeout.
     echo_ms = field.number("sync_echo_timeout_ms", 2e3 / rate,
                            heartbeats["master_heartbeat_timeout_ms"])
-    joints = _joints(field, data.get("joints"), robot, master)
+    joints = _joints(field, robot, master)
     return DriveSite(robot.id, eds_path, rate, bitrate, master, heartbeats["master_heartbeat_ms"],
                      heartbeats["master_heartbeat_timeout_ms"], heartbeats["drive_heartbeat_ms"],
                      heartbeats["drive_heartbeat_timeout_ms"], decel, joints, source,
                      window, window_ms, echo_ms)
 
 
-def _joints(field: _Fields, rows, robot, master: int) -> tuple[JointDrive, ...]:
+def _joints(field: Fields, robot, master: int) -> tuple[JointDrive, ...]:
+    rows = field.data.get("joints")
     if not isinstance(rows, list) or len(rows) != robot.dof:
-        raise SiteFileError(field.source, "joints", f"need one [[joints]] table per joint of "
-                            f"{robot.id} ({robot.dof}), in its order: "
-                            f"{', '.join(robot.joint_names)}")
+        field.fail("joints", f"need one [[joints]] table per joint of {robot.id} ({robot.dof}), "
+                             f"in its order: {', '.join(robot.joint_names)}")
     joints, seen = [], {}
-    for k, (row, name) in enumerate(zip(rows, robot.joint_names)):
-        where = f"joints[{k}]."
-        row_field = _Fields(field.source, row, where)
-        row_field.known(_JOINT, where)
-        if row.get("id") != name:
-            raise SiteFileError(field.source, where + "id", f"got {row.get('id')!r}; joint {k} "
-                                f"of {robot.id} is {name!r}")
-        node_id = row_field.integer("node_id", 1, 127)
+    for k, (row, name) in enumerate(zip(field.rows("joints"), robot.joint_names)):
+        row.known(_JOINT)
+        if row.data.get("id") != name:
+            row.fail("id", f"got {row.data.get('id')!r}; joint {k} of {robot.id} is {name!r}")
+        node_id = row.integer("node_id", 1, 127)
         if node_id == master or node_id in seen:
             other = "the console (master_node_id)" if node_id == master else seen[node_id]
-            raise SiteFileError(field.source, where + "node_id",
-                                f"node {node_id} is already {other}; node ids must be unique")
+            row.fail("node_id", f"node {node_id} is already {other}; node ids must be unique")
         seen[node_id] = name
-        encoder = row_field.value("encoder")
+        encoder = row.value("encoder")
         if encoder not in ENCODERS:
-            raise SiteFileError(field.source, where + "encoder",
-                                f"got {encoder!r}; one of {', '.join(ENCODERS)}")
-        brake = row_field.value("brake")
+            row.fail("encoder", f"got {encoder!r}; one of {', '.join(ENCODERS)}")
+        brake = row.value("brake")
         if not isinstance(brake, bool):
-            raise SiteFileError(field.source, where + "brake", f"got {brake!r}; true or false")
+            row.fail("brake", f"got {brake!r}; true or false")
         try:
-            units = JointUnits(**{n: row_field.value(n) for n in _UNIT_FIELDS})
+            units = JointUnits(**{n: row.value(n) for n in _UNIT_FIELDS})
         except InvalidInput as exc:
-            raise SiteFileError(field.source, where + exc.field,
-                                f"got {exc.value!r}; allowed: {exc.allowed}") from None
+            row.fail(exc.field, f"got {exc.value!r}; allowed: {exc.allowed}")
         joints.append(JointDrive(name, node_id, units, encoder, brake))
     return tuple(joints)
-
-
-class _Fields:
-    """Typed reads of one TOML table, each error naming the file and the field."""
-
-    def __init__(self, source: str, table, prefix: str = ""):
-        if not isinstance(table, dict):
-            raise SiteFileError(source, prefix.rstrip(".") or "(file)", "must be a table")
-        self.source, self.table, self.prefix = source, table, prefix
-
-    def known(self, names, prefix) -> None:
-        for key in self.table:
-            if key not in names:
-                raise SiteFileError(self.source, prefix + key,
-                                    f"unknown field; known: {', '.join(names)}")
-
-    def value(self, name):
-        if name not in self.table:
-            raise SiteFileError(self.source, self.prefix + name, "missing")
-        return self.table[name]
-
-    def text(self, name) -> str:
-        value = self.value(name)
-        if not isinstance(value, str) or not value:
-            raise SiteFileError(self.source, self.prefix + name, f"got {value!r}; a file name")
-        return value
-
-    def integer(self, name, lo, hi) -> int:
-        value = self.value(name)
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            raise SiteFileError(self.source, self.prefix + name,
-                                f"got {value!r}; an integer in {lo}..{hi}")
-        return value
-
-    def number(self, name, lo, hi) -> float:
-        value = self.value(name)
-        if (isinstance(value, bool) or not isinstance(value, (int, float))
-                or not (math.isfinite(value) and lo <= value <= hi)):
-            raise SiteFileError(self.source, self.prefix + name,
-                                f"got {value!r}; a finite number in {lo:g}..{hi:g}")
-        return float(value)

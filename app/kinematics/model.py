@@ -11,12 +11,11 @@ file and the field.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, TypeAlias, TypeVar
 
 from app.exceptions import ModelFileError, UnknownRobot
+from app.model_files import Fields, read_toml
 from app.resources import data_dir
 
 MODELS_DIR = data_dir("models")
@@ -26,9 +25,6 @@ JOINT_ORDER = ("shoulder_abduction", "shoulder_flexion", "shoulder_rotation", "e
 SEGMENTS = ("upper_arm", "forearm", "hand")
 _DECELERATIONS = ("stop_decel_deg_s2", "emergency_decel_deg_s2")
 
-TomlTable: TypeAlias = dict[str, Any]
-"""A parsed TOML table: its values are whatever the file holds until a reader checks them."""
-_Kind = TypeVar("_Kind")
 
 
 @dataclass(frozen=True)
@@ -128,124 +124,68 @@ def load_model(robot_id: str, *, models_dir: Path = MODELS_DIR) -> RobotModel:
     return parse_model(path)
 
 
-def read_toml(path: Path, error: type[ModelFileError] = ModelFileError) -> TomlTable:
-    """A model, twin or exercise file's table; ``error`` (naming the file) when it is not
-    valid UTF-8 TOML."""
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise error(str(path), "(file)", f"not valid TOML: {exc}") from None
-
-
 def parse_model(path: Path) -> RobotModel:
     """Parse one model file; raise :class:`ModelFileError` naming the file and field."""
     source = str(path)
-    data = read_toml(path)
-    field = _FieldReader(source)
-    segments = {name: field.length(data, "segments", name) for name in SEGMENTS}
-    rows = field.get(data, "joints", list)
+    top = Fields(source, read_toml(path))
+    segment_table = top.table("segments")
+    segments = {name: segment_table.number(name, above=0.0) for name in SEGMENTS}
+    rows = top.rows("joints")
     if not 6 <= len(rows) <= len(JOINT_ORDER):
-        raise ModelFileError(source, "joints", f"has {len(rows)} rows; a model has 6 or 7")
+        top.fail("joints", f"has {len(rows)} rows; a model has 6 or 7")
     links, joints = [], []
     for i, row in enumerate(rows):
-        where = f"joints[{i}]"
-        if not isinstance(row, dict):
-            raise ModelFileError(source, where, "must be a table")
-        joint_id = field.get(row, "id", str, where)
+        joint_id = row.value("id", str)
         if joint_id != JOINT_ORDER[i]:
-            raise ModelFileError(source, f"{where}.id",
-                                 f"got {joint_id!r}; joint {i + 1} must be {JOINT_ORDER[i]!r}")
-        d, d_segment = field.length_or_segment(row, "d", where, segments)
-        a, a_segment = field.length_or_segment(row, "a", where, segments)
-        links.append(DHLink(d=d, a=a, alpha=math.radians(field.number(row, "alpha_deg", where)),
+            row.fail("id", f"got {joint_id!r}; joint {i + 1} must be {JOINT_ORDER[i]!r}")
+        d, d_segment = _length_or_segment(row, "d", segments)
+        a, a_segment = _length_or_segment(row, "a", segments)
+        links.append(DHLink(d=d, a=a, alpha=math.radians(row.number("alpha_deg")),
                             d_segment=d_segment, a_segment=a_segment))
-        lo, hi = field.number(row, "min_deg", where), field.number(row, "max_deg", where)
+        lo, hi = row.number("min_deg"), row.number("max_deg")
         if lo > hi:
-            raise ModelFileError(source, f"{where}.min_deg",
-                                 f"min_deg {lo} is above max_deg {hi}")
-        sign = field.get(row, "anatomical_sign", int, where)
+            row.fail("min_deg", f"min_deg {lo} is above max_deg {hi}")
+        sign = row.value("anatomical_sign", int)
         if sign not in (1, -1):
-            raise ModelFileError(source, f"{where}.anatomical_sign", f"got {sign}; must be 1 or -1")
-        stop, emergency = (field.number(row, name, where) for name in _DECELERATIONS)
+            row.fail("anatomical_sign", f"got {sign}; must be 1 or -1")
+        stop, emergency = (row.number(name) for name in _DECELERATIONS)
         if not 0 < stop <= emergency:
-            raise ModelFileError(source, f"{where}.stop_decel_deg_s2",
-                                 f"got {stop} (emergency_decel_deg_s2 {emergency}); must be > 0 "
-                                 "and at most the emergency deceleration")
+            row.fail("stop_decel_deg_s2", f"got {stop} (emergency_decel_deg_s2 {emergency}); "
+                                          "must be > 0 and at most the emergency deceleration")
         joints.append(JointSpec(id=joint_id, min_deg=lo, max_deg=hi,
-                                anatomical_offset_deg=field.number(row, "anatomical_offset_deg",
-                                                                   where),
-                                anatomical_sign=sign,
-                                limits_source=field.get(row, "limits_source", str, where),
+                                anatomical_offset_deg=row.number("anatomical_offset_deg"),
+                                anatomical_sign=sign, limits_source=row.value("limits_source", str),
                                 stop_decel_deg_s2=stop, emergency_decel_deg_s2=emergency))
-    side = field.get(data, "side", str)
+    side = top.value("side", str)
     if side not in ("left", "right"):
-        raise ModelFileError(source, "side", f"got {side!r}; must be 'left' or 'right'")
-    stops = field.get(data, "stops", dict)
-    category = field.get(stops, "emergency_category", int, "stops")
+        top.fail("side", f"got {side!r}; must be 'left' or 'right'")
+    stops = top.table("stops")
+    category = stops.value("emergency_category", int)
     if category not in (0, 1):
-        raise ModelFileError(source, "stops.emergency_category",
-                             f"got {category}; must be 0 (power off at once) or 1 (brake, "
-                             "then power off)")
-    return RobotModel(id=field.get(data, "id", str), name=field.get(data, "name", str), side=side,
+        stops.fail("emergency_category", f"got {category}; must be 0 (power off at once) or 1 "
+                                         "(brake, then power off)")
+    return RobotModel(id=top.value("id", str), name=top.value("name", str), side=side,
                       links=tuple(links), joints=tuple(joints), segments_m=segments,
                       default_segments_m=dict(segments), source=source,
-                      stops=StopSpec(category, field.get(stops, "source", str, "stops")),
-                      humerus_twist=_humerus_twist(field, data))
+                      stops=StopSpec(category, stops.value("source", str)),
+                      humerus_twist=_humerus_twist(top.table("humerus_twist")))
 
 
-def _humerus_twist(field: _FieldReader, data: TomlTable) -> TwistSpec:
+def _humerus_twist(table: Fields) -> TwistSpec:
     """The ``[humerus_twist]`` table: the default anatomical range of the humerus twist
     (internal positive), which a patient's ROM profile may narrow."""
-    where = "humerus_twist"
-    table = field.get(data, where, dict)
-    lo, hi = field.number(table, "min_deg", where), field.number(table, "max_deg", where)
+    lo, hi = table.number("min_deg"), table.number("max_deg")
     if not lo < 0 < hi:
-        raise ModelFileError(field.source, f"{where}.min_deg",
-                             f"got {lo}..{hi}; the range must contain the neutral 0")
-    return TwistSpec(min_deg=lo, max_deg=hi,
-                     limits_source=field.get(table, "source", str, where))
+        table.fail("min_deg", f"got {lo}..{hi}; the range must contain the neutral 0")
+    return TwistSpec(min_deg=lo, max_deg=hi, limits_source=table.value("source", str))
 
 
-class _FieldReader:
-    """Typed access to a parsed TOML table, with errors naming the file and field."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def _raw(self, table: TomlTable, key: str, where: str) -> tuple[str, object]:
-        name = f"{where}.{key}" if where else key
-        if key not in table:
-            raise ModelFileError(self.source, name, "missing")
-        return name, table[key]
-
-    def get(self, table: TomlTable, key: str, kind: type[_Kind], where: str = "") -> _Kind:
-        name, value = self._raw(table, key, where)
-        if isinstance(value, bool) or not isinstance(value, kind):
-            raise ModelFileError(self.source, name,
-                                 f"got {value!r}; must be of type {kind.__name__}")
-        return value
-
-    def number(self, table: TomlTable, key: str, where: str = "") -> float:
-        name, value = self._raw(table, key, where)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ModelFileError(self.source, name, f"got {value!r}; must be a number")
-        if not math.isfinite(value):
-            raise ModelFileError(self.source, name, f"got {value}; must be finite")
-        return float(value)
-
-    def length(self, table: TomlTable, section: str, key: str) -> float:
-        value = self.number(self.get(table, section, dict), key, section)
-        if value <= 0:
-            raise ModelFileError(self.source, f"{section}.{key}", f"got {value}; must be > 0")
-        return value
-
-    def length_or_segment(self, row: TomlTable, key: str, where: str,
-                          segments: dict[str, float]) -> tuple[float, str | None]:
-        if isinstance(row.get(key), str):
-            segment = row[key]
-            if segment not in segments:
-                raise ModelFileError(self.source, f"{where}.{key}",
-                                     f"got {segment!r}; must be a length in m or one of "
-                                     f"{', '.join(SEGMENTS)}")
-            return segments[segment], segment
-        return self.number(row, key, where), None
+def _length_or_segment(row: Fields, key: str,
+                       segments: dict[str, float]) -> tuple[float, str | None]:
+    """A D-H length: metres, or the name of the patient segment it follows."""
+    if row.has(key) and isinstance(row.value(key), str):
+        segment = row.value(key)
+        if segment not in segments:
+            row.fail(key, f"got {segment!r}; must be a length in m or one of {', '.join(SEGMENTS)}")
+        return segments[segment], segment
+    return row.number(key), None

@@ -22,7 +22,8 @@ from pathlib import Path
 
 from app.exceptions import ExerciseFileError, InvalidInput, UnknownExercise, UnknownRobot
 from app.kinematics import JOINT_ORDER
-from app.kinematics.model import MODELS_DIR, load_model, read_toml
+from app.kinematics.model import MODELS_DIR, load_model
+from app.model_files import Fields, read_toml
 
 EXERCISES_DIR = MODELS_DIR / "exercises"
 MIN_REPETITION_S = 0.1     # our floor: shorter is no exercise, and 1e-300 s breaks the planner
@@ -158,33 +159,31 @@ def _load_all(directory: str) -> tuple[tuple[str, ExerciseTemplate], ...]:
 
 def _parse(path: Path) -> list[ExerciseTemplate]:
     source = str(path)
-    data = read_toml(path, ExerciseFileError)
-    read = _Reader(source)
-    kind = data.get("kind", "keyframes")
+    top = Fields(source, read_toml(path, ExerciseFileError), error=ExerciseFileError)
+    kind = top.data.get("kind", "keyframes")
     if kind not in ("keyframes", "single_joint"):
-        raise ExerciseFileError(source, "kind", f"got {kind!r}; 'keyframes' or 'single_joint'")
-    defaults = read.parameters(data)
-    robots = tuple(read.get(data, "robots", list))
+        top.fail("kind", f"got {kind!r}; 'keyframes' or 'single_joint'")
+    defaults = _parameters(top.table("parameters"))
+    robots = tuple(top.value("robots", list))
     if not robots or not all(isinstance(r, str) for r in robots):
-        raise ExerciseFileError(source, "robots", "must be a non-empty list of robot ids")
-    rows = read.get(data, "keyframes", list)
+        top.fail("robots", "must be a non-empty list of robot ids")
+    rows = top.rows("keyframes")
     if len(rows) < 2:
-        raise ExerciseFileError(source, "keyframes", "a cycle needs at least 2 keyframes")
-    keyframes = tuple(read.keyframe(row, i, single_joint=kind == "single_joint")
-                      for i, row in enumerate(rows))
-    common = dict(name=read.get(data, "name", str), description=read.get(data, "description", str),
-                  source=read.get(data, "source", str), robots=robots, defaults=defaults,
+        top.fail("keyframes", "a cycle needs at least 2 keyframes")
+    keyframes = tuple(_keyframe(row, single_joint=kind == "single_joint") for row in rows)
+    common = dict(name=top.value("name", str), description=top.value("description", str),
+                  source=top.value("source", str), robots=robots, defaults=defaults,
                   keyframes=keyframes, path=source)
     if kind == "keyframes":
-        return [ExerciseTemplate(id=read.get(data, "id", str), **common)]
-    held = read.get(data, "held_deg", dict)
-    for key in held:
+        return [ExerciseTemplate(id=top.value("id", str), **common)]
+    held = top.table("held_deg")
+    for key in held.data:
         if key != "default" and key not in JOINT_ORDER:
-            read.fail(f"held_deg.{key}", "must be 'default' or a joint id")
-    base = read.posture(held.get("default", {}), "held_deg.default")
+            held.fail(key, "must be 'default' or a joint id")
+    base = _posture(held, "default")
     templates = []
     for joint in JOINT_ORDER:
-        override = read.posture(held.get(joint, {}), f"held_deg.{joint}")
+        override = _posture(held, joint)
         templates.append(ExerciseTemplate(
             id=joint, joint=joint, held_deg={**base, **override},
             **{**common, "name": common["name"].format(joint=joint.replace("_", " ")),
@@ -192,78 +191,44 @@ def _parse(path: Path) -> list[ExerciseTemplate]:
     return templates
 
 
-class _Reader:
-    """Typed access to a template file, with errors naming the file and field."""
+def _parameters(table: Fields) -> dict[str, float | int]:
+    """The template's parameter defaults, each checked as a prescription's would be."""
+    out = {}
+    for name, value in table.data.items():
+        if name not in PARAMETERS:
+            table.fail(name, "unknown parameter; known: " + ", ".join(PARAMETERS))
+        try:
+            out[name] = PARAMETERS[name].check(value)
+        except InvalidInput as exc:
+            table.fail(name, str(exc))
+    for name in ("duration_s", "repetitions"):
+        if name not in out:
+            table.fail(name, "missing")
+    return out
 
-    def __init__(self, source: str):
-        self.source = source
 
-    def fail(self, field_name: str, problem: str):
-        raise ExerciseFileError(self.source, field_name, problem)
+def _posture(table: Fields, key: str) -> dict[str, float]:
+    """``key = {joint id = degrees, ...}`` of ``table`` (none: an empty posture)."""
+    if not table.has(key):
+        return {}
+    posture = table.table(key)
+    posture.known(JOINT_ORDER)
+    return {joint: posture.number(joint) for joint in posture.data}
 
-    def get(self, table: dict, key: str, kind: type, where: str = ""):
-        name = f"{where}.{key}" if where else key
-        if key not in table:
-            self.fail(name, "missing")
-        value = table[key]
-        if isinstance(value, bool) and kind is not bool or not isinstance(value, kind):
-            self.fail(name, f"got {value!r}; must be of type {kind.__name__}")
-        return value
 
-    def number(self, value: object, name: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
-            self.fail(name, f"got {value!r}; must be a finite number")
-        return float(value)
+def _keyframe(row: Fields, *, single_joint: bool) -> TemplateKeyframe:
+    row.known(("name", "share", "stop", "dwell", "posture_deg", "hand", "exercised"))
+    share = row.number("share", above=0.0)
+    flags = {key: _flag(row, key) for key in ("stop", "dwell", "hand")}
+    exercised = row.data.get("exercised")
+    if single_joint != (exercised is not None) or \
+            exercised not in (None, "low", "centre", "high"):
+        row.fail("exercised", "single-joint keyframes need exercised = 'low', 'centre' or "
+                              "'high'; other templates none")
+    return TemplateKeyframe(name=row.value("name", str), share=share, **flags,
+                            posture_deg=_posture(row, "posture_deg"), exercised=exercised)
 
-    def parameters(self, data: dict) -> dict[str, float | int]:
-        table = self.get(data, "parameters", dict)
-        out = {}
-        for name, value in table.items():
-            if name not in PARAMETERS:
-                self.fail(f"parameters.{name}", "unknown parameter; known: "
-                          + ", ".join(PARAMETERS))
-            try:
-                out[name] = PARAMETERS[name].check(value)
-            except InvalidInput as exc:
-                self.fail(f"parameters.{name}", str(exc))
-        for name in ("duration_s", "repetitions"):
-            if name not in out:
-                self.fail(f"parameters.{name}", "missing")
-        return out
 
-    def posture(self, table: object, where: str) -> dict[str, float]:
-        if not isinstance(table, dict):
-            self.fail(where, "must be a table of joint id = degrees")
-        for joint in table:
-            if joint not in JOINT_ORDER:
-                self.fail(f"{where}.{joint}", "unknown joint id; known: " + ", ".join(JOINT_ORDER))
-        return {joint: self.number(v, f"{where}.{joint}") for joint, v in table.items()}
-
-    def keyframe(self, row: object, i: int, *, single_joint: bool) -> TemplateKeyframe:
-        where = f"keyframes[{i}]"
-        if not isinstance(row, dict):
-            self.fail(where, "must be a table")
-        allowed = {"name", "share", "stop", "dwell", "posture_deg", "hand", "exercised"}
-        for key in row:
-            if key not in allowed:
-                self.fail(f"{where}.{key}", "unknown key; known: " + ", ".join(sorted(allowed)))
-        share = self.number(self.get(row, "share", (int, float), where), f"{where}.share")
-        if share <= 0:
-            self.fail(f"{where}.share", f"got {share}; must be > 0")
-        flags = {key: self.flag(row, key, where) for key in ("stop", "dwell", "hand")}
-        exercised = row.get("exercised")
-        if single_joint != (exercised is not None) or \
-                exercised not in (None, "low", "centre", "high"):
-            self.fail(f"{where}.exercised", "single-joint keyframes need exercised = 'low', "
-                      "'centre' or 'high'; other templates none")
-        return TemplateKeyframe(
-            name=self.get(row, "name", str, where), share=share, **flags,
-            posture_deg=self.posture(row.get("posture_deg", {}), f"{where}.posture_deg"),
-            exercised=exercised)
-
-    def flag(self, row: dict, key: str, where: str) -> bool:
-        value = row.get(key, False)
-        if not isinstance(value, bool):
-            self.fail(f"{where}.{key}", f"got {value!r}; must be true or false")
-        return value
+def _flag(row: Fields, key: str) -> bool:
+    """An optional true/false (false when absent)."""
+    return row.value(key, bool) if row.has(key) else False

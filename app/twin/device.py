@@ -8,14 +8,13 @@ a bad file is refused with :class:`app.exceptions.ModelFileError` naming the fil
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from app.exceptions import ModelFileError, UnknownRobot
-from app.kinematics.model import read_toml
+from app.exceptions import UnknownRobot
+from app.model_files import Fields, read_toml
 from app.resources import data_dir
 
 TWIN_DIR = data_dir("models") / "twin"
@@ -78,66 +77,28 @@ def load_device_parameters(robot, *, twin_dir: Path = TWIN_DIR) -> DeviceParamet
 def parse_device_parameters(path: Path, joint_names: tuple[str, ...]) -> DeviceParameters:
     """Parse one twin parameter file for a robot with ``joint_names``."""
     source = str(path)
-    data = read_toml(path)
-    _only(source, data, "", {"robot", "source", "servo", "end_stops", "joints"})
-    robot = _value(source, data, "robot", str)
+    top = Fields(source, read_toml(path))
+    top.known(("robot", "source", "servo", "end_stops", "joints"))
+    robot = top.value("robot", str)
     if robot != path.stem:
-        raise ModelFileError(source, "robot", f"got {robot!r}; the file is for {path.stem!r}")
-    servo = _value(source, data, "servo", dict)
-    _only(source, servo, "servo", {"gravity_feedforward"})
-    feedforward = _number(source, servo, "gravity_feedforward", "servo", 0.0, False)
-    if feedforward > 1.0:
-        raise ModelFileError(source, "servo.gravity_feedforward",
-                             f"got {feedforward}; must be a fraction from 0 to 1")
-    stops = _value(source, data, "end_stops", dict)
-    _only(source, stops, "end_stops", {"margin_deg"})
-    margin = _number(source, stops, "margin_deg", "end_stops", 0.0, False)
-    rows = _value(source, data, "joints", list)
+        top.fail("robot", f"got {robot!r}; the file is for {path.stem!r}")
+    servo = top.table("servo")
+    servo.known(("gravity_feedforward",))
+    feedforward = servo.number("gravity_feedforward", 0.0, 1.0)
+    stops = top.table("end_stops")
+    stops.known(("margin_deg",))
+    margin = stops.number("margin_deg", 0.0)
+    rows = top.rows("joints")
     if len(rows) != len(joint_names):
-        raise ModelFileError(source, "joints",
-                             f"has {len(rows)} rows; the robot has {len(joint_names)} joints")
+        top.fail("joints", f"has {len(rows)} rows; the robot has {len(joint_names)} joints")
     joints = []
     for i, (row, joint_id) in enumerate(zip(rows, joint_names)):
-        where = f"joints[{i}]"
-        if not isinstance(row, dict):
-            raise ModelFileError(source, where, "must be a table")
-        _only(source, row, where, {"id", *_JOINT_FIELDS})
-        if _value(source, row, "id", str, where) != joint_id:
-            raise ModelFileError(source, f"{where}.id",
-                                 f"got {row['id']!r}; joint {i + 1} must be {joint_id!r}")
-        values = {name: _number(source, row, name, where, low, strict)
+        row.known(("id", *_JOINT_FIELDS))
+        if row.value("id", str) != joint_id:
+            row.fail("id", f"got {row.value('id')!r}; joint {i + 1} must be {joint_id!r}")
+        values = {name: row.number(name, low) if not strict else row.number(name, above=low)
                   for name, (low, strict) in _JOINT_FIELDS.items()}
         joints.append(JointDrive(id=joint_id, **values))
-    return DeviceParameters(robot=robot, source=_value(source, data, "source", str),
+    return DeviceParameters(robot=robot, source=top.value("source", str),
                             joints=tuple(joints), gravity_feedforward=feedforward,
                             end_stop_margin_deg=margin, path=source)
-
-
-def _name(where: str, key: str) -> str:
-    return f"{where}.{key}" if where else key
-
-
-def _only(source: str, table: dict, where: str, allowed: set[str]) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ModelFileError(source, _name(where, key),
-                                 "unknown field; known: " + ", ".join(sorted(allowed)))
-
-
-def _value(source: str, table: dict, key: str, kind: type, where: str = ""):
-    if key not in table:
-        raise ModelFileError(source, _name(where, key), "missing")
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, kind):
-        raise ModelFileError(source, _name(where, key),
-                             f"got {value!r}; must be {getattr(kind, '__name__', 'a number')}")
-    return value
-
-
-def _number(source: str, table: dict, key: str, where: str, low: float, strict: bool) -> float:
-    value = _value(source, table, key, (int, float), where)
-    if not math.isfinite(value) or value < low or (strict and value == low):
-        bound = f"> {low:g}" if strict else f">= {low:g}"
-        raise ModelFileError(source, _name(where, key), f"got {value!r}; must be finite and "
-                                                        f"{bound}")
-    return float(value)
