@@ -11,6 +11,7 @@ import uuid
 import pytest
 from pypdf import PdfReader
 
+from app.storage import sessions as session_store
 from tests.dashboard_browser import (browser_context, console, page, screenshot,  # noqa: F401
                                      sign_in)
 from tests.test_api_custom_exercises import reach_recording
@@ -60,7 +61,12 @@ def test_a_captured_exercise_is_imported_previewed_saved_prescribed_run_and_repo
         if status.count() and status.get_attribute("data-status") in ("stopped", "aborted"):
             pytest.fail(status.inner_text())
         page.wait_for_timeout(100)
-    assert status.get_attribute("data-status") == "completed", status.inner_text()
+    if status.get_attribute("data-status") != "completed":    # what the console says, beside
+        sid = int(page.url.rsplit("/", 1)[1])                    # what the page shows
+        stored = session_store.get_session(console.server.config.app.state.storage.connect(), sid)
+        pytest.fail(f"the page shows {status.inner_text()!r}; the console stored "
+                    f"{stored['status']!r} ({stored['stop_reason']!r}), started "
+                    f"{stored['started_at']}, ended {stored['ended_at']}")
     sid = int(page.url.rsplit("/", 1)[1])
     screenshot(page, "12-capture-session")
     report = page.request.get(console.url + f"/api/v1/sessions/{sid}/report.pdf")
