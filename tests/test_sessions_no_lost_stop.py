@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from app.control.motion_source import PlannedMotion
 from app.kinematics import load_robot
 from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
@@ -24,17 +25,16 @@ ROBOT = load_robot("exo6")
 def motion():
     rom = RomProfile.for_robot(ROBOT, {})
     plan = plan_exercise(ROBOT, "elbow_flexion", rom=rom, duration_s=2, repetitions=1)
-    samples = plan.sample(1000.0)
     limits = limits_for(ROBOT, rom, interaction_max_nm=interaction_limits_nm(ROBOT.joint_names,
                                                                             None))
-    return samples, limits
+    return PlannedMotion(plan.trajectory, 0.001), limits
 
 
 def _run(sid, motion, *, dry_run=True):
-    samples, limits = motion
+    planned, limits = motion
     twin = DriverSpec(kind="twin", robot_id="exo6", realtime=False)
-    return RunRequest(session_id=sid, q=samples.q, qd=samples.qd, qdd=samples.qdd, limits=limits,
-                      driver=twin, dry_run=twin if dry_run else None, record_every=10)
+    return RunRequest(session_id=sid, motion=planned, limits=limits, driver=twin,
+                      dry_run=twin if dry_run else None, record_every=10)
 
 
 class _Events:

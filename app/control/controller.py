@@ -29,6 +29,8 @@ from collections.abc import Callable
 import numpy as np
 
 from app.control.braking import BackOff, SupervisedStop
+from app.control.motion_source import (PlannedMotion, first_set_point, motion_chunks,
+                                       motion_length)
 from app.motion.drivers import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
 from app.motion.samples import Sample, channel_values
@@ -117,6 +119,11 @@ class Controller:
             self._stop_requested_at = time.perf_counter()
             self._stop.set()
 
+    @property
+    def stopping(self) -> bool:
+        """A stop is under way (an ``on_tick`` subscriber is then called by the stop's ticks)."""
+        return self._stopping
+
     def emergency_requested(self) -> bool:
         return self._emergency.is_set()
 
@@ -124,7 +131,12 @@ class Controller:
     def check_motion(self, motion: Motion, *, start_s: float = 0.0) -> None:
         """Refuse a motion with any set-point outside the supervisor's limits (angles, the
         humerus twist, the caps, NaN), naming the joint or quantity, the time, the value and
-        the allowed range (:class:`LimitViolation`, from the one limit checker)."""
+        the allowed range (:class:`LimitViolation`, from the one limit checker). A
+        :class:`PlannedMotion` is not sampled here: its segments were proven inside by their
+        exact extremes before it was sent, and the supervisor checks each of its set-points
+        before it is sent."""
+        if isinstance(motion, PlannedMotion):
+            return
         t = start_s + np.arange(len(motion.q)) * self.driver.period_s
         self.supervisor.limits.envelope(self.supervisor.joint_names).check(
             t, motion.q, motion.qd, motion.qdd)
@@ -159,13 +171,14 @@ class Controller:
         if refusal is not None:            # outside, or not finite: never a start pose
             raise refusal
         phases = []
-        if np.max(np.abs(state.q - motion.q[0])) > APPROACH_TOLERANCE_RAD:
-            approach = self.approach(state.q, motion.q[0])
+        q_first = first_set_point(motion)
+        if np.max(np.abs(state.q - q_first)) > APPROACH_TOLERANCE_RAD:
+            approach = self.approach(state.q, q_first)
             self.check_motion(approach)
             phases.append((0, approach))
         phases.append((1, motion))
         self.supervisor.reset()
-        recording = Recording(sum(len(m.q) for _, m in phases) + 2048, self.driver.dof)
+        recording = Recording(sum(motion_length(m) for _, m in phases) + 2048, self.driver.dof)
         self.running = True
         self._stop_seen_at = None
         self._stop_tick = _ticks_until(stop_at_s, state.t_s, self.driver.period_s)
@@ -195,31 +208,30 @@ class Controller:
         check, age, append = self.supervisor.check, self.heartbeat.age_s, recording.append
         stopped, stop_tick = self._stop.is_set, self._stop_tick
         tick = 0
-        for phase, motion in phases:
-            for q_cmd, qd_cmd, qdd_cmd in zip(*motion):
-                state = read()
-                if on_tick is not None:
-                    on_tick(tick, state.t_s)
-                if tick >= stop_tick:       # as in blocks: the stop's first tick checks it
-                    self._scripted_stop(state.t_s)
-                    return self._protective_stop(None, *self._last_command(recording),
-                                                 recording, tick)
-                event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
-                if event is not None or stopped():
-                    return self._protective_stop(event, *self._last_command(recording),
-                                                 recording, tick)
-                command(q_cmd, qd_cmd)
-                append(state.t_s, phase, state, q_cmd, qd_cmd)
-                if publish is not None and tick % every == 0:
-                    publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
-                sync()
-                tick += 1
+        for phase, q_cmd, qd_cmd, qdd_cmd in _set_points(phases):
+            state = read()
+            if on_tick is not None:
+                on_tick(tick, state.t_s)
+            if tick >= stop_tick:       # as in blocks: the stop's first tick checks it
+                self._scripted_stop(state.t_s)
+                return self._protective_stop(None, *self._last_command(recording),
+                                             recording, tick)
+            event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
+            if event is not None or stopped():
+                return self._protective_stop(event, *self._last_command(recording),
+                                             recording, tick)
+            command(q_cmd, qd_cmd)
+            append(state.t_s, phase, state, q_cmd, qd_cmd)
+            if publish is not None and tick % every == 0:
+                publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
+            sync()
+            tick += 1
         return "completed", None, None
 
     def _loop_blocks(self, phases, recording: Recording):
         driver, size, tick = self.driver, self.block_ticks, 0
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
-        for phase, motion in phases:
+        for phase, motion in _windows(phases):
             start, end = 0, len(motion.q)
             while start < end:
                 # a block ends before a scripted stop's tick, so the stop starts exactly there
@@ -301,6 +313,20 @@ class Controller:
         (refused while the arm is outside its limits)."""
         self.driver.reset_fault()
         self.supervisor.resume(self.driver.read())
+
+
+def _windows(phases):
+    """(phase, Motion window) in order: arrays whole, a planned motion sampled as it goes."""
+    for phase, motion in phases:
+        for window in motion_chunks(motion):
+            yield phase, window
+
+
+def _set_points(phases):
+    """(phase, q, qd, qdd) per tick, in order."""
+    for phase, window in _windows(phases):
+        for q_cmd, qd_cmd, qdd_cmd in zip(*window):
+            yield phase, q_cmd, qd_cmd, qdd_cmd
 
 
 def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:

@@ -18,17 +18,18 @@ from app.safety import SafetyLimits, Supervisor
 def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
              console_lost_at_s: float = np.inf, torque_limits_nm=None, arm_weight=None,
              block_ticks: int = BLOCK_TICKS, stop_at_s: float | None = None,
-             back_off: BackOff | None = None) -> dict:
+             back_off: BackOff | None = None, publish=None, publish_every: int = 10) -> dict:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
     ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
     ``arm_weight``: the supervisor's model of the arm's weight (its limit is then on the
     resistance); ``block_ticks``: ticks checked together on a fast block driver (1: tick by
     tick); ``stop_at_s``: a clinician Stop at that driver time; ``back_off``: the spasm
-    response after a resistance stop (None: off)."""
+    response after a resistance stop (None: off); ``publish``, ``publish_every``: the
+    controller's subscriber (a block's snapshots reach it once the block is checked)."""
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
     supervisor = Supervisor(limits, robot.joint_names, driver.period_s, arm_weight=arm_weight)
     controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks,
-                            back_off=back_off)
+                            back_off=back_off, publish=publish, publish_every=publish_every)
     try:
         result = controller.run(motion, stop_at_s=stop_at_s)
     except MotionRefused as exc:

@@ -61,6 +61,12 @@ class HumerusTwist:
         twist: NDArray[np.float64] = np.asarray(q, dtype=float) @ self._weights + self._bias
         return twist
 
+    @property
+    def linear_form(self) -> tuple[NDArray[np.float64], float]:
+        """(weights (dof,), bias): ``twist(q) = q @ weights + bias``, exactly (the closed form
+        is linear in q, so a quintic in q has a quintic twist: its exact extremes bound it)."""
+        return self._weights.copy(), float(self._bias)
+
     def scalar(self, q: NDArray[np.float64]) -> float:
         """The twist of one configuration q (dof,), as a Python float."""
         return self._s1 * float(q[_PLANE]) + self._s3 * float(q[_ROTATION]) + self._bias

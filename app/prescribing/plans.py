@@ -63,10 +63,13 @@ def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], r
                 "validated_at_hz": plan.validated.rate_hz, "exercise_source": source}}
 
 
-def plan_from_record(prescription: dict, *, rom_row: dict | None = None) -> ExercisePlan:
+def plan_from_record(prescription: dict, *, rom_row: dict | None = None,
+                     by_extremes: bool = False) -> ExercisePlan:
     """The stored plan re-made exactly and validated again at the control rate: against the
     prescription's ROM snapshot, or against ``rom_row`` (e.g. the patient's current ROM),
-    raising :class:`RomViolation` when it no longer fits."""
+    raising :class:`RomViolation` when it no longer fits. ``by_extremes``: validated from the
+    segments' exact extremes (the same answer, in milliseconds for a 30-minute plan; see
+    :func:`app.trajectory.validate`)."""
     robot = fitted_robot(prescription["robot"], prescription["segments_m"])
     rom = rom_profile(robot, rom_row or prescription["rom"])
     stored = prescription["plan"]
@@ -74,7 +77,8 @@ def plan_from_record(prescription: dict, *, rom_row: dict | None = None) -> Exer
                                   np.array(stored["coefficients"]))
     keyframes = tuple(PlannedKeyframe(k["name"], k["cycle"], k["t_s"], np.array(k["q_rad"]),
                                       k["source"]) for k in stored["keyframes"])
-    validated = validate(trajectory, robot, rom, rate_hz=stored["validated_at_hz"])
+    validated = validate(trajectory, robot, rom, rate_hz=stored["validated_at_hz"],
+                         by_extremes=by_extremes)
     # A custom exercise (custom-N) has the keyframe templates' parameters.
     template = {"duration_s", "repetitions", "hold_s"} \
         if prescription["exercise"].startswith("custom-") \

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.control.motion_source import first_set_point
 from app.motion.drivers import Driver
 from app.kinematics import load_robot
 
@@ -54,16 +55,21 @@ class DriverSpec:
 class RunRequest:
     """One session's motion for the controller process.
 
-    samples: set-points at the control period (q, qd, qdd arrays (n, dof) [rad, rad/s, rad/s²]);
-    limits: the SafetyLimits to enforce; dry_run: the twin spec for the fast-mode rehearsal run
-    first (None: no rehearsal); record_every: control ticks per recorded sample.
+    motion: the set-points at the control period, a :class:`PlannedMotion` (the checked
+    trajectory's segments, sampled by each process as its loop reaches them: kilobytes however
+    long the session) or a ``Motion`` of arrays (n, dof) [rad, rad/s, rad/s²]; limits: the
+    SafetyLimits to enforce; dry_run: the twin spec for the fast-mode rehearsal that runs ahead
+    of the real run (None: no rehearsal); record_every: control ticks per recorded sample.
     """
 
     session_id: int
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+    motion: object
     limits: object
     driver: DriverSpec
     dry_run: DriverSpec | None
     record_every: int = 10
+
+    @property
+    def q0(self) -> np.ndarray:
+        """Where the motion starts (dof,) [rad]."""
+        return first_set_point(self.motion)

@@ -9,8 +9,10 @@ that the supervisor checks every tick.
 
 No stop is lost. A stop names a session that may not have started yet (queued, rehearsing, or its
 run still in transit on the other pipe): it is remembered, and every run is checked against it,
-against the e-stop latch and against shutdown before the rehearsal, after it and at the hand-over
-to the controller (under one lock, so a stop either finds the controller or is found by the run).
+against the e-stop latch and against shutdown before the rehearsal, while it builds its lead and
+at the hand-over to the controller (under one lock, so a stop either finds the controller or is
+found by the run). The rehearsal runs ahead of the real run in a process of its own
+(:mod:`app.sessions.rehearsal_ahead`); a stop of the real run ends it too.
 An e-stop latches until the explicit resume and cancels every queued run. The server gone (a pipe
 at EOF) latches for good and drains the queue: nothing starts after it.
 """
@@ -24,14 +26,15 @@ import time
 import traceback
 from dataclasses import replace
 
-from app.control.controller import Controller, Heartbeat, Motion, MotionRefused
+from app.control.controller import Controller, Heartbeat, MotionRefused
 from app.motion.drivers import DriverFault
 from app.motion.messages import Report, SamplesMessage
 from app.motion.samples import SampleBlock
-from app.control.rehearsal import rehearse
 from app.control.summary import run_summary
 from app.safety import Supervisor
 from app.safety.supervisor import ResumeRefused, check_resume
+from app.sessions.rehearsal_ahead import AheadRehearsal
+from app.sessions.rehearsal_process import RehearsalProcess
 from app.sessions.runs import DriverSpec, RunRequest
 from app.twin.pacing import realtime_priority
 
@@ -88,6 +91,7 @@ class ControllerWorker:
         self.limits = None                    # the last run's limits: what a resume checks
         self.robot = None
         self.runs: queue.Queue = queue.Queue()
+        self.rehearsals = RehearsalProcess()  # kept ready: its imports are paid before a session
         self._lock = threading.Lock()         # the hand-over of a run against stops
         # Held for a whole run (dry run included), so a resume never touches a driver in use.
         self._moving = threading.Lock()
@@ -250,6 +254,7 @@ class ControllerWorker:
             except DriverFault:
                 pass
             self.driver.close()
+        self.rehearsals.close()
 
     def _driver_for(self, request: RunRequest):
         """The twin is built per session (the patient's arm is in it); a real robot persists."""
@@ -258,19 +263,23 @@ class ControllerWorker:
             return self.driver
         if self.driver is not None:
             self.driver.close()
-        self.driver, self.driver_spec = spec.build(q0=request.q[0]), spec
+        self.driver, self.driver_spec = spec.build(q0=request.q0), spec
         self.driver.enable()
         return self.driver
 
-    def _take_up(self, sid: int, controller: Controller | None = None) -> bool:
+    def _take_up(self, sid: int, controller: Controller | None = None, *,
+                 ahead: AheadRehearsal | None = None) -> bool:
         """The checkpoint before each step towards motion: False (and the session reported) when
         a stop, the e-stop latch or shutdown forbids it. With ``controller``, a pass also hands
-        the run to it, under the same lock as the stops, so none falls between."""
+        the run to it, under the same lock as the stops, so none falls between. A refusal ends
+        the rehearsal ``ahead`` first (its report comes before the session's end)."""
         with self._lock:
             refusal = self._refusal(sid)
             if refusal is None and controller is not None:
                 self.controller = controller
         if refusal is not None:
+            if ahead is not None:
+                ahead.finish()
             self.events.put(Report("done", sid, {"status": refusal[0],
                                                  "stop_reason": refusal[1]}))
         return refusal is None
@@ -282,20 +291,22 @@ class ControllerWorker:
             self.current, self.controller = sid, None
         if not self._take_up(sid):
             return
-        motion = Motion(request.q, request.qd, request.qdd)
+        motion = request.motion
         self.robot, self.limits = request.driver.robot(), request.limits
         self.arm_weight = request.driver.arm_weight()
         names = self.robot.joint_names
         driver = self._driver_for(request)
+        ahead = None                    # the rehearsal ahead of motion (rehearsal_ahead.py)
         if request.dry_run is not None:
-            rehearsal = self._rehearse(request, motion)
-            self.events.put(Report("dry_run", sid, rehearsal))
-            if rehearsal["status"] != "completed":
-                self.events.put(Report("done", sid, {"status": "aborted", "stop_reason":
-                                               "refused by the twin dry run: "
-                                               f"{rehearsal['stop_reason']}"}))
+            ahead = self._rehearse(request, motion)
+            if ahead.lead_after_s is None:      # ended before it had the lead, or a stop came
+                dry_run = ahead.finish()
+                if self._take_up(sid):
+                    self.events.put(Report("done", sid, {
+                        "status": "aborted",
+                        "stop_reason": f"refused by the twin dry run: {dry_run['stop_reason']}"}))
                 return
-            if not self._take_up(sid):
+            if not self._take_up(sid, ahead=ahead):
                 return
         driver.enable()                 # holds the pose and restarts real-time pacing
         supervisor = Supervisor(request.limits, names, driver.period_s,
@@ -303,18 +314,23 @@ class ControllerWorker:
         publisher = _Publisher(self.events, sid)
         controller = Controller(driver, supervisor, heartbeat=self.heartbeat,
                                 publish=publisher, publish_every=request.record_every)
-        if not self._take_up(sid, controller):
+        gate = None if ahead is None else ahead.gate_for(controller, driver.read().q,
+                                                         realtime=driver.realtime)
+        if not self._take_up(sid, controller, ahead=ahead):
             return
         self.events.put(Report("status", sid, {"status": "running", "started_at": time.time()}))
         try:
             with realtime_priority() if driver.realtime else contextlib.nullcontext():
-                result = controller.run(motion)
+                result = controller.run(motion, on_tick=gate)
         except MotionRefused as exc:
             self.events.put(Report("done", sid, {"status": "aborted", "stop_reason": str(exc)}))
             return
         finally:
             publisher.flush()
+            dry_run = None if ahead is None else ahead.finish()
         summary = run_summary(result, self.robot)
+        if ahead is not None:
+            ahead.explain(summary, dry_run)
         pacing = getattr(driver, "pacing_stats", lambda: None)()
         if pacing is not None:
             summary["pacing"] = {"periods": pacing.n, "overruns": pacing.overruns,
@@ -327,17 +343,19 @@ class ControllerWorker:
             self.events.put(Report("event", sid, summary["event"]))
         self.events.put(Report("done", sid, summary))
 
-    def _rehearse(self, request: RunRequest, motion: Motion) -> dict:
-        """The same motion on a fast twin from the arm's measured pose, with a virtual console."""
-        twin = request.dry_run.build(q0=self.driver.read().q)
-        twin.enable()
-        try:
-            summary = rehearse(twin, self.robot, request.limits, motion,
-                               arm_weight=self.arm_weight)
-        finally:
-            twin.close()
-        summary.pop("recording", None)
-        return summary
+    def _rehearse(self, request: RunRequest, motion) -> AheadRehearsal:
+        """The same motion on a fast twin from the arm's measured pose, with a virtual console,
+        in the rehearsal process; returns once it is a stop's lead ahead (``lead_after_s``
+        set), has ended short of that, or a stop, the e-stop or shutdown came meanwhile."""
+        sid = request.session_id
+        ahead = AheadRehearsal.start(self.rehearsals, request, motion, self.driver.read().q,
+                                     on_result=lambda s: self.events.put(Report("dry_run", sid, s)))
+
+        def refused() -> bool:
+            with self._lock:
+                return self._refusal(sid) is not None
+        ahead.await_lead(refused)
+        return ahead
 
 
 def listen(connection, worker: ControllerWorker) -> None:

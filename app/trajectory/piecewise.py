@@ -118,12 +118,24 @@ class PiecewiseQuintic:
 
 def sample_times(duration_s: float, rate_hz: float) -> np.ndarray:
     """0, 1/rate, 2/rate, ... up to duration_s, and duration_s itself if the grid misses it."""
+    return sample_window(duration_s, rate_hz, 0, sample_count(duration_s, rate_hz))
+
+
+def sample_count(duration_s: float, rate_hz: float) -> int:
+    """How many times :func:`sample_times` gives, without making them."""
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise InvalidInput("rate_hz", rate_hz, "a finite sampling rate > 0 Hz")
     n = int(np.floor(duration_s * rate_hz + 1e-9))
-    t = np.arange(n + 1) / rate_hz
-    if duration_s - t[-1] > 1e-9 / rate_hz:
-        t = np.append(t, duration_s)
+    return n + 1 + int(duration_s - n / rate_hz > 1e-9 / rate_hz)
+
+
+def sample_window(duration_s: float, rate_hz: float, start: int, stop: int) -> np.ndarray:
+    """Times ``start`` to ``stop`` (exclusive) of :func:`sample_times`, bit for bit the same,
+    made alone: a long motion is sampled a window at a time."""
+    t = np.arange(start, stop) / rate_hz
+    last = sample_count(duration_s, rate_hz) - 1
+    if start <= last < stop:
+        t[last - start] = duration_s
     return np.minimum(t, duration_s)
 
 

@@ -18,7 +18,9 @@ import numpy as np
 
 from app.envelope import MotionEnvelope
 from app.exceptions import TrajectoryRefused
-from app.trajectory.piecewise import PiecewiseQuintic, Samples, boundary_jumps, sample_times
+from app.trajectory.extremes_check import check_by_extremes
+from app.trajectory.piecewise import (PiecewiseQuintic, Samples, boundary_jumps, sample_count,
+                                      sample_times, sample_window)
 from app.trajectory.rom import RomProfile
 
 CONTROL_RATE_HZ = 1000.0
@@ -54,6 +56,11 @@ class ValidatedTrajectory:
     def duration_s(self) -> float:
         return self.trajectory.duration_s
 
+    def check_rate(self, rate_hz: float) -> None:
+        """Check the samples :meth:`sample` would give at ``rate_hz`` without making them: by
+        the segments' exact extremes, sampling only segments that reach past a limit."""
+        check_by_extremes(self.trajectory, self.robot, self.rom, rate_hz)
+
     def sample(self, rate_hz: float) -> Samples:
         """Samples every 1/rate_hz s, themselves checked against the ROM profile."""
         t = sample_times(self.trajectory.duration_s, rate_hz)
@@ -63,19 +70,22 @@ class ValidatedTrajectory:
 
 
 def validate(trajectory: PiecewiseQuintic, robot, rom: RomProfile, *,
-             rate_hz: float = CONTROL_RATE_HZ) -> ValidatedTrajectory:
+             rate_hz: float = CONTROL_RATE_HZ, by_extremes: bool = False
+             ) -> ValidatedTrajectory:
     """Check ``trajectory`` sampled at ``rate_hz``, and at every segment boundary (a planned
     motion's keyframes, where it reaches its extremes); raise :class:`TrajectoryRefused` (or its
     subclasses :class:`RomViolation`, :class:`RateLimitViolation`) at the first failure; the
-    refusal carries the refused ``trajectory``."""
+    refusal carries the refused ``trajectory``. ``by_extremes``: the same answer from the
+    segments' exact extremes, sampling only the segments that reach past a limit
+    (:mod:`app.trajectory.extremes_check`; the peaks are then the exact extremes)."""
     try:
-        return _validate(trajectory, robot, rom, rate_hz)
+        return _validate(trajectory, robot, rom, rate_hz, by_extremes)
     except TrajectoryRefused as refusal:
         refusal.trajectory = trajectory          # the evidence, for display and review
         raise
 
 
-def _validate(trajectory, robot, rom, rate_hz) -> ValidatedTrajectory:
+def _validate(trajectory, robot, rom, rate_hz, by_extremes) -> ValidatedTrajectory:
     if rom.robot_id != robot.id or trajectory.dof != robot.dof:
         raise TrajectoryRefused(f"the ROM profile is for {rom.robot_id} and the trajectory has "
                                 f"{trajectory.dof} joints; the robot is {robot.id} "
@@ -87,19 +97,25 @@ def _validate(trajectory, robot, rom, rate_hz) -> ValidatedTrajectory:
             raise TrajectoryRefused(f"{robot.joint_names[j]} {name} jumps by {jump[k, j]:.3g} at "
                                     f"t={trajectory.start_s[k + 1]:.3f} s; the motion must be "
                                     "continuous in position, velocity and acceleration")
-    t = sample_times(trajectory.duration_s, rate_hz)
-    channels = trajectory.channels(t)
-    ends = np.abs(channels[1:, :, [0, -1]])
+    n = sample_count(trajectory.duration_s, rate_hz)
+    first_last = np.concatenate([sample_window(trajectory.duration_s, rate_hz, 0, 1),
+                                 sample_window(trajectory.duration_s, rate_hz, n - 1, n)])
+    ends = np.abs(trajectory.channels(first_last)[1:])
     if ends.max() > _REST_TOL:
         quantity, j = np.unravel_index(np.argmax(ends.max(axis=2)), ends.shape[:2])
         raise TrajectoryRefused(f"{robot.joint_names[j]} {('velocity', 'acceleration')[quantity]} "
                                 "is not zero at the start or end; a motion must start and end "
                                 "at rest")
-    peaks = check_channels(t, channels, robot, rom)
+    if by_extremes:
+        reached, checked = check_by_extremes(trajectory, robot, rom, rate_hz)
+        peaks, checked = Peaks(*reached), checked + 2
+    else:
+        t = sample_times(trajectory.duration_s, rate_hz)
+        peaks, checked = check_channels(t, trajectory.channels(t), robot, rom), t.size
     b = trajectory.coefficients                      # then what the samples step over
     at_breaks = np.vstack([b[:, 0], b[-1].sum(axis=0)])           # (S + 1, dof), exact
     _check_positions(trajectory.breaks_s, at_breaks.T, robot, rom)
-    return ValidatedTrajectory(trajectory, robot, rom, float(rate_hz), t.size, peaks)
+    return ValidatedTrajectory(trajectory, robot, rom, float(rate_hz), checked, peaks)
 
 
 def check_samples(samples: Samples, robot, rom: RomProfile) -> Peaks:

@@ -1,8 +1,11 @@
 """Sessions: start a prescription on a driver, watch it live, stop it at once, read its data.
 
 A start re-plans the prescription against the patient's CURRENT ROM and the device limits (422
-naming joint, time and angle when it no longer fits), then hands it to the controller process,
-which rehearses it on the twin in fast mode and only then runs it (real-time twin by default).
+naming joint, time and angle when it no longer fits; checked from the segments' exact extremes,
+so the request costs the same for 20 s and 30 minutes), then hands the trajectory's segments to
+the controller process, which rehearses it on the twin in fast mode in a process of its own and
+runs it on the real driver a stop's lead behind that rehearsal (real-time twin by default;
+:mod:`app.sessions.rehearsal_ahead`).
 Stop and e-stop go straight to the controller, before anything is written; their audit row is
 written in a worker thread after the answer, so no stop waits for the disk or a write lock. Sample
 downloads are encoded in processes of their own (:mod:`app.api.sample_export`), so no download
@@ -26,6 +29,7 @@ from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
 from app.api.security import (MOTION_SECURITY, Authenticated, MotionOperator, Principal,
                               Reader, authenticate_connection)
+from app.control.motion_source import PlannedMotion
 from app.exceptions import InvalidInput, OtherStation
 from app.prescribing import plan_from_record
 from app.prescribing.plans import rom_profile
@@ -101,8 +105,10 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     robot = fitted_robot(prescription["robot"], prescription["segments_m"])
     check_side(robot, patient)
     rom_row = patient_store.current_rom(db, patient["id"], prescription["robot"])
-    plan = await in_thread(plan_from_record, prescription, rom_row=rom_row)
-    samples = await in_thread(plan.sample, settings.control_rate_hz)
+    # O(segments): validated by the segments' exact extremes at the stored rate and the
+    # control rate; the controller samples the trajectory as its loops reach it.
+    plan = await in_thread(plan_from_record, prescription, rom_row=rom_row, by_extremes=True)
+    await in_thread(plan.validated.check_rate, settings.control_rate_hz)
     rom = rom_profile(robot, rom_row or prescription["rom"])
     limits = limits_for(robot, rom, interaction_max_nm=body.interaction_max_nm,   # ceilings
                         heartbeat_timeout_s=settings.heartbeat_timeout_s)
@@ -121,13 +127,13 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
         audit(request, db, principal, "session.start", patient_id=patient["id"],
               after={"session": session["id"], "prescription": pid, **body.model_dump(),
                      "arm": arm})
-    run = RunRequest(session_id=session["id"], q=samples.q, qd=samples.qd, qdd=samples.qdd,
-                     limits=limits, driver=driver,
+    motion = PlannedMotion(plan.trajectory, 1.0 / settings.control_rate_hz)
+    run = RunRequest(session_id=session["id"], motion=motion, limits=limits, driver=driver,
                      dry_run=DriverSpec(kind="twin", realtime=False, **twin),
                      record_every=max(1, round(settings.control_rate_hz
                                                / settings.record_rate_hz)))
     try:
-        await in_thread(manager.run, run)             # a long session's run is megabytes
+        await in_thread(manager.run, run)
     except (SessionBusy, ControllerDown) as exc:
         with write_transaction(db):
             store.update_session(db, session["id"], status="aborted", stop_reason=str(exc))

@@ -1,0 +1,205 @@
+"""Rehearsal ahead of motion, end to end: a real server, its controller process and rehearsal
+process, the MuJoCo twin. A 30-minute session runs within 1.5 s of its request; a spastic arm's
+30-minute session is stopped at rest before the real arm reaches the dry run's tripping point,
+or refused when the trip comes before the lead; no set-point the rehearsal has not run clean."""
+
+import time
+import uuid
+
+import pytest
+
+from app.api.settings import Settings
+from app.storage import Storage
+from tests.api_server import client_for, seed_accounts, start_server
+
+FINAL = ("completed", "stopped", "aborted", "interrupted")
+SPASTIC = {"driver": "twin", "realtime": True, "patient_model": "spastic"}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    settings = Settings(db_path=tmp_path_factory.mktemp("ahead") / "console.db",
+                        start_controller=True, start_viewer=False)
+    tokens = seed_accounts(Storage(settings.db_path))
+    live = start_server(settings)
+    live.tokens = tokens
+    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
+    yield live
+    live.stop()
+
+
+@pytest.fixture(scope="module")
+def clinician(server):
+    client = client_for(server, "clinician")
+    yield client
+    client.close()
+
+
+def _prescription(client, rom=None, **params) -> int:
+    pid = client.post("/api/v1/patients", json={
+        "mrn": f"A-{uuid.uuid4().hex[:10]}", "name": "Ahead Patient", "side": "right"}).json()["id"]
+    rom = rom or {"max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
+    assert client.put(f"/api/v1/patients/{pid}/rom",
+                      json={"robot": "exo6", "joints": {}, **rom}).status_code == 200
+    reply = client.post(f"/api/v1/patients/{pid}/prescriptions",
+                        json={"robot": "exo6", "exercise": "elbow_lift", **params})
+    assert reply.status_code == 201, reply.text
+    return reply.json()["id"]
+
+
+def _wait(client, sid, statuses, timeout_s=60.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        session = client.get(f"/api/v1/sessions/{sid}").json()
+        if session["status"] in statuses:
+            return session
+        time.sleep(0.01)
+    pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
+
+
+def test_a_30_minute_realtime_session_runs_before_its_dry_run_ends(clinician):
+    """The session is running while the dry run of its 30 minutes is still going (stored only
+    when it ends), so its start no longer waits for the whole rehearsal (37 s before). The 1.5 s
+    from the request are measured by ``rehab bench`` (suite ``sessions``): on this shared
+    machine the request's own planning of 1.8 million set-points dominates, see README."""
+    rx = _prescription(clinician, repetitions=90)             # 90 x 20 s: 30 minutes
+    reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
+                           json={"driver": "twin", "realtime": True})
+    assert reply.status_code == 202, reply.text
+    answered = time.perf_counter()
+    sid = reply.json()["id"]
+    session = _wait(clinician, sid, ("running", *FINAL))
+    after_answer_s = time.perf_counter() - answered
+    assert session["status"] == "running", session["stop_reason"]
+    assert session["dry_run"] is None                 # the rehearsal is still ahead of it
+    assert after_answer_s < 3.0, f"running {after_answer_s:.2f} s after the answer"
+    clinician.post(f"/api/v1/sessions/{sid}/stop", json={"reason": "latency measured"})
+    stopped = _wait(clinician, sid, FINAL, timeout_s=10)
+    assert (stopped["status"], stopped["stop_reason"]) == ("stopped", "latency measured")
+    assert stopped["dry_run"]["status"] == "cancelled"         # the real run ended first
+    ahead = stopped["metrics"]["rehearsal_ahead"]
+    assert ahead["lead_s"] >= 0.4 and ahead["lead_after_ms"] < 3000
+
+
+def _motion_samples(client, sid) -> tuple[list, list]:
+    samples = client.get(f"/api/v1/sessions/{sid}/samples").json()
+    return samples["t_s"], samples
+
+
+def test_a_spastic_arms_30_minute_session_stops_at_rest_before_the_dry_runs_trip(clinician):
+    """The spastic elbow trips the twin 2.8 s into the first stroke: the real run, a lead
+    behind, brakes to a measured rest before the real arm gets there."""
+    rx = _prescription(clinician, repetitions=90)
+    sid = clinician.post(f"/api/v1/prescriptions/{rx}/sessions", json=SPASTIC).json()["id"]
+    session = _wait(clinician, sid, FINAL)
+    dry_run = session["dry_run"]
+    assert dry_run["status"] == "aborted" and dry_run["event"]["kind"] == "interaction_torque"
+    trip_s = dry_run["event"]["t_s"]
+    assert 2.0 < trip_s < 4.0
+    assert session["status"] == "aborted"
+    assert session["stop_reason"].startswith("stopped at t=")
+    assert f"ahead of the twin dry run, which aborted at t={trip_s:.3f} s: elbow_flexion " \
+           "resistance" in session["stop_reason"]
+    assert not session["events"]                  # the real supervisor never had to trip
+    t_s, samples = _motion_samples(clinician, sid)
+    assert samples["phase"][-1] == "stop" and "motion" in samples["phase"]
+    # The tripping point is a place on the path, the elbow extending 90° -> 30° in the 10 s
+    # stroke: the real arm ends at rest short of it. (Its clock is no measure: a loaded machine
+    # makes a real-time loop miss deadlines, and the arm's time runs on while set-points wait.)
+    s = trip_s / 10.0
+    elbow_at_trip_deg = 90.0 - 60.0 * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    elbow = samples["joints"].index("elbow_flexion")
+    assert samples["anatomical_deg"][-1][elbow] > elbow_at_trip_deg + 1.0
+    assert max(abs(v) for v in samples["qd_deg_s"][-1]) <= 0.5          # at rest
+    ahead = session["metrics"]["rehearsal_ahead"]
+    assert ahead["cause"] == "short"
+    assert ahead["stopped_at_s"] <= trip_s - ahead["lead_s"] + 1e-9     # by set-point index
+
+
+def test_a_spastic_arm_tripping_within_the_lead_is_refused_and_never_moves(clinician):
+    """Fast strokes (90°/s cap) trip the twin 0.13 s in, before the 0.8 s lead: no real run."""
+    rx = _prescription(clinician, rom={"max_velocity_deg_s": 90,
+                                       "max_acceleration_deg_s2": 400},
+                       repetitions=90, duration_s=1)
+    sid = clinician.post(f"/api/v1/prescriptions/{rx}/sessions", json=SPASTIC).json()["id"]
+    session = _wait(clinician, sid, FINAL)
+    assert session["status"] == "aborted"
+    assert session["stop_reason"].startswith("refused by the twin dry run: elbow_flexion "
+                                             "resistance")
+    assert session["samples"] == 0 and session["started_at"] is None      # it never moved
+    assert session["dry_run"]["event"]["t_s"] < 0.5
+
+
+# -- in the controller process's worker, without the server -------------------------------------
+
+def _worker_run(sid, *, real_realtime, patient, **plan):
+    from app.kinematics import load_robot
+    from app.safety import limits_for
+    from app.safety.interaction import interaction_limits_nm
+    from app.control.motion_source import PlannedMotion
+    from app.sessions.runs import DriverSpec, RunRequest
+    from app.trajectory import RomProfile, plan_exercise
+
+    robot = load_robot("exo6")
+    rom = RomProfile.for_robot(robot)
+    trajectory = plan_exercise(robot, "elbow_lift", rom=rom, **plan).trajectory
+    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names))
+    real = DriverSpec(kind="twin", robot_id="exo6", realtime=real_realtime, patient_model=patient)
+    fast = DriverSpec(kind="twin", robot_id="exo6", realtime=False, patient_model=patient)
+    return RunRequest(session_id=sid, motion=PlannedMotion(trajectory, 0.001), limits=limits,
+                      driver=real, dry_run=fast, record_every=10)
+
+
+def test_a_trip_late_in_the_motion_stops_the_real_run_a_lead_before_it():
+    """Warm-up cycles keep the spastic elbow below its catch until 24 s in (a 120 s session;
+    the trip time does not depend on the repetitions after it): the real run (a fast twin here,
+    so the test takes seconds; its loop waits on the rehearsal) moves all that way on rehearsed
+    set-points and stops a lead before the trip."""
+    from tests.test_sessions_no_lost_stop import _finish, _worker
+
+    worker, events, serving, beating = _worker()
+    serving.start()
+    worker.handle(("run", _worker_run(21, real_realtime=False, patient="spastic",
+                                      repetitions=1, warm_up_cycles=5,
+                                      warm_up_start_deg=25)))
+    done = events.done(21, timeout_s=120)
+    dry_run = next(m.payload for m in events.items if m.kind == "dry_run" and m.session_id == 21)
+    trip_s = dry_run["event"]["t_s"]
+    assert dry_run["status"] == "aborted" and 20 < trip_s < 30
+    ahead = done["rehearsal_ahead"]
+    assert done["status"] == "aborted" and ahead["cause"] == "short"
+    assert trip_s - ahead["lead_s"] - 0.1 < ahead["stopped_at_s"] <= trip_s - ahead["lead_s"]
+    assert done["duration_s"] < trip_s                # a fast twin's clock is its set-points'
+    assert done["event"] is None                      # the real supervisor never tripped
+    _finish(worker, serving, beating)
+
+
+def test_a_rehearsal_that_falls_behind_stops_the_real_time_run_a_lead_before_its_horizon():
+    """The rehearsal process frozen (SIGSTOP) while a session runs in real time: the real run
+    stops at the first set-point it would lack the lead for."""
+    import os
+    import signal
+
+    from tests.test_sessions_no_lost_stop import _finish, _worker
+
+    worker, events, serving, beating = _worker()
+    serving.start()
+    worker.handle(("run", _worker_run(22, real_realtime=True, patient="relaxed",
+                                      repetitions=3)))
+    deadline = time.monotonic() + 30
+    while not any(m.kind == "status" and m.session_id == 22 for m in events.items):
+        assert time.monotonic() < deadline, events.items
+        time.sleep(0.005)
+    os.kill(worker.rehearsals.pid, signal.SIGSTOP)
+    try:
+        done = events.done(22, timeout_s=60)
+    finally:
+        os.kill(worker.rehearsals.pid, signal.SIGCONT)
+    ahead = done["rehearsal_ahead"]
+    assert done["status"] == "aborted" and ahead["cause"] == "behind"
+    assert done["stop_reason"].startswith("the twin dry run fell behind: rehearsed to t=")
+    # the stop starts at the first set-point short of the lead (that one is never commanded)
+    assert ahead["stopped_at_s"] <= ahead["rehearsed_to_s"] - ahead["lead_s"] + 0.001 + 1e-9
+    assert ahead["stopped_at_s"] > ahead["rehearsed_to_s"] - ahead["lead_s"] - 0.05
+    assert done["event"] is None and done["stop_time_s"] is not None     # a supervised stop
+    _finish(worker, serving, beating)
