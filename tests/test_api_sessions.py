@@ -104,16 +104,19 @@ def test_a_realtime_session_streams_live_and_stops_with_its_reason(server, clini
     assert again.status_code == 200 and again.json()["status"] == "stopped"
 
 
-def test_the_spastic_arm_is_refused_by_the_dry_run_with_the_twins_reason(clinician):
+def test_the_spastic_arm_is_stopped_ahead_of_the_dry_runs_trip_with_the_twins_reason(clinician):
+    """The rehearsal runs ahead of the real arm (tests/test_sessions_rehearsal_ahead.py): its
+    trip 2.8 s in stops the real run a lead before it, with the twin's reason."""
     _, rx = _prescription(clinician, exercise="elbow_lift", repetitions=1)
     sid = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
                          json={"driver": "twin", "realtime": True,
                                "patient_model": "spastic"}).json()["id"]
     session = _wait(clinician, sid, ("completed", "stopped", "aborted"))
     assert session["status"] == "aborted"
-    assert session["stop_reason"].startswith("refused by the twin dry run: elbow_flexion "
-                                             "resistance")
-    assert session["samples"] == 0                          # nothing moved
+    assert session["stop_reason"].startswith("stopped at t=")
+    assert "ahead of the twin dry run, which aborted at t=" in session["stop_reason"]
+    assert ": elbow_flexion resistance" in session["stop_reason"]
+    assert session["dry_run"]["status"] == "aborted" and not session["events"]
 
 
 def test_a_canopen_session_is_refused_on_a_twin_console(clinician):

@@ -57,28 +57,53 @@ def _wait(client, sid, statuses, timeout_s=60.0) -> dict:
     pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
 
 
-def test_a_30_minute_realtime_session_runs_before_its_dry_run_ends(clinician):
-    """The session is running while the dry run of its 30 minutes is still going (stored only
-    when it ends), so its start no longer waits for the whole rehearsal (37 s before). The 1.5 s
-    from the request are measured by ``rehab bench`` (suite ``sessions``): on this shared
-    machine the request's own planning of 1.8 million set-points dominates, see README."""
-    rx = _prescription(clinician, repetitions=90)             # 90 x 20 s: 30 minutes
-    reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
-                           json={"driver": "twin", "realtime": True})
+def _start_latency(client, repetitions: int) -> tuple[int, float]:
+    """(session id, seconds from POST .../sessions to ``running``)."""
+    rx = _prescription(client, repetitions=repetitions)
+    start = time.perf_counter()
+    reply = client.post(f"/api/v1/prescriptions/{rx}/sessions",
+                        json={"driver": "twin", "realtime": True})
     assert reply.status_code == 202, reply.text
-    answered = time.perf_counter()
     sid = reply.json()["id"]
-    session = _wait(clinician, sid, ("running", *FINAL))
-    after_answer_s = time.perf_counter() - answered
+    session = _wait(client, sid, ("running", *FINAL))
     assert session["status"] == "running", session["stop_reason"]
+    return sid, time.perf_counter() - start
+
+
+def test_a_30_minute_realtime_session_starts_as_soon_as_a_20_s_one(clinician):
+    """POST to ``running`` does not grow with the prescription's length (37 s for 30 minutes
+    before): the request checks segments, not samples, and the real run starts once the
+    rehearsal is a lead ahead. The 1.5 s target is measured by ``rehab bench --only sessions``;
+    here a generous bound on this shared machine."""
+    short_sid, short_s = _start_latency(clinician, 1)          # 20 s
+    clinician.post(f"/api/v1/sessions/{short_sid}/stop", json={"reason": "measured"})
+    _wait(clinician, short_sid, FINAL, timeout_s=10)
+    sid, long_s = _start_latency(clinician, 90)                # 90 x 20 s: 30 minutes
+    assert long_s < 5.0 and long_s < short_s + 2.0, (short_s, long_s)
+    session = clinician.get(f"/api/v1/sessions/{sid}").json()
     assert session["dry_run"] is None                 # the rehearsal is still ahead of it
-    assert after_answer_s < 3.0, f"running {after_answer_s:.2f} s after the answer"
     clinician.post(f"/api/v1/sessions/{sid}/stop", json={"reason": "latency measured"})
     stopped = _wait(clinician, sid, FINAL, timeout_s=10)
     assert (stopped["status"], stopped["stop_reason"]) == ("stopped", "latency measured")
-    assert stopped["dry_run"]["status"] == "cancelled"         # the real run ended first
+    assert stopped["dry_run"]["status"] == "cancelled"         # the stop ended it too
     ahead = stopped["metrics"]["rehearsal_ahead"]
-    assert ahead["lead_s"] >= 0.4 and ahead["lead_after_ms"] < 3000
+    assert ahead["lead_s"] >= 0.4 and ahead["lead_after_ms"] < 5000
+
+
+def test_a_prescription_outside_the_current_rom_is_refused_at_the_start_naming_joint_and_time(
+        clinician):
+    """The start checks segments by their exact extremes, with the same 422 as the check of
+    every 1 kHz sample: field, value, allowed and time."""
+    rx = _prescription(clinician, repetitions=90)
+    pid = clinician.get(f"/api/v1/prescriptions/{rx}").json()["patient_id"]
+    assert clinician.put(f"/api/v1/patients/{pid}/rom", json={
+        "robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 40, "max_deg": 100}},
+        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}).status_code == 200
+    reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
+                           json={"driver": "twin", "realtime": True})
+    assert reply.status_code == 422, reply.text
+    body = reply.text
+    assert "elbow_flexion" in body and "t=" in body or "t_s" in body, body
 
 
 def _motion_samples(client, sid) -> tuple[list, list]:
@@ -150,19 +175,32 @@ def _worker_run(sid, *, real_realtime, patient, **plan):
                       driver=real, dry_run=fast, record_every=10)
 
 
-def test_a_trip_late_in_the_motion_stops_the_real_run_a_lead_before_it():
-    """Warm-up cycles keep the spastic elbow below its catch until 24 s in (a 120 s session;
-    the trip time does not depend on the repetitions after it): the real run (a fast twin here,
-    so the test takes seconds; its loop waits on the rehearsal) moves all that way on rehearsed
-    set-points and stops a lead before the trip."""
+def test_a_trip_late_in_a_30_minute_session_stops_the_real_run_a_lead_before_it(monkeypatch):
+    """Warm-up cycles keep the spastic elbow below its catch until 24 s into a 30-minute
+    session (85 repetitions and 5 warm-up cycles): the real run (a fast twin here, so the
+    test takes seconds; its loop waits on the
+    rehearsal) moves all that way on rehearsed set-points and stops a lead before the trip.
+    Every set-point it commanded had the rehearsal L ticks past it (the gate's reading, per
+    tick)."""
+    from app.sessions import rehearsal_ahead
     from tests.test_sessions_no_lost_stop import _finish, _worker
+
+    passed: list[tuple[int, int, int]] = []            # (tick, horizon, lead) let through
+    gate_call = rehearsal_ahead.LeadGate.__call__
+
+    def watched(gate, tick, t_s):
+        gate_call(gate, tick, t_s)
+        if gate.stopped_at is None and not gate.controller.stopping:
+            assert not gate.clear                     # a 30-minute rehearsal never completes
+            passed.append((tick, gate.horizon, gate.ahead.lead))
+    monkeypatch.setattr(rehearsal_ahead.LeadGate, "__call__", watched)
 
     worker, events, serving, beating = _worker()
     serving.start()
     worker.handle(("run", _worker_run(21, real_realtime=False, patient="spastic",
-                                      repetitions=1, warm_up_cycles=5,
+                                      repetitions=85, warm_up_cycles=5,
                                       warm_up_start_deg=25)))
-    done = events.done(21, timeout_s=120)
+    done = events.done(21, timeout_s=180)
     dry_run = next(m.payload for m in events.items if m.kind == "dry_run" and m.session_id == 21)
     trip_s = dry_run["event"]["t_s"]
     assert dry_run["status"] == "aborted" and 20 < trip_s < 30
@@ -171,6 +209,10 @@ def test_a_trip_late_in_the_motion_stops_the_real_run_a_lead_before_it():
     assert trip_s - ahead["lead_s"] - 0.1 < ahead["stopped_at_s"] <= trip_s - ahead["lead_s"]
     assert done["duration_s"] < trip_s                # a fast twin's clock is its set-points'
     assert done["event"] is None                      # the real supervisor never tripped
+    # the invariant, tick by tick: set-point i only with i + L rehearsed clean
+    assert len(passed) > 15000
+    assert all(horizon >= tick + lead for tick, horizon, lead in passed)
+    assert [t for t, _, _ in passed] == list(range(len(passed)))
     _finish(worker, serving, beating)
 
 

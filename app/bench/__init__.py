@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 # The suites, by name (each a module of this package, imported when it runs: app.bench.suites).
 SUITE_NAMES = ("kinematics", "accuracy", "trajectory", "twin", "api", "control", "reports",
-               "drives", "recording", "mocap")
+               "drives", "recording", "mocap", "sessions")
 
 
 class Timing(NamedTuple):

@@ -2,8 +2,8 @@
 ``rehab bench`` when it runs, so that the command line starts without them."""
 
 from app.bench import (accuracy, api, control, drives, kinematics, mocap, recording, reports,
-                       trajectory, twin)
+                       session_start, trajectory, twin)
 
 SUITES = {"kinematics": kinematics, "accuracy": accuracy, "trajectory": trajectory,
           "twin": twin, "api": api, "control": control, "reports": reports, "drives": drives,
-          "recording": recording, "mocap": mocap}
+          "recording": recording, "mocap": mocap, "sessions": session_start}

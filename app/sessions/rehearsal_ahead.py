@@ -17,10 +17,14 @@ under the supervisor.** Consequences:
   at the first tick it would lack the lead; on a fast twin (no wall clock: its physics wait with
   it) the loop waits for the rehearsal instead, up to :data:`BEHIND_MAX_S`.
 - The real run ends first (completed, stopped, tripped itself): the rehearsal is cancelled.
+- The rehearsal paces itself: at most L + ``START_BUFFER_S`` + :data:`PACE_AHEAD_S` ahead of
+  the real run's tick (the gate writes it), so after a burst of ~10 s of motion it runs in
+  ~5 ms bursts a second instead of taking a core for the whole dry run (a browser or the web
+  server on the same machine keeps its CPU); a stall of up to ~8 s costs no session.
 
 The rehearsal runs in a process of its own (:mod:`app.sessions.rehearsal_process`: a thread here
-would take the GIL from the real-time loop). The gate costs the loop two reads of shared memory a
-tick; a stop under way is never gated (a second request would escalate it to an emergency stop).
+would take the GIL from the real-time loop). The gate costs the loop a write and two reads of
+shared memory a tick; a stop under way is never gated (a second request would escalate it to an emergency stop).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ LEAD_MARGIN_S = 0.1          # beyond the stop: a tick of reaction, a one-tick a
 START_TOLERANCE_RAD = math.radians(0.1)   # the real arm at the rehearsal's start pose
 START_BUFFER_S = 2.0         # the start waits for this much more: a short stall of the rehearsal
                              # (a loaded machine) must not stop the session; ~40 ms at 50x
+PACE_AHEAD_S = 8.0           # the rehearsal runs at most lead + start buffer + this ahead
 BEHIND_MAX_S = 10.0          # a fast twin waits this long for a rehearsal that makes no progress
 POLL_S = 0.005               # the worker looks for stops this often while the lead builds up
 
@@ -67,10 +72,11 @@ class AheadRehearsal:
               ) -> AheadRehearsal:
         """Send ``request``'s motion to the rehearsal process from the real arm's pose ``q0``."""
         period = request.driver.control_period_s
+        lead = lead_ticks(request.limits, period)
+        ahead_max = lead + math.ceil((START_BUFFER_S + PACE_AHEAD_S) / period)
         run = process.start(spec=request.dry_run, arm=request.driver, limits=request.limits,
-                            q0=q0, motion=motion,
-                            on_result=on_result)
-        return cls(run, lead_ticks(request.limits, period), period, np.array(q0, float))
+                            q0=q0, motion=motion, ahead_max=ahead_max, on_result=on_result)
+        return cls(run, lead, period, np.array(q0, float))
 
     def await_lead(self, refused) -> bool:
         """Wait until the rehearsal is ``lead`` plus ``START_BUFFER_S`` ahead of the real run's
@@ -148,6 +154,7 @@ class LeadGate:
         if self.moved:
             return self._stop(tick, "moved", "the arm moved since the dry run began")
         ahead = self.ahead
+        ahead.run.real_at(tick)
         need = tick + ahead.lead
         state, horizon = ahead.run.progress()
         if state == RUNNING and horizon < need and self.wait:

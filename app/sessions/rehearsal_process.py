@@ -10,9 +10,15 @@ Channels, all owned by the parent (:class:`RehearsalProcess`): the child's stdin
 pickled messages (a :class:`RehearsalJob` in, ``("ready", None)`` and ``("result", job_id,
 summary)`` out; nothing else writes to that stdout); the motion crosses in the job as what the
 controller got (a :class:`PlannedMotion`: the segments, kilobytes; the child samples them as its
-loop reaches them, the same numbers as the real run's); a small mapped file holds the progress the real run reads every tick without a message (:data:`JOB`, :data:`HORIZON`,
-:data:`STATE`, :data:`CANCEL`, int64 each, written by one side only). The child ends at EOF on
+loop reaches them, the same numbers as the real run's); a small mapped file holds the progress
+the real run reads every tick without a message (:data:`JOB`, :data:`HORIZON`, :data:`STATE`,
+:data:`CANCEL`, :data:`REAL`, int64 each, written by one side only). The child ends at EOF on
 stdin: a dead controller takes it down.
+
+The child runs at net nice +5 (below the real-time loop, the web server and a browser on the
+same machine) and paces itself: at most ``ahead_max`` ticks (the lead, the start buffer and
+:data:`app.sessions.rehearsal_ahead.PACE_AHEAD_S`) ahead of the real run's tick, so after its
+first burst it takes the CPU for ~5 ms a second of motion instead of all of it for seconds.
 """
 
 from __future__ import annotations
@@ -29,9 +35,11 @@ from typing import Callable
 
 import numpy as np
 
-JOB, HORIZON, STATE, CANCEL = range(4)      # slots of the progress file
+JOB, HORIZON, STATE, CANCEL, REAL = range(5)    # slots of the progress file
+_SLOTS = 5
 RUNNING, COMPLETED, SHORT = 0, 1, 2         # STATE: still going, the whole motion, ended short
 PROGRESS_EVERY = 16       # ticks between the rehearsal's progress reports (one per 16 ms of motion)
+PACE_POLL_S = 0.005       # a rehearsal far enough ahead looks this often whether to go on
 READY_TIMEOUT_S = 60.0    # the child's imports, on a loaded machine
 _SHM_DIR = "/dev/shm" if os.path.isdir("/dev/shm") else None
 
@@ -40,7 +48,9 @@ _SHM_DIR = "/dev/shm" if os.path.isdir("/dev/shm") else None
 class RehearsalJob:
     """One rehearsal: ``spec`` builds the fast twin (the patient model in it) at ``q0`` (dof,)
     [rad], the real arm's measured start; ``arm`` (the real driver's spec) gives the supervisor's
-    arm weight; ``motion``: the run's set-points (a :class:`PlannedMotion` or arrays)."""
+    arm weight; ``motion``: the run's set-points (a :class:`PlannedMotion` or arrays);
+    ``ahead_max``: ticks the rehearsal may run ahead of the real run's (:data:`REAL`), so it
+    takes the CPU in short bursts, not all at the start."""
 
     job_id: int
     spec: object
@@ -48,6 +58,7 @@ class RehearsalJob:
     limits: object
     q0: np.ndarray
     motion: object
+    ahead_max: int
 
 
 class RehearsalRun:
@@ -80,6 +91,11 @@ class RehearsalRun:
                 return state, done
             time.sleep(2e-4)
 
+    def real_at(self, tick: int) -> None:
+        """The real run is at ``tick`` (the rehearsal paces itself at most ``ahead_max``
+        ticks ahead of it)."""
+        self._owner.progress[REAL] = tick
+
     def cancel(self) -> None:
         self._owner.progress[CANCEL] = self.job.job_id
 
@@ -108,11 +124,12 @@ class RehearsalProcess:
 
     def _spawn(self) -> None:
         fd, path = tempfile.mkstemp(prefix="rehab-progress-", dir=_SHM_DIR)
-        os.ftruncate(fd, 8 * 4)
+        os.ftruncate(fd, 8 * _SLOTS)
         os.close(fd)
         # a plain view: indexing a memmap costs microseconds, the loop reads it every tick
-        self.progress = np.memmap(path, dtype=np.int64, mode="r+", shape=(4,)).view(np.ndarray)
-        self.progress[:] = (-1, 0, SHORT, -1)
+        self.progress = np.memmap(path, dtype=np.int64, mode="r+",
+                                  shape=(_SLOTS,)).view(np.ndarray)
+        self.progress[:] = (-1, 0, SHORT, -1, 0)
         self._ready = threading.Event()
         self._child = subprocess.Popen([sys.executable, "-m", "app.sessions.rehearsal_process",
                                         path], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
@@ -143,7 +160,7 @@ class RehearsalProcess:
     def pid(self) -> int | None:
         return None if self._child is None else self._child.pid
 
-    def start(self, *, spec, arm, limits, q0, motion,
+    def start(self, *, spec, arm, limits, q0, motion, ahead_max: int,
               on_result: Callable[[dict], None] | None = None) -> RehearsalRun:
         """Rehearse ``motion`` (a :class:`PlannedMotion`, or q, qd, qdd arrays) on a twin built
         from ``spec`` at ``q0``; returns at once. ``on_result(summary)`` is called (from a
@@ -154,9 +171,10 @@ class RehearsalProcess:
             if not self._ready.wait(READY_TIMEOUT_S):
                 raise RuntimeError("the rehearsal process did not start")
             self._jobs += 1
-            job = RehearsalJob(self._jobs, spec, arm, limits, np.array(q0, float), motion)
+            job = RehearsalJob(self._jobs, spec, arm, limits, np.array(q0, float), motion,
+                               int(ahead_max))
             run = RehearsalRun(self, job, on_result)
-            self.progress[HORIZON], self.progress[STATE] = 0, RUNNING
+            self.progress[HORIZON], self.progress[STATE], self.progress[REAL] = 0, RUNNING, 0
             self.progress[JOB] = job.job_id
             self._current = run
             try:
@@ -191,7 +209,11 @@ def _rehearse_job(job: RehearsalJob, progress: np.ndarray) -> dict:
         if progress[CANCEL] == job.job_id:
             raise _Cancelled
         if snapshot["status"] == "running":
-            progress[HORIZON] = snapshot["tick"]
+            progress[HORIZON] = tick = snapshot["tick"]
+            while tick - progress[REAL] > job.ahead_max:     # far enough ahead: wait for it
+                if progress[CANCEL] == job.job_id:
+                    raise _Cancelled
+                time.sleep(PACE_POLL_S)
         else:                                   # the rehearsal's stop: the horizon is final
             progress[STATE] = SHORT
 
@@ -226,7 +248,8 @@ def main(progress_path: str) -> None:
         pass
     out = sys.stdout.buffer
     sys.stdout = sys.stderr                     # the message pipe is ours alone
-    progress = np.memmap(progress_path, dtype=np.int64, mode="r+", shape=(4,)).view(np.ndarray)
+    progress = np.memmap(progress_path, dtype=np.int64, mode="r+",
+                         shape=(_SLOTS,)).view(np.ndarray)
     pickle.dump(("ready", None), out)
     out.flush()
     while True:
