@@ -1,7 +1,8 @@
 """Session start latency by prescription length: ``POST …/sessions`` to ``running`` on the
 console's real server, controller process and rehearsal process (elbow lift on exo6, real-time
-twin, 20 s, 5 min and 30 min), with the parts that make it up and the real-time loop's pacing
-while the rehearsal runs ahead of it."""
+twin, 20 s, 5 min and 30 min, after one untimed warm-up start), with the parts that make it up
+(the request: plan, check by segment extremes, send; the rehearsal building its lead) and the
+real-time loop's pacing over 2 s while the rehearsal runs ahead of it."""
 
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ def run(*, quick: bool) -> list[Timing]:
                     "mrn": f"BENCH-{uuid.uuid4().hex[:8]}", "name": "Bench",
                     "side": "right"}).json()["id"]
                 client.put(f"/api/v1/patients/{pid}/rom", json={"robot": "exo6", "joints": {}})
+                _start(client, pid, "warm-up", 1)     # the server's first request pays imports
                 for label, repetitions in lengths.items():
                     timings += _start(client, pid, label, repetitions)
         finally:
