@@ -9,6 +9,7 @@ client per principal of the authorisation matrix.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import httpx
@@ -77,6 +78,18 @@ def controller_server(directory, **settings) -> LiveServer:
     return server
 
 
+def wait_for_session(client, sid, statuses, timeout_s=60.0, poll_s=0.02) -> dict:
+    """The session once its status is one of ``statuses``; the test fails after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        session = client.get(f"/api/v1/sessions/{sid}").json()
+        if session["status"] in statuses:
+            return session
+        if time.monotonic() > deadline:
+            pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
+        time.sleep(poll_s)
+
+
 def seed_accounts(storage: Storage) -> dict[str, str]:
     """A user per role (password PASSWORD) and a token per scope; returns the tokens."""
     storage.migrate()
@@ -109,6 +122,16 @@ def client_for(server: LiveServer, principal: str) -> httpx.Client:
         return login(server.url, principal)
     return httpx.Client(base_url=server.url, timeout=30,
                         headers={"Authorization": f"Bearer {server.tokens[principal]}"})
+
+
+@pytest.fixture(scope="module")
+def controller_clinician(tmp_path_factory):
+    """A module's server with the session runtime, and a signed-in clinician's client."""
+    server = controller_server(tmp_path_factory.mktemp("controller"))
+    client = client_for(server, "clinician")
+    yield client
+    client.close()
+    server.stop()
 
 
 @pytest.fixture(scope="session", params=ENGINES)

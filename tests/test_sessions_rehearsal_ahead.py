@@ -8,31 +8,15 @@ import uuid
 
 import pytest
 
-from app.api.settings import Settings
-from app.storage import Storage
-from tests.api_server import client_for, seed_accounts, start_server
+from tests.api_server import controller_clinician, wait_for_session  # noqa: F401 (fixture)
 
 FINAL = ("completed", "stopped", "aborted", "interrupted")
 SPASTIC = {"driver": "twin", "realtime": True, "patient_model": "spastic"}
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    settings = Settings(db_path=tmp_path_factory.mktemp("ahead") / "console.db",
-                        start_controller=True, start_viewer=False)
-    tokens = seed_accounts(Storage(settings.db_path))
-    live = start_server(settings)
-    live.tokens = tokens
-    assert live.server.config.app.state.sessions.ready.wait(30), "no controller process"
-    yield live
-    live.stop()
-
-
-@pytest.fixture(scope="module")
-def clinician(server):
-    client = client_for(server, "clinician")
-    yield client
-    client.close()
+def clinician(controller_clinician):
+    return controller_clinician
 
 
 def _prescription(client, rom=None, **params) -> int:
@@ -48,13 +32,7 @@ def _prescription(client, rom=None, **params) -> int:
 
 
 def _wait(client, sid, statuses, timeout_s=60.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        session = client.get(f"/api/v1/sessions/{sid}").json()
-        if session["status"] in statuses:
-            return session
-        time.sleep(0.01)
-    pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
+    return wait_for_session(client, sid, statuses, timeout_s, poll_s=0.01)
 
 
 def _start_latency(client, repetitions: int) -> tuple[int, float]:
@@ -102,8 +80,11 @@ def test_a_prescription_outside_the_current_rom_is_refused_at_the_start_naming_j
     reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
                            json={"driver": "twin", "realtime": True})
     assert reply.status_code == 422, reply.text
-    body = reply.text
-    assert "elbow_flexion" in body and "t=" in body or "t_s" in body, body
+    body = reply.json()           # the first 1 kHz sample below 40°: the stroke 90° -> 30°
+    assert (body["field"], body["quantity"], body["allowed"], body["t_s"]) == (
+        "elbow_flexion", "angle", "40.00..100.00 deg", 6.974)
+    assert body["detail"] == ("elbow_flexion reaches 39.99° at t=6.974 s; ROM limits allow "
+                              "40.00°..100.00°")
 
 
 def _motion_samples(client, sid) -> tuple[list, list]:
