@@ -29,8 +29,8 @@ from collections.abc import Callable
 import numpy as np
 
 from app.control.braking import BackOff, SupervisedStop
-from app.control.motion_source import (PlannedMotion, first_set_point, motion_chunks,
-                                       motion_length)
+from app.control.motion_source import (PlannedMotion, first_set_point, motion_length,
+                                       phase_set_points, phase_windows)
 from app.motion.drivers import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
 from app.motion.samples import Sample, channel_values
@@ -208,7 +208,7 @@ class Controller:
         check, age, append = self.supervisor.check, self.heartbeat.age_s, recording.append
         stopped, stop_tick = self._stop.is_set, self._stop_tick
         tick = 0
-        for phase, q_cmd, qd_cmd, qdd_cmd in _set_points(phases):
+        for phase, q_cmd, qd_cmd, qdd_cmd in phase_set_points(phases):
             state = read()
             if on_tick is not None:
                 on_tick(tick, state.t_s)
@@ -231,7 +231,7 @@ class Controller:
     def _loop_blocks(self, phases, recording: Recording):
         driver, size, tick = self.driver, self.block_ticks, 0
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
-        for phase, motion in _windows(phases):
+        for phase, motion in phase_windows(phases):
             start, end = 0, len(motion.q)
             while start < end:
                 # a block ends before a scripted stop's tick, so the stop starts exactly there
@@ -313,20 +313,6 @@ class Controller:
         (refused while the arm is outside its limits)."""
         self.driver.reset_fault()
         self.supervisor.resume(self.driver.read())
-
-
-def _windows(phases):
-    """(phase, Motion window) in order: arrays whole, a planned motion sampled as it goes."""
-    for phase, motion in phases:
-        for window in motion_chunks(motion):
-            yield phase, window
-
-
-def _set_points(phases):
-    """(phase, q, qd, qdd) per tick, in order."""
-    for phase, window in _windows(phases):
-        for q_cmd, qd_cmd, qdd_cmd in zip(*window):
-            yield phase, q_cmd, qd_cmd, qdd_cmd
 
 
 def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:

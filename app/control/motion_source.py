@@ -73,3 +73,17 @@ def motion_chunks(motion) -> Iterator:
         return
     for start in range(0, motion.n, CHUNK_TICKS):
         yield motion.window(start, start + CHUNK_TICKS)
+
+
+def phase_windows(phases):
+    """(phase, ``Motion`` window) in order, for a run's [(phase, motion), …]."""
+    for phase, motion in phases:
+        for window in motion_chunks(motion):
+            yield phase, window
+
+
+def phase_set_points(phases):
+    """(phase, q, qd, qdd) per tick, in order: the tick-by-tick loop's set-points."""
+    for phase, window in phase_windows(phases):
+        for q_cmd, qd_cmd, qdd_cmd in zip(*window):
+            yield phase, q_cmd, qd_cmd, qdd_cmd

@@ -1,7 +1,7 @@
 """The controller process: owns the driver, runs one session at a time, never blocks on the API.
 
-The server talks to it over two pipes and a queue (what happened): ``commands`` carries runs (which
-can be megabytes), resume and shutdown; ``stops`` carries only stops and e-stops, so a stop never
+The server talks to it over two pipes and a queue (what happened): ``commands`` carries runs (a
+trajectory's segments: kilobytes; a ``Motion`` of arrays can be megabytes), resume and shutdown; ``stops`` carries only stops and e-stops, so a stop never
 waits behind a run being transferred. A listener thread per pipe turns a stop into
 ``Controller.request_stop`` at once, so a stop reaches the control loop at its next tick whatever
 the run is doing. The console's heartbeat is a shared double (monotonic time of the last beat)

@@ -86,7 +86,7 @@ def session_document(db, session: dict) -> dict:
 
 @router.post("/prescriptions/{pid}/sessions", status_code=202, response_model=SessionOut,
              summary="Start a session: re-checked against the current ROM, rehearsed on the "
-                     "twin, then run; answers at once with status pending",
+                     "twin ahead of the real run; answers at once with status pending",
              responses={409: {"description": "another session is moving the arm"},
                         422: {"description": "the prescription no longer fits the ROM, or the "
                                              "robot is built for the patient's other arm "
