@@ -17,7 +17,7 @@ the caps, NaN): a set-point outside trips it there, in the rehearsal first.
 
 from __future__ import annotations
 
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 
