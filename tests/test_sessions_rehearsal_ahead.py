@@ -21,7 +21,8 @@ def clinician(controller_clinician):
 
 def _prescription(client, rom=None, **params) -> int:
     pid = client.post("/api/v1/patients", json={
-        "mrn": f"A-{uuid.uuid4().hex[:10]}", "name": "Ahead Patient", "side": "right"}).json()["id"]
+        "mrn": f"A-{uuid.uuid4().hex[:10]}", "name": "Ahead Patient",
+        "side": "right"}).json()["id"]
     rom = rom or {"max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
     assert client.put(f"/api/v1/patients/{pid}/rom",
                       json={"robot": "exo6", "joints": {}, **rom}).status_code == 200

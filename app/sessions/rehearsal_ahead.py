@@ -1,5 +1,5 @@
-"""Rehearsal ahead of motion: the real arm follows the fast twin's dry run, never closer than a lead
-that covers its own stop.
+"""Rehearsal ahead of motion: the real arm follows the fast twin's dry run, never closer than a
+lead that covers its own stop.
 
 The invariant (``L`` = :func:`lead_ticks`: braking from the velocity cap at the device's stop
 deceleration, the longest settling the stop allows, its rest confirmation and a margin): **the
@@ -24,7 +24,8 @@ under the supervisor.** Consequences:
 
 The rehearsal runs in a process of its own (:mod:`app.sessions.rehearsal_process`: a thread here
 would take the GIL from the real-time loop). The gate costs the loop a write and two reads of
-shared memory a tick; a stop under way is never gated (a second request would escalate it to an emergency stop).
+shared memory a tick; a stop under way is never gated (a second request would escalate it to an
+emergency stop).
 """
 
 from __future__ import annotations
@@ -121,9 +122,9 @@ class AheadRehearsal:
         if gate.cause == "moved":
             reason = "the arm moved between the dry run's start and the real run's: not started"
         elif gate.cause == "behind":
-            reason = (f"the twin dry run fell behind: rehearsed to t={gate.horizon * self.period_s:.3f}"
-                      f" s, the real run at t={real_t:.3f} s needs {self.lead * self.period_s:.3f}"
-                      " s ahead; stopped")
+            rehearsed_s, lead_s = gate.horizon * self.period_s, self.lead * self.period_s
+            reason = (f"the twin dry run fell behind: rehearsed to t={rehearsed_s:.3f} s, the "
+                      f"real run at t={real_t:.3f} s needs {lead_s:.3f} s ahead; stopped")
         else:
             event = dry_run.get("event") or {}
             trip_t = event.get("t_s", gate.horizon * self.period_s)
@@ -166,8 +167,9 @@ class LeadGate:
         if horizon >= need:
             return
         cause = "behind" if state == RUNNING else "short"
-        self._stop(tick, cause, f"the twin dry run {'fell behind' if cause == 'behind' else 'stopped'}"
-                   f" at t={horizon * ahead.period_s:.3f} s; stopped ahead of it")
+        what = "fell behind" if cause == "behind" else "stopped"
+        self._stop(tick, cause, f"the twin dry run {what} at t={horizon * ahead.period_s:.3f} s; "
+                   "stopped ahead of it")
 
     def _wait(self, need: int) -> tuple[int, int]:
         """A fast twin's loop waits for the rehearsal while it makes progress."""

@@ -1,4 +1,5 @@
-"""The rehearsal process: the fast twin's dry run of a session, in a process of its own, kept ready.
+"""The rehearsal process: the fast twin's dry run of a session, in a process of its own, kept
+ready.
 
 The controller process runs the real arm tick by tick; a rehearsal thread beside it would fight
 that loop for the GIL (measured on exo6: period error p99 0.25-0.49 ms alone, 0.73-3.7 ms with a
@@ -38,7 +39,7 @@ import numpy as np
 JOB, HORIZON, STATE, CANCEL, REAL = range(5)    # slots of the progress file
 _SLOTS = 5
 RUNNING, COMPLETED, SHORT = 0, 1, 2         # STATE: still going, the whole motion, ended short
-PROGRESS_EVERY = 16       # ticks between the rehearsal's progress reports (one per 16 ms of motion)
+PROGRESS_EVERY = 16       # ticks between the rehearsal's progress reports (16 ms of motion)
 PACE_POLL_S = 0.005       # a rehearsal far enough ahead looks this often whether to go on
 READY_TIMEOUT_S = 60.0    # the child's imports, on a loaded machine
 _SHM_DIR = "/dev/shm" if os.path.isdir("/dev/shm") else None

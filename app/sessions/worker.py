@@ -1,8 +1,8 @@
 """The controller process: owns the driver, runs one session at a time, never blocks on the API.
 
 The server talks to it over two pipes and a queue (what happened): ``commands`` carries runs (a
-trajectory's segments: kilobytes; a ``Motion`` of arrays can be megabytes), resume and shutdown; ``stops`` carries only stops and e-stops, so a stop never
-waits behind a run being transferred. A listener thread per pipe turns a stop into
+trajectory's segments: kilobytes; a ``Motion`` of arrays can be megabytes), resume and shutdown;
+``stops`` carries only stops and e-stops, so a stop never waits behind a run being transferred. A listener thread per pipe turns a stop into
 ``Controller.request_stop`` at once, so a stop reaches the control loop at its next tick whatever
 the run is doing. The console's heartbeat is a shared double (monotonic time of the last beat)
 that the supervisor checks every tick.
@@ -348,8 +348,10 @@ class ControllerWorker:
         in the rehearsal process; returns once it is a stop's lead ahead (``lead_after_s``
         set), has ended short of that, or a stop, the e-stop or shutdown came meanwhile."""
         sid = request.session_id
+        def report(summary: dict) -> None:
+            self.events.put(Report("dry_run", sid, summary))
         ahead = AheadRehearsal.start(self.rehearsals, request, motion, self.driver.read().q,
-                                     on_result=lambda s: self.events.put(Report("dry_run", sid, s)))
+                                     on_result=report)
 
         def refused() -> bool:
             with self._lock:
