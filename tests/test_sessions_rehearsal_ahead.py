@@ -184,8 +184,9 @@ def test_a_trip_late_in_a_30_minute_session_stops_the_real_run_a_lead_before_it(
                                       warm_up_start_deg=25)))
     done = events.done(21, timeout_s=180)
     dry_run = next(m.payload for m in events.items if m.kind == "dry_run" and m.session_id == 21)
+    assert dry_run["status"] == "aborted", (dry_run, done)
     trip_s = dry_run["event"]["t_s"]
-    assert dry_run["status"] == "aborted" and 20 < trip_s < 30
+    assert 20 < trip_s < 30
     ahead = done["rehearsal_ahead"]
     assert done["status"] == "aborted" and ahead["cause"] == "short"
     assert trip_s - ahead["lead_s"] - 0.1 < ahead["stopped_at_s"] <= trip_s - ahead["lead_s"]

@@ -18,9 +18,10 @@ under the supervisor.** Consequences:
   it) the loop waits for the rehearsal instead, up to :data:`BEHIND_MAX_S`.
 - The real run ends first (completed, stopped, tripped itself): the rehearsal is cancelled.
 - The rehearsal paces itself: at most L + ``START_BUFFER_S`` + :data:`PACE_AHEAD_S` ahead of
-  the real run's tick (the gate writes it), so after a burst of ~10 s of motion it runs in
-  ~5 ms bursts a second instead of taking a core for the whole dry run (a browser or the web
-  server on the same machine keeps its CPU); a stall of up to ~8 s costs no session.
+  the real run's tick (the gate writes it), so after a burst of ~4.5 s of motion it runs in
+  ~5 ms bursts a second instead of taking a core for the whole dry run (a browser, the web
+  server or the real-time loop's start on the same machine keep their CPU); a stall of up to
+  ~4 s costs no session.
 
 The rehearsal runs in a process of its own (:mod:`app.sessions.rehearsal_process`: a thread here
 would take the GIL from the real-time loop). The gate costs the loop a write and two reads of
@@ -42,7 +43,7 @@ LEAD_MARGIN_S = 0.1          # beyond the stop: a tick of reaction, a one-tick a
 START_TOLERANCE_RAD = math.radians(0.1)   # the real arm at the rehearsal's start pose
 START_BUFFER_S = 2.0         # the start waits for this much more: a short stall of the rehearsal
                              # (a loaded machine) must not stop the session; ~40 ms at 50x
-PACE_AHEAD_S = 8.0           # the rehearsal runs at most lead + start buffer + this ahead
+PACE_AHEAD_S = 2.0           # the rehearsal runs at most lead + start buffer + this ahead
 BEHIND_MAX_S = 10.0          # a fast twin waits this long for a rehearsal that makes no progress
 POLL_S = 0.005               # the worker looks for stops this often while the lead builds up
 

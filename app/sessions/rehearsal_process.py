@@ -14,10 +14,12 @@ controller got (a :class:`PlannedMotion`: the segments, kilobytes; the child sam
 loop reaches them, the same numbers as the real run's); a small mapped file holds the progress
 the real run reads every tick without a message (:data:`JOB`, :data:`HORIZON`, :data:`STATE`,
 :data:`CANCEL`, :data:`REAL`, int64 each, written by one side only). The child ends at EOF on
-stdin: a dead controller takes it down.
+stdin, and mid-job when its parent is no longer the controller process (a killed controller
+cannot cancel it): a dead controller takes it down.
 
-The child runs at net nice +5 (below the real-time loop, the web server and a browser on the
-same machine) and paces itself: at most ``ahead_max`` ticks (the lead, the start buffer and
+The child runs at nice 5 (absolute, whatever it inherited: the controller process runs at -10;
+below the real-time loop, the web server and a browser on the same machine) and paces itself:
+at most ``ahead_max`` ticks (the lead, the start buffer and
 :data:`app.sessions.rehearsal_ahead.PACE_AHEAD_S`) ahead of the real run's tick, so after its
 first burst it takes the CPU for ~5 ms a second of motion instead of all of it for seconds.
 """
@@ -40,6 +42,7 @@ JOB, HORIZON, STATE, CANCEL, REAL = range(5)    # slots of the progress file
 _SLOTS = 5
 RUNNING, COMPLETED, SHORT = 0, 1, 2         # STATE: still going, the whole motion, ended short
 PROGRESS_EVERY = 16       # ticks between the rehearsal's progress reports (16 ms of motion)
+REHEARSAL_NICE = 5        # absolute: below the real-time loop, the web server and a browser
 PACE_POLL_S = 0.005       # a rehearsal far enough ahead looks this often whether to go on
 READY_TIMEOUT_S = 60.0    # the child's imports, on a loaded machine
 _SHM_DIR = "/dev/shm" if os.path.isdir("/dev/shm") else None
@@ -200,19 +203,23 @@ class RehearsalProcess:
 # -- the child --------------------------------------------------------------------------------
 
 class _Cancelled(Exception):
-    """The real run has ended: the rehearsal stops where it is."""
+    """The real run has ended (or the controller process is gone): the rehearsal stops where it
+    is."""
 
 
-def _rehearse_job(job: RehearsalJob, progress: np.ndarray) -> dict:
+def _rehearse_job(job: RehearsalJob, progress: np.ndarray, parent: int) -> dict:
     from app.control.rehearsal import rehearse
 
+    def cancelled() -> bool:
+        return progress[CANCEL] == job.job_id or os.getppid() != parent
+
     def report(snapshot: dict) -> None:
-        if progress[CANCEL] == job.job_id:
+        if cancelled():
             raise _Cancelled
         if snapshot["status"] == "running":
             progress[HORIZON] = tick = snapshot["tick"]
             while tick - progress[REAL] > job.ahead_max:     # far enough ahead: wait for it
-                if progress[CANCEL] == job.job_id:
+                if cancelled():
                     raise _Cancelled
                 time.sleep(PACE_POLL_S)
         else:                                   # the rehearsal's stop: the horizon is final
@@ -240,13 +247,14 @@ def _rehearse_job(job: RehearsalJob, progress: np.ndarray) -> dict:
 
 
 def main(progress_path: str) -> None:
+    parent = os.getppid()                   # the controller process: its death ends us
+    try:                                    # first, so that every thread started later has it
+        if os.getpriority(os.PRIO_PROCESS, 0) < REHEARSAL_NICE:
+            os.setpriority(os.PRIO_PROCESS, 0, REHEARSAL_NICE)
+    except (AttributeError, OSError):
+        pass
     import app.control.rehearsal  # noqa: F401  (the imports, before "ready")
     import app.twin  # noqa: F401
-
-    try:
-        os.nice(10)                             # below the loop, the web server, the browser
-    except OSError:
-        pass
     out = sys.stdout.buffer
     sys.stdout = sys.stderr                     # the message pipe is ours alone
     progress = np.memmap(progress_path, dtype=np.int64, mode="r+",
@@ -260,7 +268,7 @@ def main(progress_path: str) -> None:
             return
         if job is None:
             return
-        summary = _rehearse_job(job, progress)
+        summary = _rehearse_job(job, progress, parent)
         pickle.dump(("result", job.job_id, summary), out)
         out.flush()
 
