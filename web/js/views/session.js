@@ -136,6 +136,13 @@ export async function render(main, [sid], ctx) {
   }
 
   async function ended(final) {
+    // The stream's last message can come before the store has the end (it is committed a
+    // moment later): read it again rather than show an ended session as Moving.
+    for (let i = 0; i < 30 && !FINAL.has(final.status) && FINAL.has(session.status); i += 1) {
+      await new Promise((resolve) => { setTimeout(resolve, 100); });
+      if (signal.aborted) return;
+      final = await get(`/sessions/${sid}`);
+    }
     session = final;
     ctx.refreshController();
     showStatus(final.status, final.stop_reason);
