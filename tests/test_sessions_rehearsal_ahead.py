@@ -150,7 +150,9 @@ def _worker_run(sid, *, real_realtime, patient, **plan):
     robot = load_robot("exo6")
     rom = RomProfile.for_robot(robot)
     trajectory = plan_exercise(robot, "elbow_lift", rom=rom, **plan).trajectory
-    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names))
+    # the console's heartbeat timeout (1 s): this test's beat thread shares a loaded machine
+    limits = limits_for(robot, rom, interaction_max_nm=interaction_limits_nm(robot.joint_names),
+                        heartbeat_timeout_s=1.0)
     real = DriverSpec(kind="twin", robot_id="exo6", realtime=real_realtime, patient_model=patient)
     fast = DriverSpec(kind="twin", robot_id="exo6", realtime=False, patient_model=patient)
     return RunRequest(session_id=sid, motion=PlannedMotion(trajectory, 0.001), limits=limits,

@@ -155,6 +155,11 @@ class RehearsalProcess:
         except (EOFError, OSError, pickle.UnpicklingError):
             pass
         child.wait()
+        if not ready.is_set():                      # it ended before mapping the file
+            try:
+                os.unlink(progress_path)
+            except OSError:
+                pass
         run = self._current
         if run is not None and child is self._child:
             run._finish({"status": "aborted", "stop_reason": "the rehearsal process ended "
