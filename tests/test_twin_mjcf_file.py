@@ -15,7 +15,7 @@ def test_the_written_file_loads(robot, tmp_path):
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert model.opt.timestep == 1e-3
-    assert model.nu == 2 * robot.dof and model.site("hand").id >= 0
+    assert model.nu == 3 * robot.dof and model.site("hand").id >= 0
     for segment in ("upper_arm", "forearm", "hand"):
         assert model.body(f"patient_{segment}").mass[0] > 0
     home = model.key("home").qpos

@@ -37,7 +37,7 @@ _mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
 @numba.njit(cache=True)
 def _replay(m, d, ctrl, set_points):                  # pragma: no cover - compiled
     for i in range(set_points.shape[0]):
-        for j in range(ctrl.shape[0]):
+        for j in range(set_points.shape[1]):
             ctrl[j] = set_points[i, j]
         _mj_step(m, d)
 

@@ -17,6 +17,8 @@ from app.control.fault_injection import Fault, FaultInjection
 from app.control.driver import DriverFault
 from app.control.recording import recording_csv
 from app.control.rehearsal import rehearse
+from app.cli.interaction import add_interaction_options, interaction_from_args
+from app.interaction.setup import prepare_interaction
 from app.drives import dry_run_faults
 from app.exceptions import InvalidInput
 from app.safety import limits_for
@@ -36,8 +38,10 @@ def register(commands) -> None:
                       help="pace the twin to the wall clock (default: as fast as physics allows)")
     twin.add_argument("--driver", choices=("twin", "canopen"), default="twin",
                       help="twin (MuJoCo) or canopen (simulated CiA 402 drives on a virtual bus)")
-    twin.add_argument("--patient-model", choices=("relaxed", "spastic", "stiff"),
-                      default="relaxed", help="the patient's arm in the twin")
+    twin.add_argument("--patient-model", choices=("relaxed", "spastic", "stiff", "active"),
+                      default="relaxed", help="the patient's arm in the twin (active: "
+                      "voluntary torques toward the exercise's targets)")
+    add_interaction_options(sim)
     twin.add_argument("--body-mass-kg", type=positive_float, default=75.0, metavar="KG",
                       help="patient body mass for the arm segments' masses (default 75)")
     twin.add_argument("--interaction-max-nm", type=positive_float, default=None, metavar="NM",
@@ -81,10 +85,12 @@ def _simulate(args: argparse.Namespace) -> Result:
     robot, rom, plan = plan_from_args(args)
     thresholds = interaction_limits_nm(robot.joint_names, args.interaction_max_nm)
     limits = limits_for(robot, rom, interaction_max_nm=thresholds)
+    settings, patient = interaction_from_args(args, limits, robot)
     can = {"interface": "virtual", "channel": f"rehab-simulate-{uuid.uuid4().hex}",
            **dry_run_faults.driver_options(args.fault)}
     spec = DriverSpec(kind=args.driver, robot_id=robot.id,
-                      segments_m=dict(robot.model.segments_m), patient_model=args.patient_model,
+                      segments_m=dict(robot.model.segments_m),
+                      patient_model=args.patient_tone if patient else args.patient_model,
                       body_mass_kg=args.body_mass_kg, realtime=args.realtime,
                       control_period_s=1e-3, can=can)
     start = plan.sample(1000.0).q[0]
@@ -109,11 +115,15 @@ def _simulate(args: argparse.Namespace) -> Result:
         return Result(_text(data), data)
     if drive_fault:
         dry_run_faults.arm(driver, args.fault, args.fault_at_s)
+    motion = Motion(samples.q, samples.qd, samples.qdd)
+    arm_weight = spec.arm_weight()
     try:
-        summary = rehearse(driver, robot, limits, Motion(samples.q, samples.qd, samples.qdd),
+        schedule = prepare_interaction(driver, plan, motion, limits, settings, patient,
+                                       arm_weight)
+        summary = rehearse(driver, robot, limits, motion,
                            console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,
-                           arm_weight=spec.arm_weight(), stop_at_s=args.stop_at_s,
-                           back_off=back_off)
+                           arm_weight=arm_weight, stop_at_s=args.stop_at_s,
+                           back_off=back_off, interaction=schedule)
     finally:
         driver.close()
     recording = summary.pop("recording", None)
@@ -121,6 +131,9 @@ def _simulate(args: argparse.Namespace) -> Result:
         _write_csv(args.out_csv, recording, robot)
     data = {"exercise": plan.exercise, "robot": robot.id, "driver": args.driver,
             "patient_model": args.patient_model, "realtime": args.realtime, **summary}
+    if patient is not None:
+        data["patient_capacity"] = patient.capacity
+        data["patient_overshoot_deg"] = patient.overshoot_deg
     if torque_limits is not None:
         data["torque_limits_nm"] = dict(zip(robot.joint_names, map(float, torque_limits)))
     return Result(_text(data), data)
@@ -156,6 +169,12 @@ def _text(d: dict) -> str:
                   f"  peak motor torque {d['max_torque_nm']:.2f} N·m, peak interaction torque "
                   f"{d['max_interaction_torque_nm']:.2f} N·m, peak speed "
                   f"{d['peak_velocity_deg_s']:.2f}°/s"]
+        if d.get("mode", "passive") != "passive" or d.get("robot_work_fraction") is not None:
+            share = d.get("robot_work_fraction")
+            lines.append(f"  {d.get('mode')} mode: robot work {d['robot_work_j']:.3f} J"
+                         + ("" if share is None else f" ({share:.0%} of the positive work)")
+                         + f", interaction torque RMS {d['interaction_torque_rms_nm']:.3f} N·m"
+                         + (f", assistance {d['assistance']:.2f}" if "assistance" in d else ""))
         use = d.get("torque_use_by_joint") or {}
         if use:
             lines.append("  torque use of limit: " + ", ".join(f"{k} {v:.0%}"

@@ -140,10 +140,13 @@ class Controller:
 
     # -- the run ----------------------------------------------------------------------------------
     def run(self, motion: Motion, *, on_tick: Callable[[int, float], None] | None = None,
-            stop_at_s: float | None = None) -> RunResult:
+            stop_at_s: float | None = None, interaction=None) -> RunResult:
         """Run ``motion`` from the measured pose; returns when done or stopped and held.
         ``stop_at_s``: a scripted clinician Stop at that driver time (the dry run's
-        ``--stop-at-s``), at the same tick in blocks as tick by tick."""
+        ``--stop-at-s``), at the same tick in blocks as tick by tick. ``interaction``: an
+        :class:`app.interaction.InteractionSchedule`: the motion phase runs on its interaction
+        commands (the approach and every stop stay position-controlled); the supervisor checks
+        the plan as the reference."""
         start_wall = time.perf_counter()
         self.check_motion(motion)
         if self.supervisor.tripped is not None:
@@ -169,6 +172,7 @@ class Controller:
         self._stop_seen_at = None
         self._stop_tick = _ticks_until(stop_at_s, state.t_s, self.driver.period_s)
         self._on_tick, self._outcome = on_tick, None
+        self._schedule, self._motion_row = interaction, 0
         try:
             status, reason, event = self._loop(phases, recording, on_tick)
         finally:
@@ -195,7 +199,9 @@ class Controller:
         stopped, stop_tick = self._stop.is_set, self._stop_tick
         tick = 0
         for phase, motion in phases:
-            for q_cmd, qd_cmd, qdd_cmd in zip(*motion):
+            schedule = self._schedule if phase == 1 else None
+            self._motion_row = recording.n
+            for i, (q_cmd, qd_cmd, qdd_cmd) in enumerate(zip(*motion)):
                 state = read()
                 if on_tick is not None:
                     on_tick(tick, state.t_s)
@@ -207,7 +213,12 @@ class Controller:
                 if event is not None or stopped():
                     return self._protective_stop(event, *self._last_command(recording),
                                                  recording, tick)
-                command(q_cmd, qd_cmd)
+                if schedule is None:
+                    command(q_cmd, qd_cmd)
+                else:
+                    if i in schedule.boundaries:
+                        self._begin_repetition(i, recording)
+                    driver.command_interaction(schedule.command(i, i + 1).row(0))
                 append(state.t_s, phase, state, q_cmd, qd_cmd)
                 if publish is not None and tick % every == 0:
                     publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
@@ -220,17 +231,27 @@ class Controller:
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
         for phase, motion in phases:
             start, end = 0, len(motion.q)
+            schedule = self._schedule if phase == 1 else None
+            self._motion_row = recording.n
             while start < end:
                 # a block ends before a scripted stop's tick, so the stop starts exactly there
                 take = min(size, end - start, max(1, self._stop_tick - tick))
+                if schedule is not None:         # and at a repetition's start
+                    take = min(take, schedule.next_boundary(start) - start)
                 q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in motion)
+                first = start
                 start += take
                 if tick >= self._stop_tick:
                     self._scripted_stop(driver.read().t_s)
                 if stopped():
                     return self._protective_stop(None, *self._last_command(recording),
                                                  recording, tick)
-                states = driver.run_block(q_cmd, qd_cmd)
+                if schedule is None:
+                    states = driver.run_block(q_cmd, qd_cmd)
+                else:
+                    if first in schedule.boundaries:
+                        self._begin_repetition(first, recording)
+                    states = driver.run_block_interaction(schedule.command(first, start))
                 n = states.n
                 hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
                 done = n if hit is None else hit[0]
@@ -246,6 +267,18 @@ class Controller:
                     driver.disable()
                     raise DriverFault("the driver ended a block early without a fault")
         return "completed", None, None
+
+    def _begin_repetition(self, i: int, recording: Recording) -> None:
+        """Tell the schedule a repetition starts at motion tick ``i``, with the previous one's
+        recorded reference and measured angles."""
+        schedule = self._schedule
+        previous = max((b for b in schedule.boundaries if b < i), default=None)
+        if previous is None:
+            schedule.begin_repetition(i, np.zeros((0, self.driver.dof)),
+                                      np.zeros((0, self.driver.dof)))
+            return
+        rows = slice(self._motion_row + previous, self._motion_row + i)
+        schedule.begin_repetition(i, recording.q_cmd[rows], recording.q[rows])
 
     def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done) -> None:
         if self.publish is None:

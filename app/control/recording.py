@@ -13,12 +13,12 @@ import numpy as np
 
 from app.motion.samples import PHASES
 _BLOCK = 1000
-_FIELDS = ("q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction")
+_FIELDS = ("q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction", "tau_patient")
 
 
 class Recording:
     """Per tick: t_s, phase (index into PHASES), q, qd, q_cmd, qd_cmd, tau_motor,
-    tau_interaction (n, dof). ``power_off_t_s``: when a stop removed power (driver time; the
+    tau_interaction, tau_patient (NaN where the driver does not know it) (n, dof). ``power_off_t_s``: when a stop removed power (driver time; the
     sample recorded then is the last), None while power stayed on."""
 
     def __init__(self, capacity: int, dof: int):
@@ -45,7 +45,9 @@ class Recording:
         self._blocks.append({
             "t_s": states.t_s, "phase": np.full(states.n, phase, dtype=np.int8),
             "q": states.q, "qd": states.qd, "q_cmd": q_cmd, "qd_cmd": qd_cmd,
-            "tau_motor": states.tau_motor, "tau_interaction": states.tau_interaction})
+            "tau_motor": states.tau_motor, "tau_interaction": states.tau_interaction,
+            "tau_patient": (np.full_like(states.q, np.nan) if states.tau_patient is None
+                            else states.tau_patient)})
         self.n += states.n
         self._cache = None
 
@@ -60,7 +62,9 @@ class Recording:
             "q": np.array([s.q for s in states]), "qd": np.array([s.qd for s in states]),
             "q_cmd": np.array([r[3] for r in rows]), "qd_cmd": np.array([r[4] for r in rows]),
             "tau_motor": np.array([s.tau_motor for s in states]),
-            "tau_interaction": np.array([s.tau_interaction for s in states])})
+            "tau_interaction": np.array([s.tau_interaction for s in states]),
+            "tau_patient": np.array([np.full(self.dof, np.nan) if s.tau_patient is None
+                                     else s.tau_patient for s in states])})
         self._pending = []
 
     def _arrays(self) -> dict[str, np.ndarray]:

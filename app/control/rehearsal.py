@@ -12,31 +12,44 @@ import numpy as np
 from app.control.braking import BackOff
 from app.control.controller import BLOCK_TICKS, Controller, Heartbeat, Motion, MotionRefused
 from app.control.summary import run_summary
+from app.interaction.work import work_summary
 from app.safety import SafetyLimits, Supervisor
 
 
 def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
              console_lost_at_s: float = np.inf, torque_limits_nm=None, arm_weight=None,
              block_ticks: int = BLOCK_TICKS, stop_at_s: float | None = None,
-             back_off: BackOff | None = None) -> dict:
+             back_off: BackOff | None = None, interaction=None) -> dict:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
     ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
     ``arm_weight``: the supervisor's model of the arm's weight (its limit is then on the
     resistance); ``block_ticks``: ticks checked together on a fast block driver (1: tick by
     tick); ``stop_at_s``: a clinician Stop at that driver time; ``back_off``: the spasm
-    response after a resistance stop (None: off)."""
+    response after a resistance stop (None: off); ``interaction``: the run's
+    :class:`app.interaction.InteractionSchedule` in an interaction mode (the supervisor is set
+    to its mode; the summary adds the work figures and the assistance)."""
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
     supervisor = Supervisor(limits, robot.joint_names, driver.period_s, arm_weight=arm_weight)
+    if interaction is not None:
+        settings = interaction.settings
+        supervisor.set_mode(settings.mode, power_max_w=settings.power_max_w,
+                            weight_share=1.0 if settings.mode == "assist"
+                            else settings.weight_support)
     controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks,
                             back_off=back_off)
     try:
-        result = controller.run(motion, stop_at_s=stop_at_s)
+        result = controller.run(motion, stop_at_s=stop_at_s, interaction=interaction)
     except MotionRefused as exc:
         return {"status": "refused", "stop_reason": str(exc), "samples": 0,
                 "realtime_factor": 0.0, "tracking_rms_deg": None, "tracking_max_deg": None,
                 "max_torque_nm": None, "recording": None}
     summary = run_summary(result, robot, torque_limits_nm=torque_limits_nm)
     summary["realtime_factor"] = float(summary["duration_s"] / max(result.wall_s, 1e-9))
+    summary.update(work_summary(result.recording, driver.period_s, robot.joint_names))
+    summary["mode"] = "passive" if interaction is None else interaction.settings.mode
+    if interaction is not None:
+        summary["assistance"] = interaction.mean_assistance()
+        summary["repetitions"] = interaction.history
     summary["recording"] = result.recording
     return summary
 

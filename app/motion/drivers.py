@@ -28,7 +28,9 @@ class JointState(NamedTuple):
     t_s: driver clock [s]; seq: sample counter, +1 for every new measurement (a counter that
     stops while time goes on is stale data); q, qd: joint angles [rad] and velocities [rad/s]
     (dof,); tau_motor: motor torque at the joint [N·m] (dof,); tau_interaction: torque the robot
-    exerts on the patient's arm through the cuffs [N·m] (dof,); fault: the driver's fault, if any.
+    exerts on the patient's arm through the cuffs [N·m] (dof,); fault: the driver's fault, if any;
+    tau_patient: the torque the patient's own arm produces at each joint [N·m] (dof,), where the
+    driver knows it (the twin's simulated patient), else None.
     A NamedTuple: one is made every control tick, and a tuple is the cheapest immutable record;
     change fields with ``state._replace(...)``.
     """
@@ -40,12 +42,14 @@ class JointState(NamedTuple):
     tau_motor: np.ndarray
     tau_interaction: np.ndarray
     fault: str | None = None
+    tau_patient: np.ndarray | None = None
 
 
 class JointStates(NamedTuple):
     """Consecutive samples of one driver, stacked: the fields of :class:`JointState` with a
     leading axis of ``n`` samples (t_s, seq (n,); q, qd, tau_motor, tau_interaction (n, dof)).
-    ``fault`` is the last sample's: a block ends at the driver's first fault."""
+    ``fault`` is the last sample's: a block ends at the driver's first fault; ``tau_patient``
+    (n, dof) or None."""
 
     t_s: np.ndarray
     seq: np.ndarray
@@ -54,13 +58,14 @@ class JointStates(NamedTuple):
     tau_motor: np.ndarray
     tau_interaction: np.ndarray
     fault: str | None = None
+    tau_patient: np.ndarray | None = None
 
     @classmethod
     def of(cls, state: JointState) -> JointStates:
         """One sample as a block of one (views of its arrays)."""
         return cls(np.array((state.t_s,)), np.array((state.seq,)), state.q[None],
                    state.qd[None], state.tau_motor[None], state.tau_interaction[None],
-                   state.fault)
+                   state.fault, None if state.tau_patient is None else state.tau_patient[None])
 
     @property
     def n(self) -> int:
@@ -69,13 +74,15 @@ class JointStates(NamedTuple):
     def head(self, n: int) -> JointStates:
         """The first ``n`` samples (the fault only if the last sample is among them)."""
         fault = self.fault if n >= self.n else None
-        return JointStates(*(a[:n] for a in self[:6]), fault)
+        patient = None if self.tau_patient is None else self.tau_patient[:n]
+        return JointStates(*(a[:n] for a in self[:6]), fault, patient)
 
     def row(self, k: int) -> JointState:
         """Sample ``k`` as a :class:`JointState` (array fields are views)."""
         return JointState(float(self.t_s[k]), int(self.seq[k]), self.q[k], self.qd[k],
                           self.tau_motor[k], self.tau_interaction[k],
-                          self.fault if k == self.n - 1 else None)
+                          self.fault if k == self.n - 1 else None,
+                          None if self.tau_patient is None else self.tau_patient[k])
 
 
 class DriverFault(Exception):

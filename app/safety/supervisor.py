@@ -113,6 +113,7 @@ class Supervisor:
         self._frozen_ticks = max(2, math.ceil(limits.frozen_after_s / period_s))
         self._acceleration = MeasuredAcceleration(n, _ACCEL_FILTER_S)
         self._event: SafetyEvent | None = None
+        self.mode, self._weight_share = "passive", 1.0
         self._braking = BrakingCheck(limits, period_s, self._stale_ticks, self._frozen_ticks)
         self.reset()
 
@@ -124,6 +125,23 @@ class Supervisor:
         self._acceleration.reset()
         if self._weight is not None:
             self._weight.reset()
+
+    def set_mode(self, mode: str, *, power_max_w: float | None = None,
+                 weight_share: float = 1.0) -> None:
+        """The interaction mode of the coming run. In ``passive`` the first packed check is the
+        tracking error; in an interaction mode (transparent, assist, resist), where the arm
+        may legitimately leave the reference, it is replaced by a bound on the interaction
+        power |tau_interaction · qd| <= ``power_max_w`` per joint [W], and the resistance is
+        the interaction torque outside the band from 0 to ``weight_share`` x the arm's weight
+        (what the robot may carry in that mode). Every other check stays."""
+        if mode == "passive":
+            self._hi[:self._n], self._weight_share = self.limits.tracking_max, 1.0
+        else:
+            if power_max_w is None or not power_max_w > 0:
+                raise ValueError("an interaction mode needs a positive power bound")
+            self._hi[:self._n], self._weight_share = power_max_w, float(weight_share)
+        self._lo = -self._hi
+        self.mode = mode
 
     @property
     def tripped(self) -> SafetyEvent | None:
@@ -168,9 +186,17 @@ class Supervisor:
         self._last_q = bits[-1].copy()
         # The limits on every channel, the measured acceleration among them.
         resistance = states.tau_interaction
+        passive = self.mode == "passive"
         if self._weight is not None:
-            resistance = resistance - self._weight.update(t, q)
-        x = np.concatenate((q_cmd - q, resistance, self._acceleration.update(t, states.qd)),
+            weight = self._weight.update(t, q)
+            if passive:
+                resistance = resistance - weight
+            else:                   # outside the band the robot may carry in this mode
+                carried = self._weight_share * weight
+                resistance = resistance - np.clip(resistance, np.minimum(carried, 0.0),
+                                                  np.maximum(carried, 0.0))
+        first = q_cmd - q if passive else states.tau_interaction * states.qd
+        x = np.concatenate((first, resistance, self._acceleration.update(t, states.qd)),
                            axis=1)
         inside = x >= self._lo
         inside &= x <= self._hi
@@ -213,8 +239,12 @@ class Supervisor:
         channel, j = _CHANNELS[index // self._n], index % self._n
         joint, value = self.joint_names[j], float(x[index])
         lo, hi = float(self._lo[index]), float(self._hi[index])
+        if channel == "tracking" and self.mode != "passive":
+            channel = "interaction_power"
         kind = channel
-        if channel == "interaction_torque":
+        if channel == "interaction_power":
+            reading = f"{value:.2f} W; allowed {lo:.2f}..{hi:.2f} W ({self.mode} mode)"
+        elif channel == "interaction_torque":
             reading = f"{value:.3f} N·m; allowed {lo:.2f}..{hi:.2f} N·m"
             if self._weight is not None:
                 channel = "resistance"

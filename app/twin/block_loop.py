@@ -29,6 +29,9 @@ import numba
 import numpy as np
 from numba import types
 
+from app.motion.interaction import robot_torque
+from app.twin.active_patient import STATE_SIZE, voluntary_torque
+
 
 def _libmujoco() -> str:
     """The MuJoCo library inside the ``mujoco`` package (the one its bindings loaded)."""
@@ -58,6 +61,7 @@ _PATIENT_SIG = _void(_mat, _vec, _vec, _vec)
 _RUN_SIG = types.Tuple((types.intp, types.boolean))(
     _ptr, _ptr, _mat, types.intp, types.intp, types.intp, types.boolean,
     types.UniTuple(_vec, 6), types.Array(types.int32, 1, "A"), types.int64[::1], _mat,
+    types.boolean, _mat, _vec, types.boolean, _mat, _mat, _mat, _vec,
     _vec, _mat, _mat, _mat, _mat, _mat)
 
 # The columns of a patient tone table (PatientTorque.table()), one row per joint with terms.
@@ -86,6 +90,7 @@ def _patient_torque(tone, qpos, qvel, applied):       # pragma: no cover - compi
 
 @numba.njit(_RUN_SIG, cache=True)
 def _run(m, d, set_points, steps, first, stop, advance, views, warnings, bad, tone,
+         interaction, law, motor, active, intent, joints, ring, pstate,
          t, q_m, qd_m, tau_m, applied_m, qacc_m):             # pragma: no cover - compiled
     qpos, qvel, qacc, actuator, applied, ctrl = views
     dof = q_m.shape[1]
@@ -99,13 +104,24 @@ def _run(m, d, set_points, steps, first, stop, advance, views, warnings, bad, to
             qacc_m[i, j] = qacc[j]
         if not advance:
             return i + 1, False
-        for j in range(ctrl.shape[0]):
-            ctrl[j] = set_points[i, j]
-        for _ in range(steps):
+        if not interaction:
+            for j in range(2 * dof):
+                ctrl[j] = set_points[i, j]
+        for step in range(steps):
+            if interaction:
+                robot_torque(set_points[i], qpos, qvel, law, motor)
+                for j in range(dof):
+                    ctrl[2 * dof + j] = motor[j]
             _mj_step1(m, d)
             _mj_step2(m, d)
+            if active:
+                for j in range(dof):
+                    applied[j] = 0.0
             if tone.shape[0]:
                 _patient_torque(tone, qpos, qvel, applied)
+            if active:
+                voluntary_torque(t[i] + (step + 1) * pstate[6], qpos, qvel, intent, joints, ring, pstate,
+                                 applied)
         if warnings[bad[0]] or warnings[bad[1]] or warnings[bad[2]]:
             return i + 1, True
     return stop, False
@@ -114,11 +130,14 @@ def _run(m, d, set_points, steps, first, stop, advance, views, warnings, bad, to
 class BlockLoop:
     """The compiled block loop bound to a twin's physics (``model``, ``data``) with ``steps``
     physics steps a period and the patient's tone table ((r, 7) with :data:`TONE_COLUMNS`;
-    r = 0 for a relaxed arm)."""
+    r = 0 for a relaxed arm). :meth:`set_interaction` switches the set-point rows from position
+    (q, qd: 2 dof columns) to interaction commands (5 dof, :mod:`app.motion.interaction`) under
+    a law table; :meth:`set_patient` binds an active patient's intent
+    (:class:`app.twin.active_patient.PatientIntent`)."""
 
     def __init__(self, model, data, *, steps: int, tone: np.ndarray):
-        if model.nu != 2 * model.nv:
-            raise ValueError("the twin's model must have two actuators a joint")
+        if model.nu != 3 * model.nv:
+            raise ValueError("the twin's model must have three actuators a joint")
         self.dof = model.nv
         # The structures themselves, their addresses taken at each call (never stored).
         self._model, self._data = model, data
@@ -127,22 +146,42 @@ class BlockLoop:
         self._warnings = data.warning.number
         self._steps = int(steps)
         self._tone = np.ascontiguousarray(tone, dtype=float).reshape(-1, len(TONE_COLUMNS))
+        self._law: np.ndarray | None = None
+        self._motor = np.zeros(self.dof)
+        self._patient = None
+        self._none = np.zeros((1, 1))
+
+    def set_interaction(self, law: np.ndarray | None) -> None:
+        """Interaction rows under ``law`` ((dof, 8) table), or position rows (None)."""
+        self._law = None if law is None else np.ascontiguousarray(law, dtype=float)
+
+    def set_patient(self, intent) -> None:
+        self._patient = intent
+
+    @property
+    def columns(self) -> int:
+        return (5 if self._law is not None else 2) * self.dof
 
     def run(self, set_points: np.ndarray, first: int, stop: int, out, *,
             advance: bool = True) -> tuple[int, bool]:
         """Samples ``first``..``stop - 1`` into ``out`` (:func:`buffers`: t (k,); q, qd,
         tau_motor, the applied patient torque, the last step's acceleration (k, dof)), each
-        followed, with ``advance``, by its set-point row (``set_points`` (k, 2 dof): q then qd)
+        followed, with ``advance``, by its set-point row (``set_points`` (k, :attr:`columns`))
         and one period of physics. Returns (the sample after the last one taken, whether the
         physics diverged in the last period run)."""
         # The compiled loop does not check bounds: every shape is checked here.
         k = len(set_points)
-        if (set_points.shape != (k, 2 * self.dof) or not 0 <= first <= stop <= k
+        if (set_points.shape != (k, self.columns) or not 0 <= first <= stop <= k
                 or out[0].shape != (k,) or any(a.shape != (k, self.dof) for a in out[1:])):
-            raise ValueError(f"set-points (k, {2 * self.dof}), buffers for k samples and "
+            raise ValueError(f"set-points (k, {self.columns}), buffers for k samples and "
                              f"0 <= first <= stop <= k; got {set_points.shape}, {first}..{stop}")
-        return _run(self._model._address, self._data._address, set_points, self._steps, first, stop, advance, self._views,
-                    self._warnings, _BAD, self._tone, *out)
+        p, none = self._patient, self._none
+        law = self._law if self._law is not None else none
+        patient = (p.rows, p.joints, p.ring, p.state) if p is not None else (
+            none, none, none, np.zeros(STATE_SIZE))
+        return _run(self._model._address, self._data._address, set_points, self._steps,
+                    first, stop, advance, self._views, self._warnings, _BAD, self._tone,
+                    self._law is not None, law, self._motor, p is not None, *patient, *out)
 
 
 def buffers(k: int, dof: int) -> tuple[np.ndarray, ...]:

@@ -43,8 +43,10 @@ import mujoco
 import numpy as np
 
 from app.motion.drivers import DriverFault, JointState, JointStates
+from app.motion.interaction import InteractionCommand, InteractionLaw, robot_torque
 from app.exceptions import InvalidInput
 from app.twin import block_loop
+from app.twin.active_patient import ActivePatient, PatientIntent, voluntary_torque
 from app.twin.arm import ArmDynamics
 from app.twin.device import DeviceParameters, load_device_parameters
 from app.twin.mjcf import DEFAULT_BODY_MASS_KG, DEFAULT_TIMESTEP_S, home_pose, twin_mjcf
@@ -102,6 +104,16 @@ class TwinDriver:
         self._pacer = WallClockPacer(self.period_s) if self.realtime else None
         if self.realtime and gil_switch_interval_s:
             sys.setswitchinterval(min(sys.getswitchinterval(), gil_switch_interval_s))
+        self._body_mass_kg = float(body_mass_kg)
+        self._servo_gains = self.model.actuator_gainprm[:2 * self.dof, 0].copy()
+        self._patient_bodies = [b for b in range(self.model.nbody)
+                                if self.model.body(b).name.startswith("patient_")]
+        self._law: np.ndarray | None = None
+        self._law_on = False
+        self._weight_support = 0.0
+        self._row = np.zeros(5 * self.dof)
+        self._motor = np.zeros(self.dof)
+        self._intent: PatientIntent | None = None
         self._bind_views()
         self._fault: str | None = None
         self._diverged = False
@@ -133,6 +145,8 @@ class TwinDriver:
             self._refuse("command")
         if len(q) != self.dof or len(qd) != self.dof:
             raise InvalidInput("command", (len(q), len(qd)), f"q and qd of {self.dof} joints")
+        if self._law_on:
+            self._position_mode()
         self._ctrl_q[:] = q
         self._ctrl_qd[:] = qd
         ctrl = self._ctrl
@@ -156,6 +170,8 @@ class TwinDriver:
     def hold(self) -> None:
         if not self._powered:
             self._refuse("hold")
+        if self._law_on:
+            self._position_mode()
         self._ctrl_q[:] = self._qpos
         self._ctrl_qd[:] = 0.0
 
@@ -175,6 +191,85 @@ class TwinDriver:
     def close(self) -> None:
         self.disable()
         self._closed = True
+
+    # -- interaction (app.motion.interaction) -------------------------------------------------
+    def configure_interaction(self, law: InteractionLaw, *, weight_support: float = 0.0
+                              ) -> None:
+        """The walls and compensation for interaction commands; ``weight_support`` 0..1: the
+        share of the patient's arm weight the robot carries in them (0: the robot carries only
+        its own links)."""
+        if not 0.0 <= weight_support <= 1.0:
+            raise InvalidInput("weight_support", weight_support, "a share from 0 to 1")
+        self._law = law.table()
+        self._weight_support = float(weight_support)
+
+    def compensation(self) -> tuple[np.ndarray, np.ndarray]:
+        """The drive friction the interaction law compensates, from the model: Coulomb
+        friction [N·m] and viscous damping [N·m·s/rad] (dof,)."""
+        return self.device.array("friction_nm"), self.device.array("damping_nm_s_rad")
+
+    def command_interaction(self, command: InteractionCommand) -> None:
+        """Interaction set-points for the coming period (each (dof,)), under the configured
+        law: the drive's torque input carries it; the position servo is off."""
+        if not self._powered:
+            self._refuse("command_interaction")
+        row = command.rows()[0] if self._law is not None else None
+        if row is None:
+            raise DriverFault("command_interaction before configure_interaction")
+        if row.shape != (5 * self.dof,) or not np.isfinite(row).all():
+            self.inject_fault("non-finite or misshapen interaction command")
+            raise DriverFault("interaction command refused; the drive faulted")
+        if not self._law_on:
+            self._interaction_mode()
+        self._row[:] = row
+        self._ctrl_q[:] = row[:self.dof]
+
+    def run_block_interaction(self, command: InteractionCommand) -> JointStates:
+        """:meth:`run_block` for interaction set-points (each field (k, dof))."""
+        if self._law is None:
+            raise DriverFault("run_block_interaction before configure_interaction")
+        if not self._powered:
+            self._refuse("run_block_interaction")
+        if not self._law_on:
+            self._interaction_mode()
+        return self._run_rows(command.rows(), command.q, command.qd)
+
+    def set_patient(self, patient: ActivePatient, intent_rows: np.ndarray, *,
+                    t0_s: float) -> None:
+        """An active patient (voluntary torques) following ``intent_rows`` ((n, 3 dof),
+        :func:`app.twin.active_patient.intent_rows`) from driver time ``t0_s``."""
+        joints = patient.joint_table(self.joint_names, self._body_mass_kg)
+        self._intent = PatientIntent(patient, joints, intent_rows, t0_s=t0_s,
+                                     period_s=self.period_s,
+                                     timestep_s=float(self.model.opt.timestep),
+                                     q=self._qpos.copy(), qd=self._qvel.copy())
+        self._loop.set_patient(self._intent)
+        self._state = None
+
+    @property
+    def patient_work_j(self) -> float:
+        """The active patient's positive work so far [J] (0 without one)."""
+        return 0.0 if self._intent is None else float(self._intent.state[5])
+
+    def _interaction_mode(self) -> None:
+        n, m = self.dof, self.model
+        m.actuator_gainprm[:2 * n, 0] = 0.0
+        m.actuator_biasprm[:2 * n, 1:3] = 0.0
+        m.body_gravcomp[self._patient_bodies] = (self.device.gravity_feedforward
+                                                 * self._weight_support)
+        self._ctrl[:2 * n] = 0.0
+        self._loop.set_interaction(self._law)
+        self._law_on = True
+
+    def _position_mode(self) -> None:
+        n, m = self.dof, self.model
+        m.actuator_gainprm[:2 * n, 0] = self._servo_gains
+        m.actuator_biasprm[:n, 1] = -self._servo_gains[:n]
+        m.actuator_biasprm[n:2 * n, 2] = -self._servo_gains[n:]
+        m.body_gravcomp[self._patient_bodies] = self.device.gravity_feedforward
+        self._ctrl_tau[:] = 0.0
+        self._loop.set_interaction(None)
+        self._law_on = False
 
     # -- beyond the protocol ------------------------------------------------------------------
     def inject_fault(self, reason: str) -> None:
@@ -233,12 +328,21 @@ class TwinDriver:
             raise InvalidInput("run_block", (q.shape, qd.shape), f"(k, {self.dof}) set-points")
         if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             raise DriverFault("non-finite set-points refused")
-        k, seq0 = len(q), self._seq
+        if self._law_on:
+            self._position_mode()
+        return self._run_rows(np.concatenate((q, qd), axis=1), q, qd)
+
+    def _run_rows(self, rows: np.ndarray, q: np.ndarray, qd: np.ndarray) -> JointStates:
+        if not np.isfinite(rows).all():
+            raise DriverFault("non-finite set-points refused")
+        k, seq0 = len(rows), self._seq
         mujoco.mj_getState(self.model, self.data, self._snapshot, _STATE)
         # What the sensors read besides the state: results of the step before the block.
-        self._block = (seq0, q, qd, self._qacc.copy(), self._actuator.copy())
+        patient = None if self._intent is None else self._intent.snapshot()
+        self._block = (seq0, rows, self._law_on, patient, self._qacc.copy(),
+                       self._actuator.copy(), self._applied.copy())
         out = block_loop.buffers(k, self.dof)
-        set_points = np.ascontiguousarray(np.concatenate((q, qd), axis=1))
+        set_points = np.ascontiguousarray(rows)
         taken, diverged = self._loop.run(set_points, 0, k, out)
         applied = taken
         if diverged:            # in the period after sample taken - 1, whose set-point applied
@@ -252,17 +356,18 @@ class TwinDriver:
         t, q_m, qd_m, tau_m, applied_m, qacc_m = (a[:taken] for a in out)
         rne = np.empty_like(q_m)
         self.arm.rne_rows(q_m, qd_m, qacc_m, rne)
-        spastic = applied_m if self._tone.has_nonlinear else None
+        patient = applied_m if self._patient_torque_on else None
         return JointStates(t, np.arange(seq0, seq0 + taken), q_m, qd_m, tau_m,
-                           self._interaction(rne, q_m, qd_m, spastic), self._fault)
+                           self._interaction(rne, q_m, qd_m, patient), self._fault,
+                           None if patient is None else patient.copy())
 
     def rewind(self, k: int) -> JointState:
         """Back to sample ``k`` of the last block, exactly; returns that state."""
         if self._block is None:
             raise DriverFault("rewind needs a block run first")
-        seq0, q, qd, qacc0, actuator0 = self._block
-        if not 0 <= k <= len(q):
-            raise InvalidInput("k", k, f"a sample of the last block, 0..{len(q)}")
+        seq0, rows, law_on, patient, qacc0, actuator0, applied0 = self._block
+        if not 0 <= k <= len(rows):
+            raise InvalidInput("k", k, f"a sample of the last block, 0..{len(rows)}")
         external_fault = self._fault is not None and not self._diverged
         if self._seq - seq0 != k and not external_fault:
             mujoco.mj_setState(self.model, self.data, self._snapshot, _STATE)
@@ -271,10 +376,18 @@ class TwinDriver:
             self._warnings[:] = 0
             self.model.opt.disableflags &= ~_ACTUATION
             self._powered = True
-            self._qacc[:], self._actuator[:] = qacc0, actuator0
+            self._qacc[:], self._actuator[:], self._applied[:] = qacc0, actuator0, applied0
+            if patient is not None:
+                self._intent.restore(patient)
+            if law_on != self._law_on:
+                self._interaction_mode() if law_on else self._position_mode()
+            n = self.dof
             for i in range(k):
-                self._ctrl_q[:] = q[i]
-                self._ctrl_qd[:] = qd[i]
+                if law_on:
+                    self._row[:] = rows[i]
+                else:
+                    self._ctrl_q[:] = rows[i, :n]
+                    self._ctrl_qd[:] = rows[i, n:2 * n]
                 if self._advance(self._steps):
                     self._physics_fault()
             self._seq = seq0 + k
@@ -286,7 +399,8 @@ class TwinDriver:
     def _bind_views(self) -> None:
         d, n = self.data, self.dof
         self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
-        self._ctrl, self._ctrl_q, self._ctrl_qd = d.ctrl, d.ctrl[:n], d.ctrl[n:]
+        self._ctrl, self._ctrl_q, self._ctrl_qd = d.ctrl, d.ctrl[:n], d.ctrl[n:2 * n]
+        self._ctrl_tau = d.ctrl[2 * n:]
         self._applied, self._actuator = d.qfrc_applied, d.qfrc_actuator
         self._warnings = d.warning.number
         self._snapshot = np.empty(mujoco.mj_stateSize(self.model, _STATE))
@@ -307,11 +421,23 @@ class TwinDriver:
         """Run ``steps`` physics steps; True when the physics diverged (the caller faults)."""
         m, d = self.model, self.data
         nonlinear = self._tone.nonlinear_torque if self._tone.has_nonlinear else None
-        for _ in range(steps):
+        law, row, motor, intent = self._law if self._law_on else None, self._row, self._motor, self._intent
+        qpos, qvel, applied = self._qpos, self._qvel, self._applied
+        t0 = d.time
+        for step in range(steps):
+            if law is not None:
+                robot_torque(row, qpos, qvel, law, motor)
+                self._ctrl_tau[:] = motor
             _step1(m, d)
             _step2(m, d)
+            if intent is not None:
+                applied[:] = 0.0
             if nonlinear is not None:
-                nonlinear(self._qpos, self._qvel, self._applied)
+                nonlinear(qpos, qvel, applied)
+            if intent is not None:
+                # the block loop's time expression, so both paths index the intent alike
+                voluntary_torque(t0 + (step + 1) * intent.timestep_s, qpos, qvel, intent.rows,
+                                 intent.joints, intent.ring, intent.state, applied)
         w = self._warnings
         return bool(w[_BAD_QPOS] or w[_BAD_QVEL] or w[_BAD_QACC])
 
@@ -336,10 +462,14 @@ class TwinDriver:
         q, qd = self._qpos.copy(), self._qvel.copy()
         rne = np.empty(self.dof)
         self.arm.rne_into(q, qd, self._qacc, rne)
-        applied = self._applied if self._tone.has_nonlinear else None
+        applied = self._applied.copy() if self._patient_torque_on else None
         self._last_good = (q, qd)
         return JointState(self.data.time, self._seq, q, qd, self._actuator.copy(),
-                          self._interaction(rne, q, qd, applied), self._fault)
+                          self._interaction(rne, q, qd, applied), self._fault, applied)
+
+    @property
+    def _patient_torque_on(self) -> bool:
+        return self._tone.has_nonlinear or self._intent is not None
 
     def _interaction(self, rne: np.ndarray, q: np.ndarray, qd: np.ndarray,
                      applied: np.ndarray | None) -> np.ndarray:

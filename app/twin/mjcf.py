@@ -7,7 +7,8 @@ site at the last link's constant. Each link carries a capsule along that offset 
 the joint when the offset is zero) with the link's mass. The joints have the drive's reducer
 friction (``frictionloss``), damping, armature (reflected rotor inertia), end stops (the device
 limits plus a margin) and the patient's passive tone (``stiffness`` about ``springref``, damping).
-Two actuators per joint form the drive's servo, a position and a velocity term; with the
+Two actuators per joint form the drive's servo, a position and a velocity term, and a third
+is its torque input (the interaction modes, :mod:`app.motion.interaction`); with the
 gravity offset (``gravcomp`` on every body, ``actuatorgravcomp`` on every joint) their total is
 clamped to the torque limit by the joint's ``actuatorfrcrange``. The patient's upper arm, forearm
 and hand are bodies welded to the links whose D-H lengths follow them, with masses and inertias
@@ -113,9 +114,11 @@ def twin_mjcf(robot, *, patient: PatientModel | str = "relaxed",
             kd = drive.kd_nm_s_rad
             ET.SubElement(actuators, "general", name=f"{name}_velocity", joint=name,
                           gainprm=_f(kd), biastype="affine", biasprm=_vec([0.0, 0.0, -kd]))
+        for name in robot.joint_names:
+            ET.SubElement(actuators, "motor", name=f"{name}_torque", joint=name)
         keyframes = ET.SubElement(root, "keyframe")
         ET.SubElement(keyframes, "key", name="home", qpos=_vec(q0),
-                      ctrl=_vec(np.concatenate([q0, np.zeros(robot.dof)])))
+                      ctrl=_vec(np.concatenate([q0, np.zeros(2 * robot.dof)])))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 

@@ -19,6 +19,9 @@ Three presets, every parameter per joint and overridable (``patient_model(name, 
 Directions are anatomical: ``positive`` is motion toward larger anatomical angles (flexion,
 abduction, internal rotation, pronation, radial deviation), ``negative`` the opposite. The default
 numbers are our choice (orders of magnitude of relaxed and spastic arms, not from a table).
+
+``active``: a relaxed tone; the patient's voluntary torques toward the exercise's targets are
+:mod:`app.twin.active_patient`'s (bound to a twin with ``TwinDriver.set_patient``).
 """
 
 from __future__ import annotations
@@ -95,7 +98,8 @@ _SPASTIC = {
 _STIFF = {
     "elbow_flexion": dict(end_range_min_deg=15.0, end_range_stiffness_nm_rad=100.0),
 }
-_PRESETS = {"relaxed": {}, "spastic": _SPASTIC, "stiff": _STIFF}
+# "active": a relaxed tone; its voluntary torques are app.twin.active_patient's.
+_PRESETS = {"relaxed": {}, "spastic": _SPASTIC, "stiff": _STIFF, "active": {}}
 PATIENT_MODELS = tuple(_PRESETS)
 
 

@@ -1,0 +1,75 @@
+"""Setting up an interactive run: the driver's law and walls, the supervisor's mode, the
+simulated patient's intent and the schedule; one service for the dry run, the CLI and tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.interaction.modes import ModeSettings
+from app.interaction.schedule import InteractionSchedule
+from app.motion.interaction import InteractionLaw
+from app.twin.active_patient import ActivePatient, intent_rows
+
+
+def keyframe_ticks(plan, period_s: float) -> list[int]:
+    """The ticks of the plan's keyframes (the segments' ends) at the control period."""
+    return sorted({round(k.t_s / period_s) for k in plan.keyframes})
+
+
+def repetition_ticks(plan, period_s: float) -> list[int]:
+    """The ticks where the plan's repetitions (cycles) start."""
+    starts: dict[int, float] = {}
+    for k in plan.keyframes:
+        starts.setdefault(k.cycle, k.t_s)
+    return sorted(round(t / period_s) for c, t in starts.items() if c >= 0)
+
+
+def configure_driver(driver, limits, settings: ModeSettings) -> None:
+    """The driver's interaction law: its own friction compensated (from its model) and the ROM
+    walls at the supervisor's commanded range."""
+    friction, viscous = driver.compensation()
+    law = InteractionLaw.for_range(limits.q_lo, limits.q_hi,
+                                   torque_limit_nm=driver.torque_limits_nm,
+                                   friction_nm=friction, viscous_nm_s_rad=viscous,
+                                   ramp_deg=settings.wall_ramp_deg)
+    driver.configure_interaction(law, weight_support=settings.weight_support
+                                 if settings.mode == "transparent" else 0.0)
+
+
+# A rough inertia of the patient's segments about a joint [kg·m²], added to the drive's reflected
+# rotor inertia to size the assistance's damping.
+_ARM_INERTIA_KG_M2 = 0.05
+
+
+def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
+                 assistance=None) -> InteractionSchedule:
+    """The run's interaction schedule, repetitions from the plan's cycles."""
+    device = driver.device
+    inertia = device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
+    return InteractionSchedule(settings, motion,
+                               boundaries=repetition_ticks(plan, driver.period_s),
+                               torque_limit_nm=driver.torque_limits_nm,
+                               inertia_kg_m2=inertia + _ARM_INERTIA_KG_M2,
+                               arm_weight=arm_weight, period_s=driver.period_s,
+                               assistance=assistance)
+
+
+def bind_patient(driver, plan, motion, patient: ActivePatient, arm_weight) -> None:
+    """An active simulated patient in the twin, following the plan from now."""
+    rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s), arm_weight,
+                       overshoot_rad=float(np.radians(patient.overshoot_deg)),
+                       delay_ticks=round(patient.reaction_delay_s / driver.period_s))
+    driver.set_patient(patient, rows, t0_s=driver.read().t_s)
+
+
+def prepare_interaction(driver, plan, motion, limits, settings: ModeSettings | None,
+                        patient: ActivePatient | None, arm_weight
+                        ) -> InteractionSchedule | None:
+    """Everything an interactive dry run needs on an enabled twin at the motion's start: the
+    active patient bound (when given), the law configured and the schedule (None: passive)."""
+    if patient is not None:
+        bind_patient(driver, plan, motion, patient, arm_weight)
+    if settings is None or not settings.interactive:
+        return None
+    configure_driver(driver, limits, settings)
+    return schedule_for(driver, plan, motion, settings, arm_weight)
