@@ -224,6 +224,8 @@ class Controller:
                     publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
                 sync()
                 tick += 1
+            if schedule is not None:
+                self._begin_repetition(len(motion.q), recording)
         return "completed", None, None
 
     def _loop_blocks(self, phases, recording: Recording):
@@ -266,6 +268,8 @@ class Controller:
                 if n < len(q_cmd):          # a driver may end a block early only at a fault
                     driver.disable()
                     raise DriverFault("the driver ended a block early without a fault")
+            if schedule is not None:        # the last repetition adapts the next session's
+                self._begin_repetition(end, recording)
         return "completed", None, None
 
     def _begin_repetition(self, i: int, recording: Recording) -> None:

@@ -56,7 +56,9 @@ class InteractionSchedule:
 
     def begin_repetition(self, tick: int, q_cmd: np.ndarray, q: np.ndarray) -> None:
         """Repetition starting at ``tick``; q_cmd, q ((m, dof) [rad]): the previous
-        repetition's recorded reference and measured angles (empty for the first)."""
+        repetition's recorded reference and measured angles (empty for the first). At the
+        motion's end (``tick`` = its length) it only adapts: :attr:`assistance` is then the
+        level for the next session."""
         s = self.settings
         if len(q):
             error_deg = np.degrees(np.sqrt(np.mean((q_cmd - q) ** 2, axis=0)))
@@ -65,8 +67,9 @@ class InteractionSchedule:
                 self.assistance = np.clip(s.forgetting_factor * self.assistance
                                           + s.learning_gain_per_deg * error_deg, 0.0,
                                           s.assist_max)
-        self.history.append({"tick": int(tick), "assistance": self.assistance.tolist(),
-                             "tracking_rms_deg": None})
+        if tick < len(self.motion.q):
+            self.history.append({"tick": int(tick), "assistance": self.assistance.tolist(),
+                                 "tracking_rms_deg": None})
 
     def command(self, start: int, stop: int) -> InteractionCommand:
         """The rows for motion ticks start..stop-1 ((k, dof) each)."""

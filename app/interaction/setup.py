@@ -58,7 +58,8 @@ def bind_patient(driver, plan, motion, patient: ActivePatient, arm_weight) -> No
     """An active simulated patient in the twin, following the plan from now."""
     rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s), arm_weight,
                        overshoot_rad=float(np.radians(patient.overshoot_deg)),
-                       delay_ticks=round(patient.reaction_delay_s / driver.period_s))
+                       delay_ticks=round(patient.reaction_delay_s / driver.period_s),
+                       period_s=driver.period_s)
     driver.set_patient(patient, rows, t0_s=driver.read().t_s)
 
 

@@ -83,25 +83,32 @@ def _check(field: str, value, lo: float, hi: float) -> None:
 
 
 def intent_rows(q: np.ndarray, qd: np.ndarray, keyframe_ticks, arm_weight, *,
-                overshoot_rad: float, delay_ticks: int) -> np.ndarray:
-    """The patient's intent at the control period from the planned q, qd (n, dof) and the
-    ticks of its keyframes (the segments' ends): (n, 3 dof) rows of q_intent, qd_intent and the
-    arm's weight there (``arm_weight``: q (n, dof) -> (n, dof) N·m). Each segment is stretched
-    to end ``overshoot_rad`` past its keyframe for every joint that moves in it, then the whole
-    is delayed by ``delay_ticks`` (the patient starts late and holds the first pose)."""
+                overshoot_rad: float, delay_ticks: int, period_s: float) -> np.ndarray:
+    """The patient's intent at the control period ``period_s`` from the planned q, qd (n, dof) and the
+    ticks of its keyframes: (n, 3 dof) rows of q_intent, qd_intent and the arm's weight there
+    (``arm_weight``: q (n, dof) -> (n, dof) N·m). Every keyframe a joint moves into is aimed
+    ``overshoot_rad`` past it in the direction of travel: the aim's offset moves from one
+    keyframe's to the next along a minimum-jerk profile of the segment's time, so the intent
+    stays smooth. Then the whole is delayed by ``delay_ticks`` (the patient starts late and
+    holds the first pose)."""
     q, qd = np.array(q, float), np.array(qd, float)
-    if overshoot_rad > 0:
-        bounds = sorted({0, *(int(k) for k in keyframe_ticks if 0 < k < len(q)), len(q) - 1})
-        for a, b in zip(bounds[:-1], bounds[1:]):
+    n = len(q)
+    if overshoot_rad > 0 and n > 1:
+        ticks = sorted({0, *(int(k) for k in keyframe_ticks if 0 < k < n), n - 1})
+        offsets = [np.zeros(q.shape[1])]
+        for a, b in zip(ticks[:-1], ticks[1:]):
             delta = q[b] - q[a]
-            moving = np.abs(delta) > 1e-6
-            scale = np.where(moving, (np.abs(delta) + overshoot_rad) / np.where(moving,
-                             np.abs(delta), 1.0), 1.0)
-            q[a + 1:b + 1] = q[a] + (q[a + 1:b + 1] - q[a]) * scale
-            qd[a + 1:b + 1] *= scale
+            offsets.append(np.where(np.abs(delta) > 1e-6, np.sign(delta) * overshoot_rad, 0.0))
+        for (a, b), o_a, o_b in zip(zip(ticks[:-1], ticks[1:]), offsets[:-1], offsets[1:]):
+            tau = (np.arange(a + 1, b + 1) - a) / (b - a)
+            shape = (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)[:, None]
+            rate = ((30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4)
+                    / ((b - a) * period_s))[:, None]
+            q[a + 1:b + 1] += o_a + (o_b - o_a) * shape
+            qd[a + 1:b + 1] += (o_b - o_a) * rate
     if delay_ticks > 0:
-        q = np.concatenate((np.repeat(q[:1], delay_ticks, axis=0), q))[:len(q)]
-        qd = np.concatenate((np.zeros((delay_ticks, q.shape[1])), qd))[:len(q)]
+        q = np.concatenate((np.repeat(q[:1], delay_ticks, axis=0), q))[:n]
+        qd = np.concatenate((np.zeros((delay_ticks, q.shape[1])), qd))[:n]
     return np.ascontiguousarray(np.concatenate((q, qd, arm_weight(q)), axis=1))
 
 

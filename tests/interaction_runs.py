@@ -1,0 +1,64 @@
+"""Interactive dry runs on one reused twin, for the interaction-mode tests: the same services as
+``rehab simulate --mode`` (app.interaction.setup.prepare_interaction, then rehearse)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.control.controller import BLOCK_TICKS, Motion
+from app.control.rehearsal import rehearse
+from app.interaction import ModeSettings
+from app.interaction.setup import prepare_interaction
+from app.kinematics import load_robot
+from app.safety import limits_for
+from app.safety.interaction import interaction_limits_nm
+from app.trajectory import RomProfile, plan_exercise
+from app.twin import ArmWeight, TwinDriver
+from app.twin.active_patient import ActivePatient
+
+NARROW_ROM = {"shoulder_flexion": (40.0, 80.0), "elbow_flexion": (40.0, 80.0)}
+
+
+class InteractiveRig:
+    """One exo6 twin (and the arm's weight model) reused across runs."""
+
+    def __init__(self, robot_id: str = "exo6", *, tone: str = "relaxed"):
+        self.robot = load_robot(robot_id)
+        self.twin = TwinDriver(self.robot, patient=tone)
+        self.arm_weight = ArmWeight(self.robot)
+
+    def run(self, exercise: str, *, mode: str, capacity: float, overshoot_deg: float = 0.0,
+            rom: dict | None = None, assistance=None, settings: dict | None = None,
+            fit_fraction: float | None = None, block_ticks: int = BLOCK_TICKS, **template):
+        robot = self.robot
+        profile = RomProfile.for_robot(robot, rom or {})
+        plan = plan_exercise(robot, exercise, rom=profile, fit_fraction=fit_fraction,
+                             **template)
+        samples = plan.sample(1.0 / self.twin.period_s)
+        motion = Motion(samples.q, samples.qd, samples.qdd)
+        limits = limits_for(robot, profile,
+                            interaction_max_nm=interaction_limits_nm(robot.joint_names))
+        self.twin.reset(motion.q[0])
+        self.twin.enable()
+        mode_settings = None if mode == "passive" else ModeSettings(mode=mode, **(settings or {}))
+        patient = ActivePatient(capacity=capacity, overshoot_deg=overshoot_deg)
+        schedule = prepare_interaction(self.twin, plan, motion, limits, mode_settings, patient,
+                                       self.arm_weight)
+        if schedule is not None and assistance is not None:
+            schedule.assistance = np.array(assistance, dtype=float)
+        summary = rehearse(self.twin, robot, limits, motion, arm_weight=self.arm_weight,
+                           interaction=schedule, block_ticks=block_ticks)
+        summary["limits"] = limits
+        summary["schedule"] = schedule
+        return summary
+
+
+def rom_excursion_deg(summary) -> float:
+    """How far the recorded measured angles leave the commanded range, at most [deg] (0 inside)."""
+    rec, lim = summary["recording"], summary["limits"]
+    if rec is None or not rec.n:
+        return 0.0
+    beyond = np.maximum(lim.q_lo - rec.q, rec.q - lim.q_hi)
+    return max(0.0, math.degrees(float(beyond.max())))
