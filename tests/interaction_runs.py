@@ -28,18 +28,30 @@ class InteractiveRig:
         self.robot = load_robot(robot_id)
         self.twin = TwinDriver(self.robot, patient=tone)
         self.arm_weight = ArmWeight(self.robot)
+        self._plans: dict = {}
+
+    def prepare(self, exercise: str, *, rom: dict | None = None,
+                fit_fraction: float | None = None, max_velocity_deg_s: float = 20.0,
+                **template):
+        """(plan, motion at the control rate, safety limits), cached per arguments."""
+        key = (exercise, tuple(sorted((rom or {}).items())), fit_fraction, max_velocity_deg_s,
+               tuple(sorted(template.items())))
+        if key not in self._plans:
+            robot = self.robot
+            profile = RomProfile.for_robot(robot, rom or {},
+                                           max_velocity_deg_s=max_velocity_deg_s)
+            plan = plan_exercise(robot, exercise, rom=profile, fit_fraction=fit_fraction,
+                                 **template)
+            samples = plan.sample(1.0 / self.twin.period_s)
+            limits = limits_for(robot, profile,
+                                interaction_max_nm=interaction_limits_nm(robot.joint_names))
+            self._plans[key] = (plan, Motion(samples.q, samples.qd, samples.qdd), limits)
+        return self._plans[key]
 
     def run(self, exercise: str, *, mode: str, capacity: float, overshoot_deg: float = 0.0,
-            rom: dict | None = None, assistance=None, settings: dict | None = None,
-            fit_fraction: float | None = None, block_ticks: int = BLOCK_TICKS, **template):
-        robot = self.robot
-        profile = RomProfile.for_robot(robot, rom or {})
-        plan = plan_exercise(robot, exercise, rom=profile, fit_fraction=fit_fraction,
-                             **template)
-        samples = plan.sample(1.0 / self.twin.period_s)
-        motion = Motion(samples.q, samples.qd, samples.qdd)
-        limits = limits_for(robot, profile,
-                            interaction_max_nm=interaction_limits_nm(robot.joint_names))
+            assistance=None, settings: dict | None = None, block_ticks: int = BLOCK_TICKS,
+            **plan_options):
+        plan, motion, limits = self.prepare(exercise, **plan_options)
         self.twin.reset(motion.q[0])
         self.twin.enable()
         mode_settings = None if mode == "passive" else ModeSettings(mode=mode, **(settings or {}))
@@ -48,7 +60,7 @@ class InteractiveRig:
                                        self.arm_weight)
         if schedule is not None and assistance is not None:
             schedule.assistance = np.array(assistance, dtype=float)
-        summary = rehearse(self.twin, robot, limits, motion, arm_weight=self.arm_weight,
+        summary = rehearse(self.twin, self.robot, limits, motion, arm_weight=self.arm_weight,
                            interaction=schedule, block_ticks=block_ticks)
         summary["limits"] = limits
         summary["schedule"] = schedule

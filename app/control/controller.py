@@ -172,7 +172,7 @@ class Controller:
         self._stop_seen_at = None
         self._stop_tick = _ticks_until(stop_at_s, state.t_s, self.driver.period_s)
         self._on_tick, self._outcome = on_tick, None
-        self._schedule, self._motion_row = interaction, 0
+        self._schedule, self._motion_row, self._interacting = interaction, 0, False
         try:
             status, reason, event = self._loop(phases, recording, on_tick)
         finally:
@@ -200,7 +200,7 @@ class Controller:
         tick = 0
         for phase, motion in phases:
             schedule = self._schedule if phase == 1 else None
-            self._motion_row = recording.n
+            self._motion_row, self._interacting = recording.n, schedule is not None
             for i, (q_cmd, qd_cmd, qdd_cmd) in enumerate(zip(*motion)):
                 state = read()
                 if on_tick is not None:
@@ -234,7 +234,7 @@ class Controller:
         for phase, motion in phases:
             start, end = 0, len(motion.q)
             schedule = self._schedule if phase == 1 else None
-            self._motion_row = recording.n
+            self._motion_row, self._interacting = recording.n, schedule is not None
             while start < end:
                 # a block ends before a scripted stop's tick, so the stop starts exactly there
                 take = min(size, end - start, max(1, self._stop_tick - tick))
@@ -292,6 +292,11 @@ class Controller:
                                    "running"))
 
     def _last_command(self, recording: Recording):
+        """Where a stop brakes from: the last set-point; in an interaction mode the measured
+        state (the arm is where the patient took it, not at the reference)."""
+        if self._interacting:
+            state = self.driver.read()
+            return state.q, state.qd
         last = recording.last_command()
         return last if last is not None else (self.driver.read().q, np.zeros(self.driver.dof))
 

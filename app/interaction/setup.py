@@ -24,6 +24,23 @@ def repetition_ticks(plan, period_s: float) -> list[int]:
     return sorted(round(t / period_s) for c, t in starts.items() if c >= 0)
 
 
+# A rough inertia of the patient's segments about a joint [kg·m²], added to the drive's reflected
+# rotor inertia to size the dampers.
+_ARM_INERTIA_KG_M2 = 0.05
+# The wall's damper, at full strength, slows the joint's inertia with this time constant [s]: gentle
+# enough that braking a patient's movement in the zone stays under the supervisor's acceleration
+# limit, firm enough to take most of the speed before the spring.
+_WALL_TIME_CONSTANT_S = 0.05
+
+
+def joint_inertia(driver) -> np.ndarray:
+    """Each joint's inertia for sizing dampers [kg·m²]: the drive's reflected rotor inertia
+    plus a rough inertia of the patient's segments."""
+    device = driver.device
+    return (device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
+            + _ARM_INERTIA_KG_M2)
+
+
 def configure_driver(driver, limits, settings: ModeSettings) -> None:
     """The driver's interaction law: its own friction compensated (from its model) and the ROM
     walls at the supervisor's commanded range."""
@@ -31,25 +48,20 @@ def configure_driver(driver, limits, settings: ModeSettings) -> None:
     law = InteractionLaw.for_range(limits.q_lo, limits.q_hi,
                                    torque_limit_nm=driver.torque_limits_nm,
                                    friction_nm=friction, viscous_nm_s_rad=viscous,
-                                   ramp_deg=settings.wall_ramp_deg)
+                                   ramp_deg=settings.wall_ramp_deg,
+                                   wall_damping_nm_s_rad=joint_inertia(driver)
+                                   / _WALL_TIME_CONSTANT_S)
     driver.configure_interaction(law, weight_support=settings.weight_support
                                  if settings.mode == "transparent" else 0.0)
-
-
-# A rough inertia of the patient's segments about a joint [kg·m²], added to the drive's reflected
-# rotor inertia to size the assistance's damping.
-_ARM_INERTIA_KG_M2 = 0.05
 
 
 def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
                  assistance=None) -> InteractionSchedule:
     """The run's interaction schedule, repetitions from the plan's cycles."""
-    device = driver.device
-    inertia = device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
     return InteractionSchedule(settings, motion,
                                boundaries=repetition_ticks(plan, driver.period_s),
                                torque_limit_nm=driver.torque_limits_nm,
-                               inertia_kg_m2=inertia + _ARM_INERTIA_KG_M2,
+                               inertia_kg_m2=joint_inertia(driver),
                                arm_weight=arm_weight, period_s=driver.period_s,
                                assistance=assistance)
 

@@ -8,7 +8,8 @@ An :class:`InteractionCommand` asks the robot for the joint torque on the patien
 the gravity of its own links (from the model) and the friction of its reducers (Coulomb, smoothed
 by ``tanh(qd / friction_speed)``, plus viscous), and inside the ROM walls of an
 :class:`InteractionLaw`: a damper in a zone ``damping_zone`` before each limit that acts only
-while the arm moves toward the limit, then from the limit a spring whose torque reaches the
+while the arm moves toward the limit, ramping in linearly from nothing at the zone's start to
+its full value at the limit, then from the limit a spring whose torque reaches the
 drive's torque limit ``ramp`` past it (default 1.5°), inside the supervisor's measured margin
 (2°) where its protective stop comes. A resting arm at its limit feels nothing; the wall never
 pushes inside the range.
@@ -83,7 +84,7 @@ class InteractionLaw(NamedTuple):
 
     @classmethod
     def for_range(cls, q_lo, q_hi, *, torque_limit_nm, friction_nm, viscous_nm_s_rad,
-                  ramp_deg: float = DEFAULT_RAMP_DEG, wall_damping_nm_s_rad: float = 20.0,
+                  ramp_deg: float = DEFAULT_RAMP_DEG, wall_damping_nm_s_rad,
                   compensation: float = FRICTION_COMPENSATION) -> InteractionLaw:
         """The walls of the range q_lo..q_hi (dof,) [rad]: the spring reaches
         ``torque_limit_nm`` ``ramp_deg`` past each limit; the damping zone is the 5° inside
@@ -96,7 +97,8 @@ class InteractionLaw(NamedTuple):
         stiffness = np.asarray(torque_limit_nm, float) / math.radians(ramp_deg)
         return cls(compensation * np.asarray(friction_nm, float),
                    compensation * np.asarray(viscous_nm_s_rad, float), q_lo,
-                   q_hi, zone, stiffness, np.full_like(q_lo, float(wall_damping_nm_s_rad)))
+                   q_hi, zone, stiffness,
+                   np.broadcast_to(np.asarray(wall_damping_nm_s_rad, float), q_lo.shape).copy())
 
     def table(self) -> np.ndarray:
         """(dof, len(LAW_COLUMNS)) in :data:`LAW_COLUMNS` order."""
@@ -121,14 +123,14 @@ def robot_torque(row, qpos, qvel, law, out):            # pragma: no cover - com
                + row[4 * dof + j])
         tau += law[j, 0] * math.tanh(v / law[j, 1]) + law[j, 2] * v
         lo, hi, zone = law[j, 3], law[j, 4], law[j, 5]
-        if x < lo + zone:
+        if x < lo + zone:                    # the damper ramps in over the zone
             if x < lo:
                 tau += law[j, 6] * (lo - x)
             if v < 0.0:
-                tau -= law[j, 7] * v
+                tau -= law[j, 7] * min(1.0, (lo + zone - x) / zone) * v
         elif x > hi - zone:
             if x > hi:
                 tau -= law[j, 6] * (x - hi)
             if v > 0.0:
-                tau -= law[j, 7] * v
+                tau -= law[j, 7] * min(1.0, (x - hi + zone) / zone) * v
         out[j] = tau
