@@ -43,3 +43,13 @@ def test_the_dry_run_bench_measures_it_against_raw_mj_step_of_the_same_twin():
     assert f"{held.per_item_s / dry.per_item_s:.2f} of held" in dry.name
     assert dry.target_s == pytest.approx(replay.per_item_s / dry_run.TARGET_RATIO)
     assert isinstance(dry.meets_target, bool)
+
+
+def test_the_interaction_bench_reports_the_tick_cost_and_the_realtime_jitter(capsys):
+    assert main(["bench", "--quick", "--only", "interaction", "--json"]) == 0
+    rows = {row["name"]: row for row in json.loads(capsys.readouterr().out)["timings"]}
+    for mode in ("transparent", "assist"):
+        block = rows[f"exo6 {mode} tick in blocks of 1024"]
+        assert block["target_us"] == 20.0 and math.isfinite(block["per_item_us"])
+        assert rows[f"exo6 {mode} tick one at a time"]["per_item_us"] > 0
+    assert rows["exo6 assist rt jitter p99"]["target_us"] == 1000.0

@@ -54,3 +54,34 @@ def test_a_torque_offset_in_csp_reaches_the_drive_and_the_position_loop_still_ho
         moved = state.q[ELBOW] - start.q[ELBOW]
         assert 0 < moved < np.radians(0.5)                  # pushed its way, and held
         assert state.fault is None
+
+
+@in_fresh_process
+def test_interaction_commands_reach_the_drives_as_cst_torques_and_a_position_command_returns_to_csp():
+    from app.motion.interaction import InteractionCommand, InteractionLaw
+    with rig("exo6", q0_deg=ELBOW_P0_DEG) as (robot, driver, drives, _):
+        start = driver.enable()
+        wide = np.radians(30.0)
+        law = InteractionLaw.for_range(start.q - wide, start.q + wide,
+                                       torque_limit_nm=np.full(robot.dof, 10.0),
+                                       friction_nm=np.zeros(robot.dof),
+                                       viscous_nm_s_rad=np.zeros(robot.dof),
+                                       wall_damping_nm_s_rad=np.zeros(robot.dof))
+        driver.configure_interaction(law)
+        tau = np.zeros(robot.dof)
+        tau[ELBOW] = 0.5
+        driver.command_interaction(InteractionCommand.torque(start.q, tau))
+        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)
+        state = _periods(driver, 30)
+        assert drives[ELBOW].target_torque == driver.units.per_mille_from_tau(tau)[ELBOW] != 0
+        assert state.qd[ELBOW] > 0 and state.fault is None        # pushed by the torque
+        # a stop: position set-points, held by the console's loop through CST torques (a drive
+        # switches modes only at rest)
+        for _ in range(200):
+            driver.command(state.q, np.zeros(robot.dof))
+            driver.sync()
+        held = driver.read()
+        assert held.fault is None, held.fault
+        assert abs(held.qd[ELBOW]) < 0.5 * abs(state.qd[ELBOW])
+        assert abs(held.q[ELBOW] - state.q[ELBOW]) < np.radians(3.0)
+        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)

@@ -21,6 +21,7 @@ SUITE_MODULES = {
     "drives": "app.bench.drives",
     "recording": "app.bench.recording",
     "mocap": "app.bench.mocap",
+    "interaction": "app.bench.interaction",
 }
 
 

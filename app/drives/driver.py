@@ -23,6 +23,8 @@ import time
 
 import can
 import numpy as np
+
+from app.motion.interaction import InteractionCommand, robot_torque
 from canopen.sdo import SdoAbortedError, SdoCommunicationError
 
 from app.motion.drivers import DriverFault, JointState
@@ -38,6 +40,10 @@ from app.exceptions import InvalidInput
 
 _STATE_TIMEOUT_S = 1.0
 _REST_RAD_S = np.radians(0.5)          # a joint this slow is at rest (as the stop's REST_SPEED)
+
+
+# The console's position loop through CST torques after interaction commands [Hz].
+_POSITION_LOOP_HZ = 15.0
 
 
 class CanopenDriver:
@@ -155,10 +161,57 @@ class CanopenDriver:
     def command(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Targets for the next SYNC (CSP: position only; the drives interpolate the velocity
         from successive targets). Ignored unless enabled and unfaulted. A command that misses
-        its SYNC is carried on one period at the last step (``statistics['missed_commands']``)."""
+        its SYNC is carried on one period at the last step (``statistics['missed_commands']``).
+        After interaction commands the drives are in CST, and a drive switches modes only at
+        rest: the console then closes a stiff position loop itself (``_POSITION_LOOP_HZ``)
+        through CST torques, so a stop from an interaction mode brakes on its set-points."""
         cycle = self._cycle
         if cycle.expect_enabled and cycle.fault is None:
+            if cycle.expected_mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE:
+                self._torque_position_loop(q, qd)
+                return
             cycle.stream(self.units.counts_from_q(q))
+
+    def _torque_position_loop(self, q: np.ndarray, qd: np.ndarray) -> None:
+        if getattr(self, "_loop_gains", None) is None:
+            from app.twin.device import load_device_parameters
+            device = load_device_parameters(self.robot)
+            inertia = (device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
+                       + 0.05)
+            omega = 2.0 * np.pi * _POSITION_LOOP_HZ
+            self._loop_gains = (omega ** 2 * inertia, 2.0 * omega * inertia)
+        stiffness, damping = self._loop_gains
+        zero = np.zeros(self.dof)
+        self.command_interaction(InteractionCommand(np.asarray(q, float), np.asarray(qd, float),
+                                                    stiffness, damping, zero))
+
+    # -- interaction commands (app.motion.interaction) ------------------------------------------
+    def configure_interaction(self, law, *, weight_support: float = 0.0) -> None:
+        """The walls and compensation for :meth:`command_interaction` (an
+        :class:`app.motion.interaction.InteractionLaw`). ``weight_support`` is accepted for the
+        protocol; the console carries no arm weight on the drives in this version."""
+        self._law = law.table()
+
+    def compensation(self) -> tuple[np.ndarray, np.ndarray]:
+        """The friction the law compensates [N·m], [N·m·s/rad] (dof,): none here (the site file
+        has no friction model of the drives)."""
+        return np.zeros(self.dof), np.zeros(self.dof)
+
+    def command_interaction(self, command) -> None:
+        """An interaction set-point (each (dof,)) as CST target torques (0x6071): the law
+        (:func:`app.motion.interaction.robot_torque`) on the latest measurement, every period.
+        The first one switches the drives to CST, which needs the arm at rest."""
+        law = getattr(self, "_law", None)
+        if law is None:
+            raise DriverFault("command_interaction before configure_interaction")
+        cycle = self._cycle
+        if cycle.expected_mode != cia402.CYCLIC_SYNCHRONOUS_TORQUE:
+            self.set_mode("cst")
+        state = self.read()
+        tau = np.empty(self.dof)
+        robot_torque(command.rows()[0], np.ascontiguousarray(state.q, dtype=float),
+                     np.ascontiguousarray(state.qd, dtype=float), law, tau)
+        self.command_torque(tau)            # each drive saturates at its max torque (0x6072)
 
     def sync(self) -> None:
         """Wait for the sample after the one last read: the answers to the next SYNC. A late
