@@ -52,6 +52,14 @@ def _wait(client, sid, statuses, timeout_s=60.0):
     pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
 
 
+def test_a_session_of_an_interactive_prescription_is_refused_naming_the_mode(clinician):
+    _, rx = _prescription(clinician, repetitions=1, duration_s=4,
+                          interaction={"mode": "transparent"})
+    reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
+                           json={"driver": "twin", "realtime": False})
+    assert reply.status_code == 422 and "interaction.mode" in reply.text, reply.text
+
+
 def test_a_session_runs_on_the_twin_to_completed_with_metrics_and_samples(clinician):
     _, rx = _prescription(clinician, repetitions=1, duration_s=4)
     reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",

@@ -10,26 +10,27 @@ from __future__ import annotations
 from app.storage.database import NotFound, utc_now
 from app.storage.records import encode_json, fetch_all, fetch_one, insert
 
-_JSON = ("parameters", "rom", "segments_m", "plan")
-_COLUMNS = ("id, patient_id, robot, exercise, parameters, rom_profile_id, rom, segments_m, plan, "
-            "notes, created_by, created_at")
+_JSON = ("parameters", "rom", "segments_m", "plan", "interaction")
 
 
 def create_prescription(db, *, patient_id: int, robot: str, exercise: str, parameters: dict,
                         rom_profile_id: int, rom: dict, segments_m: dict, plan: dict,
-                        notes: str | None, created_by: str) -> dict:
-    pid = insert(db, "prescriptions", {
-        "patient_id": patient_id, "robot": robot, "exercise": exercise,
-        "parameters": encode_json(parameters), "rom_profile_id": rom_profile_id,
-        "rom": encode_json(rom), "segments_m": encode_json(segments_m),
-        "plan": encode_json(plan), "notes": notes, "created_by": created_by,
-        "created_at": utc_now()})
-    return get_prescription(db, pid)
+                        notes: str | None, created_by: str,
+                        interaction: dict | None = None) -> dict:
+    """``interaction``: the mode's settings (``ModeSettings.to_dict()``); None: passive."""
+    row = {"patient_id": patient_id, "robot": robot, "exercise": exercise,
+           "parameters": encode_json(parameters), "rom_profile_id": rom_profile_id,
+           "rom": encode_json(rom), "segments_m": encode_json(segments_m),
+           "plan": encode_json(plan), "notes": notes, "created_by": created_by,
+           "created_at": utc_now()}
+    if interaction is not None:       # NULL is passive (and a pre-0007 file has no column)
+        row["interaction"] = encode_json(interaction)
+    return get_prescription(db, insert(db, "prescriptions", row))
 
 
 def get_prescription(db, prescription_id: int) -> dict | None:
-    return fetch_one(db, f"SELECT {_COLUMNS} FROM prescriptions WHERE id = ?",
-                     (prescription_id,), _JSON)
+    """The row with every column (``interaction`` from migration 0007 on)."""
+    return fetch_one(db, "SELECT * FROM prescriptions WHERE id = ?", (prescription_id,), _JSON)
 
 
 def require_prescription(db, prescription_id: int) -> dict:
@@ -42,5 +43,6 @@ def require_prescription(db, prescription_id: int) -> dict:
 def list_prescriptions(db, *, patient_id: int) -> list[dict]:
     """The patient's prescriptions without their plans (newest first)."""
     return fetch_all(db, "SELECT id, patient_id, robot, exercise, parameters, rom_profile_id, "
-                         "notes, created_by, created_at FROM prescriptions WHERE patient_id = ? "
-                         "ORDER BY id DESC", (patient_id,), ("parameters",))
+                         "notes, created_by, created_at, interaction FROM prescriptions "
+                         "WHERE patient_id = ? ORDER BY id DESC", (patient_id,),
+                     ("parameters", "interaction"))

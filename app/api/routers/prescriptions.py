@@ -14,6 +14,7 @@ from app.api.schemas.prescriptions import (PrescriptionCreate, PrescriptionList,
                                            TrajectoryOut)
 from app.api.security import ClinicianWriter, Reader
 from app.exceptions import InvalidInput
+from app.interaction import ModeSettings
 from app.prescribing import plan_record, trajectory_json
 from app.prescribing.robots import check_side, robot_by_id
 from app.mocap.custom_exercise import template_from_record
@@ -41,6 +42,7 @@ def prescription_document(record: dict) -> dict:
                            "q_deg": [math.degrees(v) for v in k["q_rad"]], "source": k["source"]}
                           for k in plan["keyframes"]],
             "adjustments": plan["adjustments"], "notes": record["notes"],
+            "interaction": ModeSettings.from_dict(record.get("interaction")).to_dict(),
             "created_by": record["created_by"], "created_at": record["created_at"]}
 
 
@@ -68,16 +70,31 @@ async def create_prescription(pid: PatientId, body: PrescriptionCreate, request:
                                f"on {robot.id} (GET /api/v1/patients/{pid}/exercises)")
         template = template_from_record(custom)
         exercise = template.id
+    interaction = _interaction(body)
     record = await in_thread(plan_record, robot_id=robot.id, exercise=exercise,
                              segments_m=patient_store.segments_m(patient), rom_row=rom_row,
                              options=body.model_dump(), template=template)
     record["rom"].update(version=rom_row["version"], id=rom_row["id"])
     with write_transaction(db):
         saved = store.create_prescription(db, patient_id=pid, rom_profile_id=rom_row["id"],
-                                          notes=body.notes, created_by=principal.label, **record)
+                                          notes=body.notes, created_by=principal.label,
+                                          interaction=interaction, **record)
         document = prescription_document(saved)
         audit(request, db, principal, "prescription.create", patient_id=pid, after=document)
     return json_response(document, 201)
+
+
+def _interaction(body: PrescriptionCreate) -> dict | None:
+    """The mode's settings, validated (InvalidInput names ``interaction.<field>``); None for
+    passive with no parameters."""
+    if body.interaction is None:
+        return None
+    given = body.interaction.model_dump(exclude_none=True)
+    try:
+        return ModeSettings.from_dict(given).to_dict()
+    except InvalidInput as exc:
+        field = exc.field if exc.field.startswith("interaction.") else f"interaction.{exc.field}"
+        raise InvalidInput(field, exc.value, exc.allowed) from None
 
 
 @router.get("/patients/{pid}/prescriptions", response_model=PrescriptionList,

@@ -89,6 +89,10 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
         raise InvalidInput("driver", body.driver, "twin (this console was started without "
                            "`rehab serve --driver canopen`)")
     prescription = prescription_store.require_prescription(db, pid)
+    mode = (prescription.get("interaction") or {}).get("mode", "passive")
+    if mode != "passive":               # fail closed: the session worker runs passive motion
+        raise InvalidInput("interaction.mode", mode, "passive for a session in this version "
+                           "(rehearse the interaction modes with `rehab simulate --mode`)")
     patient = patient_store.require_patient(db, prescription["patient_id"])
     robot = fitted_robot(prescription["robot"], prescription["segments_m"])
     check_side(robot, patient)

@@ -2,9 +2,27 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, Field
 
 from app.api.schemas.common import FiniteFloat, Id, Input, Text
+
+
+class InteractionIn(Input):
+    """The interaction mode and its parameters (README *Interactive therapy*); parameters left
+    out take their defaults."""
+
+    mode: Literal["passive", "transparent", "assist", "resist"] = "passive"
+    assist_max: FiniteFloat | None = None
+    assist_initial: FiniteFloat | None = None
+    forgetting_factor: FiniteFloat | None = None
+    learning_gain_per_deg: FiniteFloat | None = None
+    resist_damping_nm_s_rad: FiniteFloat | None = None
+    resist_stiffness_nm_rad: FiniteFloat | None = None
+    weight_support: FiniteFloat | None = None
+    wall_ramp_deg: FiniteFloat | None = None
+    power_max_w: FiniteFloat | None = None
 
 
 class PrescriptionCreate(Input):
@@ -24,6 +42,8 @@ class PrescriptionCreate(Input):
     warm_up_cycles: int = Field(0, ge=0, le=10)
     warm_up_start_deg: FiniteFloat = Field(10.0, ge=0, le=45)
     notes: Text(2000) | None = None
+    interaction: InteractionIn | None = Field(None, description="the interaction mode "
+                                              "(default passive) and its parameters")
 
     model_config = {"json_schema_extra": {"examples": [
         {"robot": "exo6", "exercise": "elbow_lift", "repetitions": 3, "duration_s": 20}]}}
@@ -53,6 +73,7 @@ class PrescriptionOut(BaseModel):
     keyframes: list[KeyframeOut]
     adjustments: list[str]
     notes: str | None
+    interaction: dict = Field(description="the interaction mode and its parameters")
     created_by: str
     created_at: str
 
@@ -65,6 +86,7 @@ class PrescriptionSummary(BaseModel):
     parameters: dict[str, float]
     rom_profile_id: int
     notes: str | None
+    interaction: dict | None = None
     created_by: str
     created_at: str
 
