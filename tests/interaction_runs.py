@@ -50,12 +50,13 @@ class InteractiveRig:
 
     def run(self, exercise: str, *, mode: str, capacity: float, overshoot_deg: float = 0.0,
             assistance=None, settings: dict | None = None, block_ticks: int = BLOCK_TICKS,
-            **plan_options):
+            patient_range_deg: dict | None = None, **plan_options):
         plan, motion, limits = self.prepare(exercise, **plan_options)
         self.twin.reset(motion.q[0])
         self.twin.enable()
         mode_settings = None if mode == "passive" else ModeSettings(mode=mode, **(settings or {}))
-        patient = ActivePatient(capacity=capacity, overshoot_deg=overshoot_deg)
+        patient = ActivePatient(capacity=capacity, overshoot_deg=overshoot_deg,
+                                range_deg=patient_range_deg)
         schedule = prepare_interaction(self.twin, plan, motion, limits, mode_settings, patient,
                                        self.arm_weight)
         if schedule is not None and assistance is not None:

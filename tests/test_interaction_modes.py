@@ -85,3 +85,51 @@ def test_interactive_blocks_run_the_tick_by_tick_run_sample_for_sample():
     for name in ("q", "qd", "tau_motor", "tau_interaction", "tau_patient"):
         np.testing.assert_array_equal(getattr(tick, name), getattr(block, name), err_msg=name)
     assert runs[0]["repetitions"] == runs[1]["repetitions"]
+
+
+def test_rom_assessment_in_transparent_mode_proposes_the_patients_true_range_within_3_deg():
+    from app.interaction.assessment import rom_proposal
+    from app.trajectory import RomProfile
+    true_range = {"elbow_flexion": (25.0, 90.0)}
+    rig = InteractiveRig()
+    run = rig.run("elbow_flexion", mode="transparent", capacity=1.0, fraction=1.0,
+                  repetitions=1, hold_s=2.0, patient_range_deg=true_range)
+    assert run["status"] == "completed", run["stop_reason"]
+    proposal = rom_proposal(run["recording"], rig.robot, RomProfile.for_robot(rig.robot),
+                            kind="active")
+    elbow = proposal["rom"]["joints"]["elbow_flexion"]
+    assert abs(elbow["min_deg"] - 25.0) <= 3.0 and abs(elbow["max_deg"] - 90.0) <= 3.0, elbow
+    assert proposal["joints"]["elbow_flexion"]["assessed"]
+    assert not proposal["joints"]["elbow_flexion"]["at_wall"]
+    assert not proposal["joints"]["shoulder_flexion"]["assessed"]   # held still: unchanged
+    assert RomProfile.from_document(rig.robot, proposal["rom"])     # a valid ROM version
+
+
+def test_a_transparent_demonstration_becomes_a_custom_exercise_through_the_keyframe_pipeline(
+        tmp_path):
+    from app.interaction.teaching import exercise_from_demonstration
+    from app.mocap.custom_exercise import template_from_record
+    from app.storage import Storage
+    from app.storage import custom_exercises, patients
+    from app.trajectory import RomProfile, plan_exercise
+    rig = InteractiveRig()
+    run = rig.run("elbow_lift", mode="transparent", capacity=1.0)     # the patient leads
+    assert run["status"] == "completed", run["stop_reason"]
+    rom = RomProfile.for_robot(rig.robot)
+    shown = exercise_from_demonstration(run["recording"], rig.robot, rom, name="my lift")
+    # the demonstrated turning point is the elbow lift's p1 within the patient's tracking
+    p1 = np.array([0.0, 90.0, 0.0, 30.0])
+    far = max(shown.keyframes, key=lambda k: k["posture_deg"]["shoulder_flexion"])
+    reached = np.array([far["posture_deg"][j] for j in rig.robot.joint_names[:4]])
+    assert np.abs(reached - p1).max() <= 5.0, reached
+    assert shown.plan.duration_s > 10.0
+    storage = Storage(tmp_path / "console.db")
+    storage.migrate()
+    db = storage.connect()
+    pid = patients.create_patient(db, {"mrn": "T-1", "name": "Teach", "side": "right"})["id"]
+    saved = custom_exercises.create_custom_exercise(
+        db, patient_id=pid, name="my lift", robot=rig.robot.id, source_kind="demonstration",
+        source_name="transparent dry run", keyframes=shown.keyframes, created_by="t",
+        captured=shown.captured)
+    again = plan_exercise(rig.robot, template_from_record(saved), rom=rom)
+    assert again.duration_s == pytest.approx(shown.plan.duration_s)

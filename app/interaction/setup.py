@@ -66,12 +66,14 @@ def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
                                assistance=assistance)
 
 
-def bind_patient(driver, plan, motion, patient: ActivePatient, arm_weight) -> None:
-    """An active simulated patient in the twin, following the plan from now."""
-    rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s), arm_weight,
+def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
+    """An active simulated patient in the twin, following the plan from now; its internal
+    model of the arm is the twin's own (``driver.arm``)."""
+    rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s),
+                       driver.arm.inverse_rows,
                        overshoot_rad=float(np.radians(patient.overshoot_deg)),
                        delay_ticks=round(patient.reaction_delay_s / driver.period_s),
-                       period_s=driver.period_s)
+                       period_s=driver.period_s, q_bounds=patient.q_bounds(driver.robot))
     driver.set_patient(patient, rows, t0_s=driver.read().t_s)
 
 
@@ -81,7 +83,7 @@ def prepare_interaction(driver, plan, motion, limits, settings: ModeSettings | N
     """Everything an interactive dry run needs on an enabled twin at the motion's start: the
     active patient bound (when given), the law configured and the schedule (None: passive)."""
     if patient is not None:
-        bind_patient(driver, plan, motion, patient, arm_weight)
+        bind_patient(driver, plan, motion, patient)
     if settings is None or not settings.interactive:
         return None
     configure_driver(driver, limits, settings)

@@ -9,8 +9,14 @@ from app.trajectory.library import ExerciseTemplate
 
 def template_from_record(record: dict) -> ExerciseTemplate:
     """The stored record (app.storage.custom_exercises) -> a template for plan_exercise."""
-    source = (f"motion capture {record['source_name']} (sha256 {record['source_sha256'][:12]})"
-              if record["source_kind"] != "composed" else "composed by a clinician")
+    kind = record["source_kind"]
+    if kind == "composed":
+        source = "composed by a clinician"
+    elif kind == "demonstration":        # app.interaction.teaching
+        source = f"demonstrated in transparent mode ({record['source_name']})"
+    else:
+        source = (f"motion capture {record['source_name']} "
+                  f"(sha256 {record['source_sha256'][:12]})")
     return exercise_from_keyframes(
         f"{CUSTOM_PREFIX}{record['id']}", f"{record['name']} (v{record['version']})",
         record["robot"], record["keyframes"],

@@ -248,8 +248,9 @@ class Supervisor:
             reading = f"{value:.3f} N·m; allowed {lo:.2f}..{hi:.2f} N·m"
             if self._weight is not None:
                 channel = "resistance"
-                reading = reading.replace(" N·m;", " N·m (interaction torque minus the arm's "
-                                          "weight);", 1)
+                what = ("interaction torque minus the arm's weight" if self.mode == "passive"
+                        else f"interaction torque beyond what {self.mode} mode may carry")
+                reading = reading.replace(" N·m;", f" N·m ({what});", 1)
         else:
             unit = "°/s²" if kind == "acceleration" else "°"
             reading = (f"{math.degrees(value):.2f}{unit}; allowed {math.degrees(lo):.2f}.."

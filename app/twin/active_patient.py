@@ -5,11 +5,12 @@ the order of a simple visual reaction time, e.g. Welford 1980; Kosinski 2013's r
 180-220 ms for young adults), optionally aiming ``overshoot_deg`` beyond every keyframe in the
 direction of travel (to test the ROM walls). At every physics step the muscles produce
 
-    tau = capacity · sat_strength( g_arm(q_intent) + kp (q_intent - q(t - delay))
+    tau = capacity · sat_strength( ID_arm(intent) + kp (q_intent - q(t - delay))
                                    + kd (qd_intent - qd(t - delay))
                                    + k_i (q_intent - q) + b_i (qd_intent - qd) )
 
-an internal model of the arm's own weight at the intended posture, a feedback on what the
+an internal model of the arm (its inverse dynamics along the intent: weight, inertia and the
+arm's own passive tone, the twin's ``ArmDynamics``), a feedback on what the
 patient perceived a reaction time ago, and the muscles' intrinsic stiffness and viscosity about
 the intended motion (no delay: the co-contracted muscle itself), saturated at the joint's
 strength, all scaled by the
@@ -56,12 +57,15 @@ STATE_SIZE = 7
 class ActivePatient:
     """The voluntary part of a simulated patient. capacity 0..1; overshoot_deg >= 0 past each
     keyframe; reaction_delay_s 0..1; fatigue_work_j: the positive work after which capacity
-    has fallen to 1/e (None: no fatigue)."""
+    has fallen to 1/e (None: no fatigue); range_deg: the patient's own active range of some
+    joints, ``{joint: (min, max)}`` anatomical degrees: the patient never aims beyond it (the
+    truth a ROM assessment should find)."""
 
     capacity: float = 1.0
     overshoot_deg: float = 0.0
     reaction_delay_s: float = 0.2
     fatigue_work_j: float | None = None
+    range_deg: dict | None = None
 
     def __post_init__(self):
         _check("patient_capacity", self.capacity, 0.0, 1.0)
@@ -69,6 +73,22 @@ class ActivePatient:
         _check("patient_reaction_delay_s", self.reaction_delay_s, 0.0, 1.0)
         if self.fatigue_work_j is not None:
             _check("patient_fatigue_work_j", self.fatigue_work_j, 1e-6, 1e9)
+        for joint, bounds in (self.range_deg or {}).items():
+            if joint not in STRENGTH_NM_75KG or len(bounds) != 2 or not bounds[0] < bounds[1]:
+                raise InvalidInput(f"patient_range_deg.{joint}", bounds,
+                                   "a known joint with (min, max), min < max")
+
+    def q_bounds(self, robot) -> np.ndarray | None:
+        """The patient's own range in joint coordinates (2, dof) [rad] (inf elsewhere)."""
+        if not self.range_deg:
+            return None
+        lo, hi = np.full(robot.dof, -np.inf), np.full(robot.dof, np.inf)
+        for joint, (a, b) in self.range_deg.items():
+            j = robot.joint_names.index(joint)
+            ends = np.sort(robot.q_from_anatomical(np.radians(np.full((2, robot.dof), 0.0)
+                                                              + np.array([[a], [b]])))[:, j])
+            lo[j], hi[j] = ends
+        return np.stack([lo, hi])
 
     def joint_table(self, joint_names, body_mass_kg: float) -> np.ndarray:
         """(dof, 5): strength [N·m], kp, kd, k_i, b_i per joint."""
@@ -82,15 +102,18 @@ def _check(field: str, value, lo: float, hi: float) -> None:
         raise InvalidInput(field, value, f"a number from {lo:g} to {hi:g}")
 
 
-def intent_rows(q: np.ndarray, qd: np.ndarray, keyframe_ticks, arm_weight, *,
-                overshoot_rad: float, delay_ticks: int, period_s: float) -> np.ndarray:
+def intent_rows(q: np.ndarray, qd: np.ndarray, keyframe_ticks, arm_model, *,
+                overshoot_rad: float, delay_ticks: int, period_s: float,
+                q_bounds: np.ndarray | None = None) -> np.ndarray:
     """The patient's intent at the control period ``period_s`` from the planned q, qd (n, dof) and the
-    ticks of its keyframes: (n, 3 dof) rows of q_intent, qd_intent and the arm's weight there
-    (``arm_weight``: q (n, dof) -> (n, dof) N·m). Every keyframe a joint moves into is aimed
+    ticks of its keyframes: (n, 3 dof) rows of q_intent, qd_intent and the torque the patient's
+    internal model of the arm says the intended motion takes (``arm_model``: q, qd, qdd
+    (n, dof) -> (n, dof) N·m: the arm's inverse dynamics, its weight and passive tone included). Every keyframe a joint moves into is aimed
     ``overshoot_rad`` past it in the direction of travel: the aim's offset moves from one
     keyframe's to the next along a minimum-jerk profile of the segment's time, so the intent
-    stays smooth. Then the whole is delayed by ``delay_ticks`` (the patient starts late and
-    holds the first pose)."""
+    stays smooth. ``q_bounds`` ((2, dof) [rad]): the patient's own range, where the intent
+    stops. Then the whole is delayed by ``delay_ticks`` (the patient starts late and holds the
+    first pose)."""
     q, qd = np.array(q, float), np.array(qd, float)
     n = len(q)
     if overshoot_rad > 0 and n > 1:
@@ -106,10 +129,23 @@ def intent_rows(q: np.ndarray, qd: np.ndarray, keyframe_ticks, arm_weight, *,
                     / ((b - a) * period_s))[:, None]
             q[a + 1:b + 1] += o_a + (o_b - o_a) * shape
             qd[a + 1:b + 1] += (o_b - o_a) * rate
+    if q_bounds is not None and (np.clip(q, *q_bounds) != q).any():
+        # stop at the own range, the corner rounded over 2 x 0.3 s (a smooth intent)
+        width = max(1, round(0.3 / period_s))
+        kernel = np.ones(width) / width
+        clipped = np.clip(q, q_bounds[0], q_bounds[1])
+        padded = np.concatenate((np.repeat(clipped[:1], width, axis=0), clipped,
+                                 np.repeat(clipped[-1:], width, axis=0)))
+        kernel = np.convolve(kernel, kernel)       # twice: a smooth velocity too
+        smooth = np.column_stack([np.convolve(padded[:, j], kernel, mode="same")
+                                  for j in range(q.shape[1])])[width:width + n]
+        q = np.clip(smooth, q_bounds[0], q_bounds[1])
+        qd = np.gradient(q, period_s, axis=0)
     if delay_ticks > 0:
         q = np.concatenate((np.repeat(q[:1], delay_ticks, axis=0), q))[:n]
         qd = np.concatenate((np.zeros((delay_ticks, q.shape[1])), qd))[:n]
-    return np.ascontiguousarray(np.concatenate((q, qd, arm_weight(q)), axis=1))
+    qdd = np.gradient(qd, period_s, axis=0)
+    return np.ascontiguousarray(np.concatenate((q, qd, arm_model(q, qd, qdd)), axis=1))
 
 
 _vec, _mat = types.float64[::1], types.float64[:, ::1]

@@ -72,6 +72,13 @@ class ArmDynamics:
         out -= self.passive(q, qd)
         return out
 
+    def inverse_rows(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """:meth:`inverse` for each row of q, qd, qdd ((n, dof) each): (n, dof) [N·m]."""
+        out = np.empty(np.shape(q))
+        self.rne_rows(q, qd, qdd, out)
+        out -= self.passive(np.asarray(q, float), np.asarray(qd, float))
+        return out
+
     def torque(self, q, qd=None, qdd=None) -> np.ndarray:
         """:meth:`inverse` with checks; qd and qdd default to zero (the arm held still)."""
         arrays = [np.asarray(x if x is not None else np.zeros(self.dof), dtype=float)
