@@ -60,3 +60,23 @@ def test_mode_settings_refuse_bad_values_naming_the_field():
     with pytest.raises(InvalidInput, match="interaction.stiffness"):
         ModeSettings.from_dict({"mode": "assist", "stiffness": 3})
     assert ModeSettings.from_dict(ModeSettings(mode="resist").to_dict()).mode == "resist"
+
+
+def test_simulate_assesses_the_rom_and_teaches_an_exercise_in_transparent_mode(capsys):
+    code = main(["simulate", "elbow_flexion", "--robot", "exo6", "--mode", "transparent",
+                 "--patient-model", "active", "--patient-range", "elbow_flexion", "25", "90",
+                 "--fraction", "1", "--repetitions", "1", "--hold-s", "2",
+                 "--assess-rom", "active", "--teach", "my reach", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    data = json.loads(out)
+    proposed = data["rom_proposal"]["rom"]["joints"]["elbow_flexion"]
+    assert abs(proposed["min_deg"] - 25) <= 3 and abs(proposed["max_deg"] - 90) <= 3
+    assert data["rom_proposal"]["kind"] == "active"
+    assert len(data["demonstration"]["keyframes"]) >= 3
+    assert data["demonstration"]["planned_duration_s"] > 5
+
+
+def test_assessment_outside_transparent_mode_exits_2_naming_it(capsys):
+    code, out, err = _simulate(capsys, "--mode", "assist", "--assess-rom", "active")
+    assert code == 2 and "--assess-rom" in err

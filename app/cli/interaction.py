@@ -41,6 +41,15 @@ def add_interaction_options(parser: argparse.ArgumentParser) -> None:
                        "contracture)")
     group.add_argument("--patient-fatigue-work-j", type=finite_float, default=None,
                        metavar="W", help="active patient: capacity falls to 1/e after W joules")
+    group.add_argument("--patient-range", nargs=3, action="append", default=[],
+                       metavar=("JOINT", "MIN", "MAX"), help="active patient: the patient's own "
+                       "active range of a joint [anatomical deg] (repeatable)")
+    group.add_argument("--assess-rom", choices=("active", "passive"), default=None,
+                       help="transparent mode: propose a ROM version from the reached range "
+                       "(JSON rom_proposal; confirm it with PUT /patients/{pid}/rom)")
+    group.add_argument("--teach", default=None, metavar="NAME",
+                       help="transparent mode: the demonstrated motion as a custom exercise "
+                       "(JSON demonstration: keyframes and its plan's duration)")
 
 
 def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
@@ -48,8 +57,12 @@ def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
     """(the mode's settings, None for passive; the active patient, None unless
     ``--patient-model active``), validated against the supervisor's limits."""
     active = args.patient_model == "active"
-    for name in ("patient_capacity", "patient_overshoot_deg", "patient_fatigue_work_j"):
-        if getattr(args, name) is not None and not active:
+    if (args.assess_rom or args.teach) and args.mode != "transparent":
+        raise InvalidInput("--assess-rom/--teach", args.assess_rom or args.teach,
+                           "with --mode transparent")
+    for name in ("patient_capacity", "patient_overshoot_deg", "patient_fatigue_work_j",
+                 "patient_range"):
+        if getattr(args, name) not in (None, []) and not active:
             raise InvalidInput("--" + name.replace("_", "-"), getattr(args, name),
                                "with --patient-model active")
     if args.mode != "passive" and args.driver != "twin":
@@ -62,7 +75,8 @@ def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
         patient = ActivePatient(
             capacity=1.0 if args.patient_capacity is None else args.patient_capacity,
             overshoot_deg=args.patient_overshoot_deg or 0.0,
-            fatigue_work_j=args.patient_fatigue_work_j)
+            fatigue_work_j=args.patient_fatigue_work_j,
+            range_deg=_ranges(args.patient_range) or None)
     if args.mode == "passive":
         return None, patient
     initial = args.assist_initial if args.assist_initial is not None else args.assist_max
@@ -72,3 +86,30 @@ def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
                             weight_support=args.weight_support)
     settings.check_resistance(limits, robot.joint_names)
     return settings, patient
+
+
+def _ranges(rows) -> dict:
+    out = {}
+    for joint, lo, hi in rows:
+        try:
+            out[joint] = (float(lo), float(hi))
+        except ValueError:
+            raise InvalidInput("--patient-range", [joint, lo, hi], "JOINT MIN MAX in degrees"
+                               ) from None
+    return out
+
+
+def assessment_and_teaching(args, recording, robot, rom) -> dict:
+    """The JSON additions of --assess-rom and --teach (empty without them)."""
+    from app.interaction.assessment import rom_proposal
+    from app.interaction.teaching import exercise_from_demonstration
+    out = {}
+    if recording is None:
+        return out
+    if args.assess_rom:
+        out["rom_proposal"] = rom_proposal(recording, robot, rom, kind=args.assess_rom)
+    if args.teach:
+        shown = exercise_from_demonstration(recording, robot, rom, name=args.teach)
+        out["demonstration"] = {"name": args.teach, "keyframes": shown.keyframes,
+                                "planned_duration_s": shown.plan.duration_s}
+    return out

@@ -17,7 +17,8 @@ from app.control.fault_injection import Fault, FaultInjection
 from app.control.driver import DriverFault
 from app.control.recording import recording_csv
 from app.control.rehearsal import rehearse
-from app.cli.interaction import add_interaction_options, interaction_from_args
+from app.cli.interaction import (add_interaction_options, assessment_and_teaching,
+                                 interaction_from_args)
 from app.interaction.setup import prepare_interaction
 from app.drives import dry_run_faults
 from app.exceptions import InvalidInput
@@ -127,6 +128,7 @@ def _simulate(args: argparse.Namespace) -> Result:
     finally:
         driver.close()
     recording = summary.pop("recording", None)
+    summary.update(assessment_and_teaching(args, recording, robot, rom))
     if args.out_csv is not None:
         _write_csv(args.out_csv, recording, robot)
     data = {"exercise": plan.exercise, "robot": robot.id, "driver": args.driver,
