@@ -84,6 +84,9 @@ def test_metric_observations_have_local_codes_ucum_units_and_the_stored_values(m
     assert len(rms["component"]) == 6
     assert by_id[f"{sid}-peak-speed"]["valueQuantity"]["code"] == "m/s"
     assert by_id[f"{sid}-interaction-torque-peak"]["valueQuantity"]["code"] == "N.m"
+    work = by_id[f"{sid}-robot-work"]["valueQuantity"]
+    assert work["code"] == "J" and work["value"] == pytest.approx(metrics["work"]["robot_work_j"])
+    assert by_id[f"{sid}-interaction-torque-rms"]["valueQuantity"]["code"] == "N.m"
     for observation in by_id.values():
         assert observation["subject"]["reference"] == f"Patient/{made.patient_id}"
         assert observation["status"] == "final"

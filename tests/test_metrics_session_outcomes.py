@@ -48,6 +48,9 @@ def test_the_document_has_every_metric_of_the_motion_phase(exo6):
     assert hand["movements"] == 1 and hand["velocity_peaks"] == 1
     assert -1.6 < hand["sparc"] < -1.3 and hand["ldlj"] < 0
     assert doc["interaction"]["elbow_flexion"]["peak_nm"] == pytest.approx(0.7)
+    assert set(doc["work"]) == {"robot_work_j", "robot_positive_work_j",
+                                "interaction_torque_rms_nm"}
+    assert doc["work"]["robot_positive_work_j"] >= max(doc["work"]["robot_work_j"], 0.0)
     assert doc["safety_events"] == {"count": 1, "by_kind": {"interaction": 1},
                                     "events": events}
 
@@ -58,3 +61,15 @@ def test_an_empty_recording_gives_an_empty_but_valid_document(exo6):
     json.dumps(doc, allow_nan=False)
     assert doc["samples"] == 0 and doc["hand"]["movements"] == 0
     assert doc["tracking"]["rms_deg"] is None
+    assert doc["work"]["robot_work_j"] is None
+
+
+def test_session_outcomes_carry_the_robots_work_on_the_arm():
+    import numpy as np
+    from app.interaction.work import robot_work
+    qd = np.array([[0.1, 0.0], [0.1, 0.0], [-0.1, 0.0]])
+    tau = np.array([[2.0, 1.0], [2.0, 1.0], [2.0, np.nan]])
+    work = robot_work(qd, tau, 0.01)
+    assert work["robot_work_j"] == pytest.approx(0.002)          # 0.2 W, 0.2 W, -0.2 W
+    assert work["robot_positive_work_j"] == pytest.approx(0.004)
+    assert work["interaction_torque_rms_nm"] == pytest.approx(np.sqrt((4 * 3 + 1 * 2) / 5))

@@ -69,6 +69,10 @@ def session_observations(record, metrics: dict, *, performer: dict) -> list[dict
                        max((v["peak_nm"] for v in metrics["interaction"].values()
                             if v["peak_nm"] is not None), default=None), common,
                        components=[(j, v["peak_nm"]) for j, v in metrics["interaction"].items()]))
+    work = metrics.get("work") or {}
+    out.append(_metric(s["id"], "robot-work", work.get("robot_work_j"), common))
+    out.append(_metric(s["id"], "interaction-torque-rms", work.get("interaction_torque_rms_nm"),
+                       common))
     return out
 
 

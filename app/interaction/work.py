@@ -18,6 +18,18 @@ from app.motion.samples import PHASES
 _MOTION = PHASES.index("motion")
 
 
+def robot_work(qd: np.ndarray, tau_interaction: np.ndarray, period_s: float) -> dict:
+    """The robot's work from samples (n, dof) every ``period_s``: ``robot_work_j`` (net),
+    ``robot_positive_work_j`` and ``interaction_torque_rms_nm`` (NaN samples left out)."""
+    power = np.nan_to_num(np.asarray(tau_interaction) * np.asarray(qd))
+    tau = np.asarray(tau_interaction, float)
+    finite = tau[np.isfinite(tau)]
+    return {"robot_work_j": float(power.sum() * period_s),
+            "robot_positive_work_j": float(np.clip(power, 0.0, None).sum() * period_s),
+            "interaction_torque_rms_nm": float(np.sqrt(np.mean(finite ** 2))) if finite.size
+            else None}
+
+
 def work_summary(recording, period_s: float, joint_names) -> dict:
     """The work figures of the motion phase of ``recording`` (sampled every ``period_s``)."""
     moving = recording.phase == _MOTION if recording.n else np.zeros(0, bool)
@@ -27,8 +39,8 @@ def work_summary(recording, period_s: float, joint_names) -> dict:
                 "interaction_torque_rms_nm": 0.0, "interaction_torque_rms_by_joint_nm": {}}
     qd = recording.qd[moving]
     tau = recording.tau_interaction[moving]
-    robot_power = tau * qd
-    robot_positive = float(np.clip(robot_power, 0.0, None).sum() * period_s)
+    robot = robot_work(qd, tau, period_s)
+    robot_positive = robot["robot_positive_work_j"]
     patient = recording.tau_patient[moving]
     known = bool(np.isfinite(patient).all())
     patient_net = patient_positive = fraction = None
@@ -39,9 +51,7 @@ def work_summary(recording, period_s: float, joint_names) -> dict:
         total = robot_positive + patient_positive
         fraction = float(robot_positive / total) if total > 0 else None
     rms_by_joint = np.sqrt(np.mean(tau ** 2, axis=0))
-    return {"robot_work_j": float(robot_power.sum() * period_s),
-            "robot_positive_work_j": robot_positive, "patient_work_j": patient_net,
+    return {**robot, "patient_work_j": patient_net,
             "patient_positive_work_j": patient_positive, "robot_work_fraction": fraction,
-            "interaction_torque_rms_nm": float(np.sqrt(np.mean(tau ** 2))),
             "interaction_torque_rms_by_joint_nm": dict(zip(joint_names,
                                                            map(float, rms_by_joint)))}

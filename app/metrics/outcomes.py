@@ -12,12 +12,14 @@ from collections import Counter
 
 import numpy as np
 
+from app.interaction.work import robot_work
 from app.metrics.hand import hand_positions_m, movements, path_length_ratio
 from app.metrics.interaction import resistance
 from app.metrics.joints import range_deg, rom_comparison, tracking_error_deg
 from app.metrics.signals import SessionSignals
 
-METRICS_VERSION = 1             # bump when a definition changes: stored outcomes are recomputed
+METRICS_VERSION = 2             # bump when a definition changes: stored outcomes are recomputed
+# 2: "work", the robot's mechanical work on the arm (app.interaction.work.robot_work)
 
 
 def _num(value) -> float | None:
@@ -78,6 +80,11 @@ def session_outcomes(signals: SessionSignals, robot, *, rom_joints: dict,
                                          "max_deg": _num(tracking["max_deg"][j])}
                                   for j, name in enumerate(names)} if motion.n else {}},
         "hand": hand,
+        # the patient's torque is not among the recorded channels: the robot's share of the
+        # positive work is the dry run's (rehab simulate), not a session's
+        "work": {key: _num(value) for key, value in robot_work(
+            motion.qd, motion.tau_interaction, 1.0 / fs).items()} if motion.n > 1 else
+        {"robot_work_j": None, "robot_positive_work_j": None, "interaction_torque_rms_nm": None},
         "interaction": {} if res is None else {
             name: {"peak_nm": _num(res.peak_nm[j]), "rms_nm": _num(res.rms_nm[j]),
                    "stiffness_nm_per_rad": _num(res.stiffness_nm_per_rad[j]),

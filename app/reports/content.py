@@ -76,6 +76,13 @@ def build_content(db, record: SessionRecord, history: list[SessionRecord]) -> Re
                                    f"{fmt(rx['rom'].get('max_acceleration_deg_s2'), 1)} deg/s2"),
                           ("Prescribed by", f"{rx['created_by']} at {rx['created_at']}")]),
         ("Twin dry run", _dry_run(s.get("dry_run"))),
+        ("Work", [("Interaction mode", fmt((rx.get("interaction") or {}).get("mode", "passive"))),
+                  ("Robot work on the arm", fmt(metrics.get("work", {}).get("robot_work_j"), 3,
+                                                " J")),
+                  ("Robot positive work", fmt(metrics.get("work", {}).get(
+                      "robot_positive_work_j"), 3, " J")),
+                  ("Interaction torque RMS", fmt(metrics.get("work", {}).get(
+                      "interaction_torque_rms_nm"), 3, " N.m"))]),
     ]
     tables = {"rom_snapshot": _rom_snapshot(rx), "joints": _joint_table(metrics),
               "hand": _hand_table(metrics), "events": _events_table(metrics)}
