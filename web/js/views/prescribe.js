@@ -8,6 +8,12 @@ import { curveChart } from "../charts.js";
 import { busy, clear, field, h, notice, select } from "../dom.js";
 import { plainRefusal, robotLabel, withJointNames } from "../labels.js";
 
+// The interaction mode's fields: sent as the prescription's `interaction` object.
+const INTERACTION_FIELDS = ["mode", "assist_max", "resist_damping_nm_s_rad", "weight_support"];
+const MODES = [["passive", "Passive (the robot moves the arm)"],
+  ["transparent", "Transparent (the patient moves, the robot carries itself)"],
+  ["assist", "Assist as needed"], ["resist", "Resistive"]];
+
 const PARAMETER_LABELS = {
   duration_s: "Moving time of one repetition (s)", repetitions: "Repetitions",
   hold_s: "Rest at each end (s)", fraction: "Part of the range used (0 to 1)",
@@ -39,6 +45,16 @@ export async function render(main, [pid]) {
           "Cycles before the repetitions, starting short of the limits"),
         field("Warm-up starts inside the limits by (°)", h("input", { name: "warm_up_start_deg", type: "number",
           min: 0, max: 45, step: 1, value: 10 })))),
+    h("details", { id: "interaction-options" }, h("summary", {}, "Interaction mode"),
+      h("div", { class: "form-grid" },
+        field("Mode", select("mode", MODES, "passive"),
+          "Sessions run passive in this version; rehearse the others with rehab simulate --mode"),
+        field("Largest assistance (0 to 1)", h("input", { name: "assist_max", type: "number", min: 0, max: 1, step: 0.05 }),
+          "Assist as needed: empty for 1"),
+        field("Resistance (N·m·s/rad)", h("input", { name: "resist_damping_nm_s_rad", type: "number", min: 0, max: 50, step: 0.5 }),
+          "Resistive: viscous resistance; empty for 2"),
+        field("Weight support (0 to 1)", h("input", { name: "weight_support", type: "number", min: 0, max: 1, step: 0.05 }),
+          "Transparent: the share of the arm's weight the robot carries; empty for 0"))),
     field("Notes", h("textarea", { name: "notes", rows: 2, maxlength: 2000 })),
     refusal,
     h("div", { class: "actions" }, h("button", { type: "submit" }, "Plan and save the prescription")));
@@ -78,7 +94,9 @@ export async function render(main, [pid]) {
     const values = {};
     for (const el of form.elements) {
       if (!el.name || el.value === "") continue;
-      values[el.name] = el.type === "number" ? Number(el.value) : el.value;
+      const value = el.type === "number" ? Number(el.value) : el.value;
+      if (INTERACTION_FIELDS.includes(el.name)) (values.interaction ??= {})[el.name] = value;
+      else values[el.name] = value;
     }
     try {
       const saved = await busy(form, () => api.post(`/patients/${pid}/prescriptions`, values));

@@ -47,6 +47,9 @@ export async function render(main, [id]) {
     h("p", {}, `${rx.repetitions} repetitions of ${num(rx.duration_s, 1, " s")} on ${rx.robot}; the whole motion takes `,
       h("strong", {}, num(rx.planned_duration_s, 1, " s")),
       `. Planned within range-of-motion version ${rx.rom_version}, ${when(rx.created_at)} by ${rx.created_by}.`),
+    h("p", { id: "interaction-mode" }, "Interaction mode: ", h("strong", {}, rx.interaction?.mode ?? "passive"),
+      rx.interaction && rx.interaction.mode !== "passive"
+        ? " (sessions run passive in this version: starting it is refused; rehearse it with rehab simulate --mode)" : ""),
     h("div", {}, rx.adjustments.length ? notice("info", h("strong", {}, "The planner adjusted: "),
       h("ul", {}, rx.adjustments.map((a) => h("li", {}, withJointNames(a))))) : null),
     h("section", { "aria-labelledby": "start-title" }, h("h2", { id: "start-title" }, "Run it"), startForm),
