@@ -74,7 +74,7 @@ def test_interaction_commands_reach_the_drives_as_cst_torques_and_a_position_com
         assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)
         state = _periods(driver, 30)
         assert drives[ELBOW].target_torque == driver.units.per_mille_from_tau(tau)[ELBOW] != 0
-        assert state.qd[ELBOW] > 0 and state.fault is None        # pushed by the torque
+        assert state.qd[ELBOW] > 0 and state.fault is None, (state.qd, state.fault)
         # a stop: position set-points, held by the console's loop through CST torques (a drive
         # switches modes only at rest)
         for _ in range(200):
@@ -82,6 +82,6 @@ def test_interaction_commands_reach_the_drives_as_cst_torques_and_a_position_com
             driver.sync()
         held = driver.read()
         assert held.fault is None, held.fault
-        assert abs(held.qd[ELBOW]) < 0.5 * abs(state.qd[ELBOW])
-        assert abs(held.q[ELBOW] - state.q[ELBOW]) < np.radians(3.0)
+        assert abs(held.qd[ELBOW]) < 0.5 * abs(state.qd[ELBOW]), (held.qd, state.qd)
+        assert abs(held.q[ELBOW] - state.q[ELBOW]) < np.radians(3.0), (held.q, state.q)
         assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)

@@ -173,13 +173,6 @@ class CanopenDriver:
             cycle.stream(self.units.counts_from_q(q))
 
     def _torque_position_loop(self, q: np.ndarray, qd: np.ndarray) -> None:
-        if getattr(self, "_loop_gains", None) is None:
-            from app.twin.device import load_device_parameters
-            device = load_device_parameters(self.robot)
-            inertia = (device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
-                       + 0.05)
-            omega = 2.0 * np.pi * _POSITION_LOOP_HZ
-            self._loop_gains = (omega ** 2 * inertia, 2.0 * omega * inertia)
         stiffness, damping = self._loop_gains
         zero = np.zeros(self.dof)
         self.command_interaction(InteractionCommand(np.asarray(q, float), np.asarray(qd, float),
@@ -189,7 +182,14 @@ class CanopenDriver:
     def configure_interaction(self, law, *, weight_support: float = 0.0) -> None:
         """The walls and compensation for :meth:`command_interaction` (an
         :class:`app.motion.interaction.InteractionLaw`). ``weight_support`` is accepted for the
-        protocol; the console carries no arm weight on the drives in this version."""
+        protocol; the console carries no arm weight on the drives in this version. Also sizes
+        the console's position loop for position commands in CST from the robot's model
+        (reflected rotor inertia plus a rough arm's), read here, never in the loop."""
+        from app.twin.device import load_device_parameters
+        device = load_device_parameters(self.robot)
+        inertia = device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2 + 0.05
+        omega = 2.0 * np.pi * _POSITION_LOOP_HZ
+        self._loop_gains = (omega ** 2 * inertia, 2.0 * omega * inertia)
         self._law = law.table()
 
     def compensation(self) -> tuple[np.ndarray, np.ndarray]:
