@@ -54,7 +54,8 @@ def database_counts(server) -> dict[str, int]:
         moved = [j for j in metrics["joints"] if metrics["rom"][j]["commanded_deg"][0] is not None
                  and metrics["rom"][j]["commanded_deg"][1] - metrics["rom"][j]["commanded_deg"][0]
                  >= 0.5]
-        observations += len(moved) + 10        # + tracking rms/max, 7 hand metrics, torque
+        observations += len(moved) + 12   # + tracking rms/max, 7 hand metrics, peak torque,
+        #                                   robot work, interaction torque RMS
     counts = {"Patient": count("SELECT count(*) FROM patients"),
               "ServiceRequest": count("SELECT count(*) FROM prescriptions"),
               "Procedure": count("SELECT count(*) FROM sessions"),
