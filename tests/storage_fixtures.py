@@ -1,13 +1,35 @@
-"""Storage fixtures: a migrated database file, and a stored session with all it points to."""
+"""Storage fixtures: a migrated database on each engine (a SQLite file; a PostgreSQL database
+of the session's throw-away cluster), and a stored session with all it points to."""
 
 import pytest
 
 from app.storage import Storage
 from app.storage import patients, prescriptions, sessions
 
+ENGINES = ("sqlite", "postgresql")
+
+
+def engine_storage(request, tmp_path, engine: str, *, migrated: bool = True) -> Storage:
+    """A new database on ``engine``."""
+    if engine == "sqlite":
+        storage = Storage(tmp_path / "console.db")
+        if migrated:
+            storage.migrate()
+        return storage
+    cluster = request.getfixturevalue("postgres_cluster")
+    return Storage(cluster.new_database(migrated=migrated))
+
+
+@pytest.fixture(params=ENGINES)
+def migrated_storage(request, tmp_path) -> Storage:
+    storage = engine_storage(request, tmp_path, request.param)
+    yield storage
+    storage.close()
+
 
 @pytest.fixture
-def migrated_storage(tmp_path) -> Storage:
+def sqlite_storage(tmp_path) -> Storage:
+    """A migrated SQLite file (for what only SQLite has: pragmas, WAL)."""
     storage = Storage(tmp_path / "console.db")
     storage.migrate()
     return storage
@@ -15,7 +37,9 @@ def migrated_storage(tmp_path) -> Storage:
 
 @pytest.fixture
 def migrated_db(migrated_storage):
-    return migrated_storage.connect()
+    db = migrated_storage.connect()
+    yield db
+    db.close()
 
 
 def new_session(db, *, mrn: str = "S-1") -> dict:
@@ -30,3 +54,27 @@ def new_session(db, *, mrn: str = "S-1") -> dict:
     return sessions.create_session(db, prescription_id=prescription["id"],
                                    patient_id=patient["id"], driver="twin", realtime=True,
                                    created_by="user:c")
+
+
+def session_in_first_schema(db, *, mrn: str = "S-1", status: str = "pending") -> dict:
+    """A session of a new patient written with 0001's columns only (for a database migrated
+    part-way, which the storage functions of today cannot write): ``{"id", "patient_id"}``."""
+    def add(table: str, row: dict) -> int:
+        cursor = db.execute(f"INSERT INTO {table} ({', '.join(row)}) VALUES "
+                            f"({', '.join('?' for _ in row)})", tuple(row.values()))
+        return cursor.lastrowid
+    pid = add("patients", {"mrn": mrn, "name": "Sam", "side": "left", "created_at": "t0",
+                           "updated_at": "t0"})
+    rom = add("rom_profiles", {"patient_id": pid, "robot": "exo6", "version": 1, "joints": "{}",
+                               "max_velocity_deg_s": 20, "max_acceleration_deg_s2": 40,
+                               "created_by": "t", "created_at": "t0"})
+    rx = add("prescriptions", {"patient_id": pid, "robot": "exo6", "exercise": "elbow_lift",
+                               "parameters": "{}", "rom_profile_id": rom, "rom": "{}",
+                               "segments_m": "{}", "plan": "{}", "created_by": "t",
+                               "created_at": "t0"})
+    sid = add("sessions", {"prescription_id": rx, "patient_id": pid, "driver": "twin",
+                           "realtime": 1, "status": status, "created_by": "t",
+                           "created_at": "t0"})
+    if getattr(db, "dialect", "sqlite") == "sqlite":
+        db.conn.commit()
+    return {"id": sid, "patient_id": pid}

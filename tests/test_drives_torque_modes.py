@@ -67,7 +67,7 @@ def test_interaction_commands_reach_the_drives_as_cst_torques_and_a_position_com
                                        friction_nm=np.zeros(robot.dof),
                                        viscous_nm_s_rad=np.zeros(robot.dof),
                                        wall_damping_nm_s_rad=np.zeros(robot.dof))
-        driver.configure_interaction(law)
+        driver.configure_interaction(law, inertia_kg_m2=np.full(robot.dof, 0.1))
         tau = np.zeros(robot.dof)
         tau[ELBOW] = 0.5
         driver.command_interaction(InteractionCommand.torque(start.q, tau))

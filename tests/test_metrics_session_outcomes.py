@@ -66,7 +66,7 @@ def test_an_empty_recording_gives_an_empty_but_valid_document(exo6):
 
 def test_session_outcomes_carry_the_robots_work_on_the_arm():
     import numpy as np
-    from app.interaction.work import robot_work
+    from app.metrics.work import robot_work
     qd = np.array([[0.1, 0.0], [0.1, 0.0], [-0.1, 0.0]])
     tau = np.array([[2.0, 1.0], [2.0, 1.0], [2.0, np.nan]])
     work = robot_work(qd, tau, 0.01)

@@ -7,22 +7,12 @@ benchmarks, never by timed unit tests.
 from __future__ import annotations
 
 import time
-from typing import Callable, NamedTuple
+from typing import NamedTuple
+from collections.abc import Callable
 
-# Add a module here to add its suite.
-SUITE_MODULES = {
-    "kinematics": "app.bench.kinematics",
-    "accuracy": "app.bench.accuracy",
-    "trajectory": "app.bench.trajectory",
-    "twin": "app.bench.twin",
-    "api": "app.bench.api",
-    "control": "app.bench.control",
-    "reports": "app.bench.reports",
-    "drives": "app.bench.drives",
-    "recording": "app.bench.recording",
-    "mocap": "app.bench.mocap",
-    "interaction": "app.bench.interaction",
-}
+# The suites, by name (each a module of this package, imported when it runs: app.bench.suites).
+SUITE_NAMES = ("kinematics", "accuracy", "trajectory", "twin", "api", "control", "reports",
+               "drives", "recording", "mocap", "interaction")
 
 
 class Timing(NamedTuple):

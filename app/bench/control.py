@@ -1,4 +1,4 @@
-"""Control timings: the dry run's speed (controller + supervisor + recording on the twin; exo6's
+"""Control timings: the dry run's speed (controller + supervisor + recording on the twin; exo6's and exo7's
 against raw ``mj_step`` in :mod:`app.bench.dry_run`), the
 stop (latency to the first braking tick on a real-time twin; time and travel to a measured rest
 at the acceleration caps) and the controller process's real-time period error while the web
@@ -135,7 +135,8 @@ def _stop_latency(runs: int) -> Timing:
                                                  arm_weight=ArmWeight(robot)),
                                 heartbeat=heartbeat)
         done: list = []
-        worker = threading.Thread(target=lambda: done.append(controller.run(motion)))
+        worker = threading.Thread(target=lambda done=done, controller=controller:
+                                  done.append(controller.run(motion)))
         worker.start()
         deadline = time.monotonic() + 0.8 + 0.137 * i        # off the tick grid
         while time.monotonic() < deadline:
@@ -159,7 +160,7 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
     p50/p99. A request on a connection the server closed (keep-alive races under this load) is
     counted, not fatal."""
     from app.api.embedded import serve_in_thread
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.api.settings import Settings
     from app.storage import Storage
     from app.storage import users as user_store

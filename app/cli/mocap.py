@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.cli import Result, add_command
+from app.api.settings import db_target
+from app.cli.command import Result, add_command
 from app.cli.arguments import finite_float
 from app.kinematics import known_robots, load_robot
 from app.mocap.marker_map import ROLES
@@ -31,14 +32,14 @@ def register(commands) -> None:
                         "the patient's custom exercise")
     parser.add_argument("--name", default=None, help="the saved exercise's name (default: the "
                         "file name)")
-    parser.add_argument("--db", type=Path, default=None, metavar="PATH",
+    parser.add_argument("--db", type=db_target, default=None, metavar="PATH",
                         help="database file (with --patient; default $REHAB_DB)")
 
 
 def _import(args: argparse.Namespace) -> Result:
     from app.mocap import import_motion
     robot = load_robot(args.robot)
-    rom, db = None, None
+    db = None
     if args.patient is not None:
         from app.cli.server import _storage
         from app.exceptions import InvalidInput

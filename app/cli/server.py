@@ -7,9 +7,8 @@ import getpass
 import os
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
-from app.cli import Result, add_command
+from app.cli.command import Result, add_command
 from app.exceptions import InvalidInput
 
 ADMIN_PASSWORD_ENV = "REHAB_ADMIN_PASSWORD"
@@ -44,6 +43,9 @@ def register(commands) -> None:
                        "to (POST /api/v1/sessions/{sid}/fhir-push)")
     serve.add_argument("--fhir-push-on-finish", action="store_true",
                        help="push every session to --fhir-push-url as soon as it finishes")
+    serve.add_argument("--station", type=_station, default=None, metavar="NAME",
+                       help="this console's station id, stored with its sessions and audit "
+                       "rows (default $REHAB_STATION, else the host name)")
     _add_db(serve)
 
     users = commands.add_parser("users", help="manage console users",
@@ -69,9 +71,11 @@ def register(commands) -> None:
 
 
 def _add_db(parser: argparse.ArgumentParser) -> None:
-    from app.api.settings import default_db_path
-    parser.add_argument("--db", type=Path, default=None, metavar="PATH",
-                        help=f"database file (default $REHAB_DB, else {default_db_path()})")
+    from app.api.settings import db_target, default_db_path
+    parser.add_argument("--db", type=db_target, default=None, metavar="PATH",
+                        help="database: a SQLite file, or postgresql://user@host:port/dbname "
+                        f"shared by several stations (default $REHAB_DB, else "
+                        f"{default_db_path()})")
 
 
 def _storage(args: argparse.Namespace):
@@ -86,7 +90,7 @@ def ensure_first_admin(storage, environ=os.environ) -> str | None:
     """With no enabled admin, create ``admin`` with ``$REHAB_ADMIN_PASSWORD`` or a new one-time
     password; returns the password it generated (None if none was needed or it came from the
     environment)."""
-    from app.api.passwords import hash_password, new_one_time_password
+    from app.accounts.passwords import hash_password, new_one_time_password
     from app.storage import users, write_transaction
     from app.storage.audit import record_audit
     db = storage.connect()
@@ -113,7 +117,7 @@ def _serve(args: argparse.Namespace) -> Result:
     import uvicorn
 
     from app.api.app import create_app
-    from app.api.settings import Settings, default_db_path
+    from app.api.settings import Settings, default_db_path, default_station
     if args.fhir_push_on_finish and not args.fhir_push_url:
         raise InvalidInput("--fhir-push-on-finish", True, "with --fhir-push-url URL, the FHIR "
                            "server to push to")
@@ -121,17 +125,29 @@ def _serve(args: argparse.Namespace) -> Result:
                         viewer_port=args.viewer_port, driver=args.driver,
                         can_interface=args.can_interface, can_channel=args.can_channel,
                         fhir_push_url=args.fhir_push_url,
-                        fhir_push_on_finish=args.fhir_push_on_finish)
+                        fhir_push_on_finish=args.fhir_push_on_finish,
+                        station=args.station or default_station())
     storage = _storage(args)
     password = ensure_first_admin(storage)
     if password:
         print(f"first admin created: user '{FIRST_ADMIN}', one-time password: {password}\n"
               "(shown once; change it with PATCH /api/v1/users/{id})", flush=True)
-    print(f"rehab console on http://{args.host}:{args.port} (database {storage.path})",
+    print(f"rehab console on http://{args.host}:{args.port} (database {storage.display}, "
+          f"station {settings.station})",
           flush=True)
     uvicorn.run(create_app(settings), host=args.host, port=args.port, access_log=False,
                 log_level="info")
     return Result("console stopped", {"stopped": True})
+
+
+def _station(value: str) -> str:
+    import re
+
+    from app.api.settings import STATION_PATTERN
+    if not re.match(STATION_PATTERN, value):
+        raise argparse.ArgumentTypeError(f"got {value!r}; allowed: 1 to 64 letters, digits, "
+                                         "'.', '_' or '-', starting with a letter or digit")
+    return value
 
 
 def _http_url(value: str) -> str:
@@ -147,7 +163,7 @@ def _read_password() -> str:
 
 
 def _add_user(args: argparse.Namespace) -> Result:
-    from app.api.passwords import hash_password
+    from app.accounts.passwords import hash_password
     from app.storage import users, write_transaction
     from app.storage.audit import record_audit
     password_hash = hash_password(_read_password())
@@ -164,7 +180,7 @@ def _add_user(args: argparse.Namespace) -> Result:
 
 
 def _add_token(args: argparse.Namespace) -> Result:
-    from app.api.passwords import new_bearer_token, secret_hash
+    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.storage import users, write_transaction
     from app.storage.audit import record_audit
     secret = new_bearer_token()

@@ -12,7 +12,7 @@ import numpy as np
 from app.control.braking import BackOff
 from app.control.controller import BLOCK_TICKS, Controller, Heartbeat, Motion, MotionRefused
 from app.control.summary import run_summary
-from app.interaction.work import work_summary
+from app.metrics.work import work_summary
 from app.safety import SafetyLimits, Supervisor
 
 

@@ -179,15 +179,14 @@ class CanopenDriver:
                                                     stiffness, damping, zero))
 
     # -- interaction commands (app.motion.interaction) ------------------------------------------
-    def configure_interaction(self, law, *, weight_support: float = 0.0) -> None:
+    def configure_interaction(self, law, *, weight_support: float = 0.0,
+                              inertia_kg_m2: np.ndarray) -> None:
         """The walls and compensation for :meth:`command_interaction` (an
         :class:`app.motion.interaction.InteractionLaw`). ``weight_support`` is accepted for the
-        protocol; the console carries no arm weight on the drives in this version. Also sizes
-        the console's position loop for position commands in CST from the robot's model
-        (reflected rotor inertia plus a rough arm's), read here, never in the loop."""
-        from app.twin.device import load_device_parameters
-        device = load_device_parameters(self.robot)
-        inertia = device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2 + 0.05
+        protocol; the console carries no arm weight on the drives in this version.
+        ``inertia_kg_m2`` (dof,) sizes the console's position loop for position commands in CST
+        (the robot's model: reflected rotor inertia plus a rough arm's)."""
+        inertia = np.asarray(inertia_kg_m2, dtype=float)
         omega = 2.0 * np.pi * _POSITION_LOOP_HZ
         self._loop_gains = (omega ** 2 * inertia, 2.0 * omega * inertia)
         self._law = law.table()

@@ -12,7 +12,7 @@ import json
 import time
 import urllib.error
 import urllib.request
-from typing import Callable
+from collections.abc import Callable
 
 from app.exceptions import InvalidInput
 from app.fhir.bundles import transaction
@@ -137,7 +137,7 @@ class PushOnFinish:
                 record_audit(db, principal=None, action="session.fhir_push", method="AUTO",
                              path=f"session {sid} finished", patient_id=patient_id,
                              after={"push": record["id"], "status": record["status"],
-                                    "url": s.fhir_push_url})
+                                    "url": s.fhir_push_url}, station=s.station)
             return record
         finally:
             db.close()

@@ -9,6 +9,7 @@ from app.interaction.modes import ModeSettings
 from app.interaction.schedule import InteractionSchedule
 from app.motion.interaction import InteractionLaw
 from app.twin.active_patient import ActivePatient, intent_rows
+from app.twin.device import load_device_parameters
 
 
 def keyframe_ticks(plan, period_s: float) -> list[int]:
@@ -35,8 +36,9 @@ _WALL_TIME_CONSTANT_S = 0.05
 
 def joint_inertia(driver) -> np.ndarray:
     """Each joint's inertia for sizing dampers [kg·m²]: the drive's reflected rotor inertia
-    plus a rough inertia of the patient's segments."""
-    device = driver.device
+    (the robot's model, ``models/twin/<robot>.toml``) plus a rough inertia of the patient's
+    segments."""
+    device = load_device_parameters(driver.robot)
     return (device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
             + _ARM_INERTIA_KG_M2)
 
@@ -52,7 +54,8 @@ def configure_driver(driver, limits, settings: ModeSettings) -> None:
                                    wall_damping_nm_s_rad=joint_inertia(driver)
                                    / _WALL_TIME_CONSTANT_S)
     driver.configure_interaction(law, weight_support=settings.weight_support
-                                 if settings.mode == "transparent" else 0.0)
+                                 if settings.mode == "transparent" else 0.0,
+                                 inertia_kg_m2=joint_inertia(driver))
 
 
 def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,

@@ -12,14 +12,14 @@ from collections import Counter
 
 import numpy as np
 
-from app.interaction.work import robot_work
+from app.metrics.work import robot_work
 from app.metrics.hand import hand_positions_m, movements, path_length_ratio
 from app.metrics.interaction import resistance
 from app.metrics.joints import range_deg, rom_comparison, tracking_error_deg
 from app.metrics.signals import SessionSignals
 
 METRICS_VERSION = 2             # bump when a definition changes: stored outcomes are recomputed
-# 2: "work", the robot's mechanical work on the arm (app.interaction.work.robot_work)
+# 2: "work", the robot's mechanical work on the arm (app.metrics.work.robot_work)
 
 
 def _num(value) -> float | None:

@@ -193,11 +193,12 @@ class TwinDriver:
         self._closed = True
 
     # -- interaction (app.motion.interaction) -------------------------------------------------
-    def configure_interaction(self, law: InteractionLaw, *, weight_support: float = 0.0
-                              ) -> None:
+    def configure_interaction(self, law: InteractionLaw, *, weight_support: float = 0.0,
+                              inertia_kg_m2=None) -> None:
         """The walls and compensation for interaction commands; ``weight_support`` 0..1: the
         share of the patient's arm weight the robot carries in them (0: the robot carries only
-        its own links)."""
+        its own links); ``inertia_kg_m2``: for the protocol (the twin's position servo stays
+        its own)."""
         if not 0.0 <= weight_support <= 1.0:
             raise InvalidInput("weight_support", weight_support, "a share from 0 to 1")
         self._law = law.table()
@@ -476,7 +477,7 @@ class TwinDriver:
         """The interaction-torque sensor from the arm's RNE at (q, qd) (each (..., dof)):
         minus its passive tone and minus the patient's spastic and end-range torque
         (``applied``, None for a relaxed arm); ``rne`` is updated in place and returned."""
-        rne -= self.arm.passive(q, qd)
+        self.arm.subtract_passive(q, qd, rne)
         if applied is not None:
             rne -= applied
         return rne
