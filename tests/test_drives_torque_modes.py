@@ -71,9 +71,11 @@ def test_interaction_commands_reach_the_drives_as_cst_torques_and_a_position_com
         tau = np.zeros(robot.dof)
         tau[ELBOW] = 0.5
         driver.command_interaction(InteractionCommand.torque(start.q, tau))
-        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)
+        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives), \
+            [d.mode for d in drives]
         state = _periods(driver, 30)
-        assert drives[ELBOW].target_torque == driver.units.per_mille_from_tau(tau)[ELBOW] != 0
+        wanted = driver.units.per_mille_from_tau(tau)[ELBOW]
+        assert drives[ELBOW].target_torque == wanted != 0, (drives[ELBOW].target_torque, wanted)
         assert state.qd[ELBOW] > 0 and state.fault is None, (state.qd, state.fault)
         # a stop: position set-points, held by the console's loop through CST torques (a drive
         # switches modes only at rest)
@@ -84,4 +86,5 @@ def test_interaction_commands_reach_the_drives_as_cst_torques_and_a_position_com
         assert held.fault is None, held.fault
         assert abs(held.qd[ELBOW]) < 0.5 * abs(state.qd[ELBOW]), (held.qd, state.qd)
         assert abs(held.q[ELBOW] - state.q[ELBOW]) < np.radians(3.0), (held.q, state.q)
-        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives)
+        assert all(d.mode == cia402.CYCLIC_SYNCHRONOUS_TORQUE for d in drives), \
+            [d.mode for d in drives]

@@ -42,8 +42,9 @@ _STATE_TIMEOUT_S = 1.0
 _REST_RAD_S = np.radians(0.5)          # a joint this slow is at rest (as the stop's REST_SPEED)
 
 
-# The console's position loop through CST torques after interaction commands [Hz].
-_POSITION_LOOP_HZ = 15.0
+# The console's position loop through CST torques after interaction commands [Hz]: slow
+# beside the SYNC period (the torque lands one period late), so it stays damped at 4 ms.
+_POSITION_LOOP_HZ = 5.0
 
 
 class CanopenDriver:
