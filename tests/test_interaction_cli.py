@@ -46,6 +46,7 @@ def test_simulate_in_resist_mode_has_the_robot_absorb_work(capsys):
     (["--mode", "assist", "--assist-max", "2"], "assist_max"),
     (["--mode", "resist", "--resist-damping-nm-s-rad", "40"], "resist_damping_nm_s_rad"),
     (["--mode", "assist", "--driver", "canopen"], "--mode"),
+    (["--mode", "assist", "--fault", "frozen_encoder"], "--fault"),
 ])
 def test_bad_interaction_options_exit_2_naming_them(capsys, argv, named):
     code, out, err = _simulate(capsys, *argv)

@@ -133,3 +133,13 @@ def test_a_transparent_demonstration_becomes_a_custom_exercise_through_the_keyfr
         captured=shown.captured)
     again = plan_exercise(rig.robot, template_from_record(saved), rom=rom)
     assert again.duration_s == pytest.approx(shown.plan.duration_s)
+
+
+def test_the_twin_and_the_canopen_driver_implement_the_interaction_protocols(rig):
+    from app.drives.driver import CanopenDriver
+    from app.motion import InteractionBlockDriver, InteractionDriver
+    assert isinstance(rig.twin, InteractionBlockDriver)
+    for name in ("configure_interaction", "compensation", "command_interaction"):
+        assert callable(getattr(CanopenDriver, name)), name
+    assert not hasattr(CanopenDriver, "run_block_interaction")
+    assert isinstance(rig.twin, InteractionDriver)

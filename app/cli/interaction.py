@@ -70,6 +70,10 @@ def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
                            "interaction modes run on the twin in this version)")
     if active and args.driver != "twin":
         raise InvalidInput("--patient-model", "active", "with --driver twin")
+    if (active or args.mode != "passive") and args.fault is not None:
+        raise InvalidInput("--fault", args.fault, "with --mode passive and a relaxed, spastic or "
+                           "stiff arm (fault injection does not wrap the interaction commands "
+                           "in this version)")
     patient = None
     if active:
         patient = ActivePatient(

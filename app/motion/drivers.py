@@ -13,6 +13,10 @@ set-points it is given and hands back every state it measured (:class:`JointStat
 controller checks the block with the supervisor exactly as it would tick by tick and, when a
 check trips at some tick, rewinds the driver to that tick. Set-points never depend on the
 measurements until something trips, so the outcome is the tick-by-tick one, sample for sample.
+
+An :class:`InteractionDriver` also takes interaction commands (impedance about a set-point, or
+torque, :mod:`app.motion.interaction`); an :class:`InteractionBlockDriver` runs blocks of them
+(the law that reads the measurement runs inside the driver, every physics step).
 """
 
 from __future__ import annotations
@@ -133,3 +137,32 @@ class BlockDriver(Driver, Protocol):
 
     def rewind(self, k: int) -> JointState:
         """Put the driver back exactly where it was at sample ``k`` of the last block."""
+
+
+@runtime_checkable
+class InteractionDriver(Driver, Protocol):
+    """A driver that takes interaction commands (:mod:`app.motion.interaction`): impedance about
+    a set-point, or torque, under a law of walls and compensation. The twin and the CANopen
+    driver implement it (the CANopen driver as CST torques, 0x6071)."""
+
+    def configure_interaction(self, law, *, weight_support: float = 0.0,
+                              inertia_kg_m2=None) -> None:
+        """The ROM walls and friction compensation (an ``InteractionLaw``) for the commands;
+        ``weight_support`` 0..1 of the arm's weight carried; ``inertia_kg_m2`` (dof,) sizes a
+        driver's own loops where it needs it."""
+
+    def compensation(self) -> tuple[np.ndarray, np.ndarray]:
+        """The friction the law compensates, from the robot's model: Coulomb [N·m] and viscous
+        [N·m·s/rad], each (dof,)."""
+
+    def command_interaction(self, command) -> None:
+        """An ``InteractionCommand`` for the coming period (each field (dof,)). A position
+        ``command`` afterwards returns to position control (a stop brakes on it)."""
+
+
+@runtime_checkable
+class InteractionBlockDriver(InteractionDriver, BlockDriver, Protocol):
+    """A fast simulated driver that also runs a block of interaction commands."""
+
+    def run_block_interaction(self, command) -> JointStates:
+        """:meth:`BlockDriver.run_block` for an ``InteractionCommand`` whose fields are (k, dof)."""
