@@ -309,9 +309,12 @@ class TwinDriver:
         return None if self._pacer is None else self._pacer.stats()
 
     def reset(self, q0=None) -> JointState:
-        """Back to rest at ``q0`` (default the start pose), unpowered, fault cleared, clock 0."""
+        """Back to rest at ``q0`` (default the start pose), unpowered, fault cleared, clock 0;
+        an active patient's intent is unbound (it was timed for the run before)."""
         self._check_open()
         self.disable()
+        self._intent = None
+        self._loop.set_patient(None)
         self._fault, self._diverged = None, False
         self._start(self.q0 if q0 is None else home_pose(self.robot, q0))
         return self.read()
