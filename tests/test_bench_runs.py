@@ -53,3 +53,13 @@ def test_every_named_suite_is_a_module_with_a_run():
     from app.bench.suites import SUITES
     assert tuple(SUITES) == SUITE_NAMES
     assert all(callable(module.run) for module in SUITES.values())
+
+
+def test_the_interaction_bench_reports_the_tick_cost_and_the_realtime_jitter(capsys):
+    assert main(["bench", "--quick", "--only", "interaction", "--json"]) == 0
+    rows = {row["name"]: row for row in json.loads(capsys.readouterr().out)["timings"]}
+    for mode in ("transparent", "assist"):
+        block = rows[f"exo6 {mode} tick in blocks of 1024"]
+        assert block["target_us"] == 20.0 and math.isfinite(block["per_item_us"])
+        assert rows[f"exo6 {mode} tick one at a time"]["per_item_us"] > 0
+    assert rows["exo6 assist rt jitter p99"]["target_us"] == 1000.0

@@ -15,7 +15,7 @@ LAYERS = (
     ("kinematics", "storage", "safety", "metrics", "drives"),
     ("trajectory", "accuracy", "twin"),
     ("control", "prescribing", "mocap"),
-    ("reports", "viewer"),
+    ("reports", "viewer", "interaction"),
     ("fhir",),
     ("sessions",),
     ("api",),

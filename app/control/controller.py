@@ -29,8 +29,8 @@ from collections.abc import Callable
 import numpy as np
 
 from app.control.braking import BackOff, SupervisedStop
-from app.control.motion_source import (PlannedMotion, first_set_point, motion_length,
-                                       phase_set_points, phase_windows)
+from app.control.motion_source import (PlannedMotion, first_set_point, motion_chunks,
+                                       motion_length)
 from app.motion.drivers import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
 from app.motion.samples import Sample, channel_values
@@ -153,10 +153,13 @@ class Controller:
 
     # -- the run ----------------------------------------------------------------------------------
     def run(self, motion: Motion, *, on_tick: Callable[[int, float], None] | None = None,
-            stop_at_s: float | None = None) -> RunResult:
+            stop_at_s: float | None = None, interaction=None) -> RunResult:
         """Run ``motion`` from the measured pose; returns when done or stopped and held.
         ``stop_at_s``: a scripted clinician Stop at that driver time (the dry run's
-        ``--stop-at-s``), at the same tick in blocks as tick by tick."""
+        ``--stop-at-s``), at the same tick in blocks as tick by tick. ``interaction``: an
+        :class:`app.interaction.InteractionSchedule`: the motion phase runs on its interaction
+        commands (the approach and every stop stay position-controlled); the supervisor checks
+        the plan as the reference."""
         start_wall = time.perf_counter()
         self.check_motion(motion)
         if self.supervisor.tripped is not None:
@@ -183,6 +186,7 @@ class Controller:
         self._stop_seen_at = None
         self._stop_tick = _ticks_until(stop_at_s, state.t_s, self.driver.period_s)
         self._on_tick, self._outcome = on_tick, None
+        self._schedule, self._motion_row, self._interacting = interaction, 0, False
         try:
             status, reason, event = self._loop(phases, recording, on_tick)
         finally:
@@ -208,57 +212,99 @@ class Controller:
         check, age, append = self.supervisor.check, self.heartbeat.age_s, recording.append
         stopped, stop_tick = self._stop.is_set, self._stop_tick
         tick = 0
-        for phase, q_cmd, qd_cmd, qdd_cmd in phase_set_points(phases):
-            state = read()
-            if on_tick is not None:
-                on_tick(tick, state.t_s)
-            if tick >= stop_tick:       # as in blocks: the stop's first tick checks it
-                self._scripted_stop(state.t_s)
-                return self._protective_stop(None, *self._last_command(recording),
-                                             recording, tick)
-            event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
-            if event is not None or stopped():
-                return self._protective_stop(event, *self._last_command(recording),
-                                             recording, tick)
-            command(q_cmd, qd_cmd)
-            append(state.t_s, phase, state, q_cmd, qd_cmd)
-            if publish is not None and tick % every == 0:
-                publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
-            sync()
-            tick += 1
+        for phase, motion in phases:
+            schedule = self._schedule if phase == 1 else None
+            self._motion_row, self._interacting = recording.n, schedule is not None
+            i = 0                               # the set-point's index within its phase
+            for window in motion_chunks(motion):
+                for q_cmd, qd_cmd, qdd_cmd in zip(*window):
+                    state = read()
+                    if on_tick is not None:
+                        on_tick(tick, state.t_s)
+                    if tick >= stop_tick:       # as in blocks: the stop's first tick checks it
+                        self._scripted_stop(state.t_s)
+                        return self._protective_stop(None, *self._last_command(recording),
+                                                     recording, tick)
+                    event = check(state, q_cmd, qd_cmd, qdd_cmd, age())
+                    if event is not None or stopped():
+                        return self._protective_stop(event, *self._last_command(recording),
+                                                     recording, tick)
+                    if schedule is None:
+                        command(q_cmd, qd_cmd)
+                    else:
+                        if i in schedule.boundaries:
+                            self._begin_repetition(i, recording)
+                        driver.command_interaction(schedule.command(i, i + 1).row(0))
+                    append(state.t_s, phase, state, q_cmd, qd_cmd)
+                    if publish is not None and tick % every == 0:
+                        publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
+                    sync()
+                    tick += 1
+                    i += 1
+            if schedule is not None:
+                self._begin_repetition(i, recording)
         return "completed", None, None
 
     def _loop_blocks(self, phases, recording: Recording):
         driver, size, tick = self.driver, self.block_ticks, 0
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
-        for phase, motion in phase_windows(phases):
-            start, end = 0, len(motion.q)
-            while start < end:
-                # a block ends before a scripted stop's tick, so the stop starts exactly there
-                take = min(size, end - start, max(1, self._stop_tick - tick))
-                q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in motion)
-                start += take
-                if tick >= self._stop_tick:
-                    self._scripted_stop(driver.read().t_s)
-                if stopped():
-                    return self._protective_stop(None, *self._last_command(recording),
-                                                 recording, tick)
-                states = driver.run_block(q_cmd, qd_cmd)
-                n = states.n
-                hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
-                done = n if hit is None else hit[0]
-                recording.extend(phase, states.head(done), q_cmd[:done].copy(),
-                                 qd_cmd[:done].copy())
-                self._publish_block(tick, phase, states, q_cmd, qd_cmd, done)
-                tick += done
-                if hit is not None:
-                    driver.rewind(done)
-                    return self._protective_stop(hit[1], *self._last_command(recording),
-                                                 recording, tick)
-                if n < len(q_cmd):          # a driver may end a block early only at a fault
-                    driver.disable()
-                    raise DriverFault("the driver ended a block early without a fault")
+        for phase, motion in phases:
+            schedule = self._schedule if phase == 1 else None
+            self._motion_row, self._interacting = recording.n, schedule is not None
+            offset = 0                          # the window's first index within its phase
+            for window in motion_chunks(motion):
+                start, end = 0, len(window.q)
+                while start < end:
+                    # a block ends before a scripted stop's tick, so the stop starts exactly
+                    # there, and at a repetition's start
+                    take = min(size, end - start, max(1, self._stop_tick - tick))
+                    if schedule is not None:
+                        take = min(take, schedule.next_boundary(offset + start) - offset - start)
+                    q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in window)
+                    first = start
+                    start += take
+                    if tick >= self._stop_tick:
+                        self._scripted_stop(driver.read().t_s)
+                    if stopped():
+                        return self._protective_stop(None, *self._last_command(recording),
+                                                     recording, tick)
+                    if schedule is None:
+                        states = driver.run_block(q_cmd, qd_cmd)
+                    else:
+                        if offset + first in schedule.boundaries:
+                            self._begin_repetition(offset + first, recording)
+                        states = driver.run_block_interaction(
+                            schedule.command(offset + first, offset + start))
+                    n = states.n
+                    hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
+                    done = n if hit is None else hit[0]
+                    recording.extend(phase, states.head(done), q_cmd[:done].copy(),
+                                     qd_cmd[:done].copy())
+                    self._publish_block(tick, phase, states, q_cmd, qd_cmd, done)
+                    tick += done
+                    if hit is not None:
+                        driver.rewind(done)
+                        return self._protective_stop(hit[1], *self._last_command(recording),
+                                                     recording, tick)
+                    if n < len(q_cmd):          # a driver may end a block early only at a fault
+                        driver.disable()
+                        raise DriverFault("the driver ended a block early without a fault")
+                offset += end
+            if schedule is not None:        # the last repetition adapts the next session's
+                self._begin_repetition(offset, recording)
         return "completed", None, None
+
+    def _begin_repetition(self, i: int, recording: Recording) -> None:
+        """Tell the schedule a repetition starts at motion tick ``i``, with the previous one's
+        recorded reference and measured angles."""
+        schedule = self._schedule
+        previous = max((b for b in schedule.boundaries if b < i), default=None)
+        if previous is None:
+            schedule.begin_repetition(i, np.zeros((0, self.driver.dof)),
+                                      np.zeros((0, self.driver.dof)))
+            return
+        rows = slice(self._motion_row + previous, self._motion_row + i)
+        schedule.begin_repetition(i, recording.q_cmd[rows], recording.q[rows])
 
     def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done) -> None:
         if self.publish is None:
@@ -268,6 +314,11 @@ class Controller:
                                    "running"))
 
     def _last_command(self, recording: Recording):
+        """Where a stop brakes from: the last set-point; in an interaction mode the measured
+        state (the arm is where the patient took it, not at the reference)."""
+        if self._interacting:
+            state = self.driver.read()
+            return state.q, state.qd
         last = recording.last_command()
         return last if last is not None else (self.driver.read().q, np.zeros(self.driver.dof))
 

@@ -1,0 +1,93 @@
+"""Setting up an interactive run: the driver's law and walls, the supervisor's mode, the
+simulated patient's intent and the schedule; one service for the dry run, the CLI and tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.interaction.modes import ModeSettings
+from app.interaction.schedule import InteractionSchedule
+from app.motion.interaction import InteractionLaw
+from app.twin.active_patient import ActivePatient, intent_rows
+from app.twin.device import load_device_parameters
+
+
+def keyframe_ticks(plan, period_s: float) -> list[int]:
+    """The ticks of the plan's keyframes (the segments' ends) at the control period."""
+    return sorted({round(k.t_s / period_s) for k in plan.keyframes})
+
+
+def repetition_ticks(plan, period_s: float) -> list[int]:
+    """The ticks where the plan's repetitions (cycles) start."""
+    starts: dict[int, float] = {}
+    for k in plan.keyframes:
+        starts.setdefault(k.cycle, k.t_s)
+    return sorted(round(t / period_s) for c, t in starts.items() if c >= 0)
+
+
+# A rough inertia of the patient's segments about a joint [kg·m²], added to the drive's reflected
+# rotor inertia to size the dampers.
+_ARM_INERTIA_KG_M2 = 0.05
+# The wall's damper, at full strength, slows the joint's inertia with this time constant [s]: gentle
+# enough that braking a patient's movement in the zone stays under the supervisor's acceleration
+# limit, firm enough to take most of the speed before the spring.
+_WALL_TIME_CONSTANT_S = 0.05
+
+
+def joint_inertia(driver) -> np.ndarray:
+    """Each joint's inertia for sizing dampers [kg·m²]: the drive's reflected rotor inertia
+    (the robot's model, ``models/twin/<robot>.toml``) plus a rough inertia of the patient's
+    segments."""
+    device = load_device_parameters(driver.robot)
+    return (device.array("rotor_inertia_kg_m2") * device.array("gear_ratio") ** 2
+            + _ARM_INERTIA_KG_M2)
+
+
+def configure_driver(driver, limits, settings: ModeSettings) -> None:
+    """The driver's interaction law: its own friction compensated (from its model) and the ROM
+    walls at the supervisor's commanded range."""
+    friction, viscous = driver.compensation()
+    law = InteractionLaw.for_range(limits.q_lo, limits.q_hi,
+                                   torque_limit_nm=driver.torque_limits_nm,
+                                   friction_nm=friction, viscous_nm_s_rad=viscous,
+                                   ramp_deg=settings.wall_ramp_deg,
+                                   wall_damping_nm_s_rad=joint_inertia(driver)
+                                   / _WALL_TIME_CONSTANT_S)
+    driver.configure_interaction(law, weight_support=settings.weight_support
+                                 if settings.mode == "transparent" else 0.0,
+                                 inertia_kg_m2=joint_inertia(driver))
+
+
+def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
+                 assistance=None) -> InteractionSchedule:
+    """The run's interaction schedule, repetitions from the plan's cycles."""
+    return InteractionSchedule(settings, motion,
+                               boundaries=repetition_ticks(plan, driver.period_s),
+                               torque_limit_nm=driver.torque_limits_nm,
+                               inertia_kg_m2=joint_inertia(driver),
+                               arm_weight=arm_weight, period_s=driver.period_s,
+                               assistance=assistance)
+
+
+def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
+    """An active simulated patient in the twin, following the plan from now; its internal
+    model of the arm is the twin's own (``driver.arm``)."""
+    rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s),
+                       driver.arm.inverse_rows,
+                       overshoot_rad=float(np.radians(patient.overshoot_deg)),
+                       delay_ticks=round(patient.reaction_delay_s / driver.period_s),
+                       period_s=driver.period_s, q_bounds=patient.q_bounds(driver.robot))
+    driver.set_patient(patient, rows, t0_s=driver.read().t_s)
+
+
+def prepare_interaction(driver, plan, motion, limits, settings: ModeSettings | None,
+                        patient: ActivePatient | None, arm_weight
+                        ) -> InteractionSchedule | None:
+    """Everything an interactive dry run needs on an enabled twin at the motion's start: the
+    active patient bound (when given), the law configured and the schedule (None: passive)."""
+    if patient is not None:
+        bind_patient(driver, plan, motion, patient)
+    if settings is None or not settings.interactive:
+        return None
+    configure_driver(driver, limits, settings)
+    return schedule_for(driver, plan, motion, settings, arm_weight)
