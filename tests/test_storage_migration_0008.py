@@ -15,11 +15,13 @@ from tests.storage_fixtures import ENGINES, engine_storage, session_in_first_sch
 
 @pytest.fixture(params=ENGINES)
 def before_0008(request, tmp_path) -> tuple[Storage, dict]:
-    """A database as 0001 to 0006 left it, with a running session and an audit row."""
-    old = tmp_path / "migrations-0006"
+    """A database as every migration before 0008 left it, with a running session and an audit
+    row."""
+    old = tmp_path / "migrations-before-0008"
     old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("000[1-6]_*.py")):
-        shutil.copy(path, old / path.name)
+    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
+        if int(path.name[:4]) < 8:
+            shutil.copy(path, old / path.name)
     storage = engine_storage(request, tmp_path, request.param, migrated=False)
     storage.migrate(directory=old)
     db = storage.connect()
@@ -35,7 +37,7 @@ def before_0008(request, tmp_path) -> tuple[Storage, dict]:
 
 def test_existing_rows_convert_and_the_old_console_still_recovers_its_sessions(before_0008):
     storage, session = before_0008
-    assert storage.migrate()[0] == "0008_stations"
+    assert storage.migrate() == ["0008_stations"]
     db = storage.connect()
     [old] = list_audit(db)
     assert (old["action"], old["station"]) == ("patient.create", None)
