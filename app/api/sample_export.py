@@ -262,8 +262,8 @@ def write_parquet(batches, robot, out) -> None:
 
 def export(db_path: str, sid: int, fmt: str, out, window: Window = Window()) -> None:
     """Write session ``sid``'s samples in the window in ``fmt`` to the binary stream ``out``."""
-    from app.prescribing.robots import fitted_robot
-    from app.storage import Storage
+    from app.kinematics import load_robot       # not app.prescribing: it would load the
+    from app.storage import Storage             # planner and its compiled checks (0.35 s)
     from app.storage import prescriptions as prescription_store
     from app.storage import samples as sample_store
     from app.storage import sessions as store
@@ -272,7 +272,7 @@ def export(db_path: str, sid: int, fmt: str, out, window: Window = Window()) -> 
     try:
         session = store.require_session(db, sid)
         prescription = prescription_store.require_prescription(db, session["prescription_id"])
-        robot = fitted_robot(prescription["robot"], prescription["segments_m"])
+        robot = load_robot(prescription["robot"], **(prescription["segments_m"] or {}))
         batches = _Batches(db, sid, sample_store.last_k(db, sid), window)
         if fmt == "json":
             write_json(batches, sid, robot, window,
