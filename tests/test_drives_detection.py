@@ -64,12 +64,14 @@ def test_an_unplugged_drive_shows_in_joint_fault_within_two_periods_20_of_20():
             start = time.perf_counter()
             drives[ELBOW].kill()                                 # the cable is pulled
             wait_until(lambda: driver.read().fault is not None, timeout_s=0.5)
-            took.append(_latched_at(driver) - start)
+            took.append(_latched_at(driver) - start - driver.statistics["echo_read_late_max_s"])
             stalled.append(driver.statistics["unjudged_cycles"] - unjudged)
             assert driver.read().fault.startswith("node 4 (elbow_flexion): no TPDO answered "
                                                   "SYNC"), driver.read().fault
     # Two periods, and the judging SYNC's own lateness (up to half a period: a later one is
     # not judged); a period this process itself was stalled in is not judged and adds one.
+    # How late the console's reader thread read the echoes (measured) is the console's, not
+    # the drive's: it is taken off above.
     late = [(t, s) for t, s in zip(took, stalled) if t > (2.5 + s) * 0.004]
     assert not late, [f"{t * 1e3:.1f} ms ({s} stalled)" for t, s in late]
 

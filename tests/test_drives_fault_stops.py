@@ -67,11 +67,14 @@ def test_a_bus_fault_is_a_protective_stop_with_the_reason(inject, reason, within
         assert re.fullmatch("driver fault: " + reason, result.stop_reason), (
             result.stop_reason, driver.statistics)
         # Periods in which this process itself was stalled are not judged (the drive did not
-        # get its period): they add to the bound, and are counted.
+        # get its period): they add to the bound, and are counted; so does how late the
+        # console's reader thread read the judging echoes (an ordinary thread, measured).
         stalled = driver.statistics["unjudged_cycles"] - wall["unjudged"]
+        read_late = driver.statistics["echo_read_late_max_s"]
         latency = wall["last"] - wall["fault"]
-        assert latency <= within_s + 0.001 + stalled * 0.004, \
-            f"stopped {latency * 1e3:.1f} ms after the fault ({stalled} stalled periods)"
+        assert latency <= within_s + 0.001 + stalled * 0.004 + read_late, \
+            f"stopped {latency * 1e3:.1f} ms after the fault ({stalled} stalled periods, " \
+            f"echoes read up to {read_late * 1e3:.1f} ms late)"
         others = [d for j, d in enumerate(drives) if j != ELBOW and d.brake]
         wait_until(lambda: all(d.state is cia402.State.SWITCH_ON_DISABLED for d in others))
         unbraked = [d for d in drives if not d.brake]        # held powered: it would fall

@@ -77,8 +77,9 @@ def test_no_echo_of_the_sync_within_its_timeout_is_a_fault():
         wait_until(lambda: driver.read().fault is not None, timeout_s=0.5)
         took = time.perf_counter() - lost
         assert "no echo of the console's SYNC for" in driver.read().fault
-        # The timeout, then the next SYNC sees it (one period), one period of margin.
-        bound_s = driver.site.sync_echo_timeout_ms * 1e-3 + 2 * driver.period_s
+        # The first SYNC not echoed goes out up to a period after the loss, the timeout, the
+        # next SYNC sees it (one period), one period of margin (the poll, the latch).
+        bound_s = driver.site.sync_echo_timeout_ms * 1e-3 + 3 * driver.period_s
         assert took <= bound_s, f"{took * 1e3:.1f} ms"
         wait_until(lambda: all(d.state is cia402.State.SWITCH_ON_DISABLED
                                for d in drives if d.brake))

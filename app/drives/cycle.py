@@ -91,6 +91,7 @@ class BusCycle(TransmitPath):
         self.expect_enabled = False
         self.monitoring = False
         self.cycles = self.duplicate_frames = self.late_syncs = self.unjudged = 0
+        self.read_lateness = collections.deque(maxlen=_HISTORY)  # [s] of the last echoes
         self.missed_commands = 0
         self._late_run = 0
         self._stop = threading.Event()
@@ -213,6 +214,9 @@ class BusCycle(TransmitPath):
         if not self._syncs:
             return
         t, late, stalled = self._syncs.popleft()
+        # How late this thread reads the echo: an ordinary thread, which load delays; what a
+        # judgement's timing owes to the console rather than to the drives (statistics).
+        self.read_lateness.append(time.perf_counter() - self._t0 - t)
         with self._lock:
             mask, previous_late = self._mask, self._cycle_late
             judge = self.monitoring and self._echoes > 0

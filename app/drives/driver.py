@@ -370,10 +370,14 @@ class CanopenDriver:
 
     @property
     def statistics(self) -> dict:
+        """Counters of the bus cycle; ``echo_read_late_max_s``: the latest the console's reader
+        thread read one of the last 64 SYNC echoes (what a fault's detection time owes to the
+        console's own scheduling, not to the drives)."""
         cycle = self._cycle
         return {"cycles": cycle.cycles, "samples": cycle.seq, "late_syncs": cycle.late_syncs,
                 "unjudged_cycles": cycle.unjudged, "duplicate_frames": cycle.duplicate_frames,
-                "missed_commands": cycle.missed_commands}
+                "missed_commands": cycle.missed_commands,
+                "echo_read_late_max_s": max(cycle.read_lateness, default=0.0)}
 
     def statuswords(self) -> list[int]:
         """The latest statusword of every drive, from TPDO1."""
