@@ -11,7 +11,7 @@ APP = Path(__file__).resolve().parents[1] / "app"
 # or a later one. A new package goes in the lowest layer its imports allow.
 LAYERS = (
     ("exceptions",),
-    ("resources", "model_files", "motion", "envelope", "accounts"),
+    ("resources", "model_files", "ports", "motion", "envelope", "accounts"),
     ("kinematics", "storage", "safety", "metrics", "drives"),
     ("trajectory", "accuracy", "twin"),
     ("control", "prescribing", "mocap"),

@@ -3,7 +3,6 @@ end-to-end tests that need the real uvicorn server."""
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from dataclasses import dataclass
@@ -12,12 +11,7 @@ import uvicorn
 
 from app.api.app import create_app
 from app.api.settings import Settings
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from app.ports import free_port
 
 
 @dataclass

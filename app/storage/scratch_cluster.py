@@ -13,7 +13,6 @@ from __future__ import annotations
 import itertools
 import os
 import shutil
-import socket
 import subprocess
 import tempfile
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from pathlib import Path
 import psycopg
 
 from app.exceptions import ConsoleError
+from app.ports import free_port
 from app.storage import Storage
 
 BINARIES = ("initdb", "pg_ctl", "postgres")
@@ -35,12 +35,6 @@ class ClusterUnavailable(ConsoleError):
 
 def _as_owner(command: list[str]) -> list[str]:
     return ["runuser", "-u", "postgres", "--", *command] if os.geteuid() == 0 else command
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 @dataclass
@@ -79,7 +73,7 @@ def start_cluster(*, durable: bool = False) -> Cluster:
     folder = Path(tempfile.mkdtemp(prefix="rehab-pg-"))
     if os.geteuid() == 0:
         shutil.chown(folder, "postgres", "postgres")
-    cluster = Cluster(folder, _free_port())
+    cluster = Cluster(folder, free_port())
     cluster.run(["initdb", "-D", str(folder / "data"), "-U", SUPERUSER, "-A", "trust",
                  "-E", "UTF8", "--locale=C.UTF-8", "--no-sync"])
     options = (f"-p {cluster.port} -k {folder} -c listen_addresses=127.0.0.1 "
