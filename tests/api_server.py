@@ -125,13 +125,19 @@ def client_for(server: LiveServer, principal: str) -> httpx.Client:
 
 
 @pytest.fixture(scope="module")
-def controller_clinician(tmp_path_factory):
-    """A module's server with the session runtime, and a signed-in clinician's client."""
-    server = controller_server(tmp_path_factory.mktemp("controller"))
+def server(tmp_path_factory):
+    """A module's server with the session runtime (import it with ``clinician``)."""
+    live = controller_server(tmp_path_factory.mktemp("controller"))
+    yield live
+    live.stop()
+
+
+@pytest.fixture(scope="module")
+def clinician(server):
+    """A clinician signed in at the module's ``server``."""
     client = client_for(server, "clinician")
     yield client
     client.close()
-    server.stop()
 
 
 @pytest.fixture(scope="session", params=ENGINES)

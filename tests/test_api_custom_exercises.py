@@ -8,30 +8,15 @@ import time
 import uuid
 
 import numpy as np
-import pytest
 from pypdf import PdfReader
 
 from app.kinematics import load_robot
 from app.mocap import synthetic_recording, write_qualisys_tsv
 from app.trajectory import Quintic
-from tests.api_server import client_for, controller_server
+from tests.api_server import clinician, server  # noqa: F401  (fixtures)
 
 ROM = {"robot": "exo6", "joints": {"shoulder_flexion": {"min_deg": 0, "max_deg": 90}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    live = controller_server(tmp_path_factory.mktemp("mocap_api"))
-    yield live
-    live.stop()
-
-
-@pytest.fixture(scope="module")
-def clinician(server):
-    client = client_for(server, "clinician")
-    yield client
-    client.close()
 
 
 def reach_recording(path, robot_id="exo6"):

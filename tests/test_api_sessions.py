@@ -11,24 +11,10 @@ import uuid
 import pytest
 import websockets
 
-from tests.api_server import client_for, controller_server
+from tests.api_server import clinician, server  # noqa: F401  (fixtures)
 
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 100}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    live = controller_server(tmp_path_factory.mktemp("sessions"))
-    yield live
-    live.stop()
-
-
-@pytest.fixture(scope="module")
-def clinician(server):
-    client = client_for(server, "clinician")
-    yield client
-    client.close()
 
 
 def _prescription(client, exercise="elbow_flexion", **params):

@@ -16,7 +16,7 @@ import pytest
 
 from app.storage import samples as sample_store
 from app.storage import sessions as session_store
-from tests.api_server import client_for, controller_server
+from tests.api_server import clinician, server  # noqa: F401  (fixtures)
 
 pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
 
@@ -32,20 +32,6 @@ HOLDER = textwrap.dedent("""
     conn.execute("COMMIT")
     print("released", flush=True)
 """)
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    live = controller_server(tmp_path_factory.mktemp("recorder"))
-    yield live
-    live.stop()
-
-
-@pytest.fixture(scope="module")
-def clinician(server):
-    client = client_for(server, "clinician")
-    yield client
-    client.close()
 
 
 def _start(client, **params) -> int:

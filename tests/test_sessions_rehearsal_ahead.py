@@ -6,17 +6,11 @@ or refused when the trip comes before the lead; no set-point the rehearsal has n
 import time
 import uuid
 
-import pytest
 
-from tests.api_server import controller_clinician, wait_for_session  # noqa: F401 (fixture)
+from tests.api_server import clinician, server, wait_for_session  # noqa: F401  (fixtures)
 
 FINAL = ("completed", "stopped", "aborted", "interrupted")
 SPASTIC = {"driver": "twin", "realtime": True, "patient_model": "spastic"}
-
-
-@pytest.fixture(scope="module")
-def clinician(controller_clinician):
-    return controller_clinician
 
 
 def _prescription(client, rom=None, **params) -> int:
