@@ -9,7 +9,8 @@ import time
 import numpy as np
 
 from app.drives import cia402
-from tests.drives_rig import ELBOW, ELBOW_P0_DEG, in_fresh_process, rig, wait_until
+from tests.drives_rig import (ELBOW, ELBOW_P0_DEG, controller_for, controller_priority,
+                              in_fresh_process, rig, stroke_motion, wait_until)
 
 RUNS = 20
 WRIST = 5
@@ -96,3 +97,33 @@ def test_a_joint_without_a_brake_falls_with_its_power_removed_and_the_stop_holds
             [d.position_counts for d in drives])[WRIST] - driver.units.q_from_counts(after)[WRIST])
         assert fell_deg < -5, fell_deg                      # 1 N·m on 0.05 kg·m²: it falls
         assert all(abs(drives[j].position_counts - after[j]) <= 1 for j in braked), after
+
+
+@in_fresh_process
+def test_the_supervisors_emergency_stop_holds_the_unbraked_joint_that_would_fall_powered():
+    """The stop plan through the real controller and supervisor: an emergency stop brakes, then
+    removes power (category 1) from the braked joints; the wrist, which has no brake and would
+    fall (0.2 N·m of weight: 4 rad/s² on its 0.05 kg·m², 10° in 0.3 s), stays powered and held
+    where it stopped."""
+    with rig("exo6", q0_deg=ELBOW_P0_DEG, gravity_nm=-0.2) as (robot, driver, drives, _):
+        driver.enable()
+        ctl, heartbeat = controller_for(robot, driver)
+
+        def on_tick(tick, t_s):
+            heartbeat.beat()
+            if tick == 100:
+                ctl.request_stop("test: emergency stop", emergency=True)
+
+        motion = stroke_motion(driver.period_s, 0.0, 1.0, duration_s=4.0)
+        with controller_priority():
+            result = ctl.run(motion, on_tick=on_tick)
+        assert result.emergency and result.recording.power_off_t_s is not None, result
+        braked = [j for j, d in enumerate(drives) if d.brake]
+        wait_until(lambda: all(drives[j].state is cia402.State.SWITCH_ON_DISABLED
+                               for j in braked))
+        held = drives[WRIST].position_counts
+        time.sleep(0.3)                                      # would fall ~10° unpowered
+        assert drives[WRIST].state is cia402.State.OPERATION_ENABLED, driver.faults
+        assert abs(drives[WRIST].position_counts - held) <= 1, (held,
+                                                                 drives[WRIST].position_counts)
+        assert driver.unbraked_joints == ("wrist_flexion",)

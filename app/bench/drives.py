@@ -89,7 +89,10 @@ def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
     """The controller and supervisor run a ±5° sine on every joint for ``duration_s`` (in runs
     of at most a minute), the live view's snapshots serialised every 10 ticks. A fault (on a
     loaded machine: this process stalled beyond a timeout) is counted, resumed and the run goes
-    on. The faults by reason."""
+    on. Every run is centred on the pose the bench started in (the controller approaches it
+    from where a stop left the arm): centred on the stopped pose instead, the sine walked a
+    little further after each fault and left the device limits after enough of them. The
+    faults by reason."""
     period, dof = driver.period_s, robot.dof
     limits = SafetyLimits(q_lo=robot.q_limits[0], q_hi=robot.q_limits[1],
                           qd_max=np.full(dof, math.radians(30)),
@@ -103,9 +106,10 @@ def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
     controller = Controller(driver, Supervisor(limits, robot.joint_names, period),
                             heartbeat=heartbeat, publish=publish)
     faults: dict[str, int] = {}
+    centre = driver.read().q.copy()
     end = time.perf_counter() + duration_s
     while (left := end - time.perf_counter()) > period:
-        result = controller.run(_sine(driver.read().q, min(left, 60.0), period),
+        result = controller.run(_sine(centre, min(left, 60.0), period),
                                 on_tick=lambda tick, t_s: heartbeat.beat())
         if result.status != "completed":
             # One row per kind of fault: the numbers in a reason vary from one to the next.
