@@ -18,7 +18,7 @@ import can
 import numpy as np
 
 from app.bench import Timing
-from app.control.controller import Controller, Heartbeat, Motion
+from app.control.controller import Controller, Heartbeat, Motion, MotionRefused
 from app.drives import simulated_canopen_driver
 from app.drives.startup import SYNC_COB_ID
 from app.kinematics import load_robot
@@ -109,11 +109,16 @@ def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
     centre = driver.read().q.copy()
     end = time.perf_counter() + duration_s
     while (left := end - time.perf_counter()) > period:
-        result = controller.run(_sine(centre, min(left, 60.0), period),
-                                on_tick=lambda tick, t_s: heartbeat.beat())
-        if result.status != "completed":
+        try:
+            result = controller.run(_sine(centre, min(left, 60.0), period),
+                                    on_tick=lambda tick, t_s: heartbeat.beat())
+            reason = None if result.status == "completed" else (result.stop_reason
+                                                                or result.status)
+        except MotionRefused as exc:       # a fault latched again between resume and run
+            reason = f"refused: {exc}"
+        if reason is not None:
             # One row per kind of fault: the numbers in a reason vary from one to the next.
-            reason = re.sub(r"-?\d[\d.]*", "#", result.stop_reason or result.status)[:70]
+            reason = re.sub(r"-?\d[\d.]*", "#", reason)[:70]
             faults[reason] = faults.get(reason, 0) + 1
             if not _resumed(controller, driver, heartbeat):
                 faults["not resumable: the run ended early"] = 1

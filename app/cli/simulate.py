@@ -114,13 +114,13 @@ def _simulate(args: argparse.Namespace) -> Result:
                 "realtime_factor": 0.0, "tracking_rms_deg": None, "tracking_max_deg": None,
                 "max_torque_nm": None}
         return Result(_text(data), data)
-    if drive_fault:
-        dry_run_faults.arm(driver, args.fault, args.fault_at_s)
     motion = Motion(samples.q, samples.qd, samples.qdd)
     arm_weight = spec.arm_weight()
     try:
         schedule = prepare_interaction(driver, plan, motion, limits, settings, patient,
                                        arm_weight)
+        if drive_fault:       # T into the run: the drives' clock started at enable()
+            dry_run_faults.arm(driver, args.fault, driver.read().t_s + args.fault_at_s)
         summary = rehearse(driver, robot, limits, motion,
                            console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,
                            arm_weight=arm_weight, stop_at_s=args.stop_at_s,

@@ -300,7 +300,7 @@ class BusCycle(TransmitPath):
         # No cuff sensor on the bus: all joint torque is taken as torque on the patient's arm,
         # the safe side for the supervisor's interaction limit.
         self.snapshot = JointState(self._cycle_t, self.seq, units.q_from_counts(self._pos),
-                                   units.qd_from_counts_s(self._vel), tau, tau)
+                                   units.qd_from_velocity_words(self._vel), tau, tau)
         self.fresh.notify_all()
 
     def _emcy_handler(self, j: int):

@@ -35,7 +35,6 @@ from app.drives.cycle import BusCycle
 from app.drives.recovery import recovery_problem, referenced_offsets, statuswords_now
 from app.drives.site import DriveSite, load_site
 from app.drives.startup import configure_drive
-from app.drives.units import DriveUnits
 from app.exceptions import InvalidInput
 
 _STATE_TIMEOUT_S = 1.0
@@ -385,7 +384,7 @@ class CanopenDriver:
 
     # -- internals --------------------------------------------------------------------------------
     def _set_units(self) -> None:
-        self.units = self._cycle.units = DriveUnits(self._joint_units)
+        self.units = self._cycle.units = self.site.drive_units(self._joint_units)
         ends = self.units.counts_from_q(self.robot.q_limits)     # (2, dof); direction may flip
         self.limit_counts = np.sort(ends, axis=0)
 

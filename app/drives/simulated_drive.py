@@ -73,6 +73,8 @@ class SimulatedDrive(DriveFaults):
         self._gravity_accel = (gravity_nm / inertia_kgm2 * units.direction
                                * units.counts_per_rad)
         self._transition_s = transition_s
+        self._counts_per_rev = units.counts_per_rev
+        self._velocity_word = 1.0               # counts/s per unit of 0x606C (see 0x60A9)
         self._pending: tuple[State, float] | None = None
         self._enabled_at_start = enabled_at_start_offset_counts
         self.cause: int | None = None              # a fault cause that persists
@@ -190,7 +192,7 @@ class SimulatedDrive(DriveFaults):
         return {cia402.STATUSWORD: cia402.statusword_from_state(
                     self.state, csp=self.mode == cia402.CYCLIC_SYNCHRONOUS_POSITION),
                 cia402.MODES_DISPLAY: self.mode, cia402.POSITION_ACTUAL: round(axis.position),
-                cia402.VELOCITY_ACTUAL: round(axis.velocity),
+                cia402.VELOCITY_ACTUAL: round(axis.velocity / self._velocity_word),
                 cia402.TORQUE_ACTUAL: min(max(round(axis.torque), INT16_MIN), INT16_MAX),
                 cia402.ERROR_REGISTER: self.error_register, cia402.TARGET_POSITION: self.target,
                 cia402.CONTROLWORD: self.controlword}
@@ -275,6 +277,9 @@ class SimulatedDrive(DriveFaults):
         window = sdo[cia402.FOLLOWING_ERROR_WINDOW].raw
         self._window = math.inf if window == 0xFFFFFFFF else float(window)
         self._window_s = sdo[cia402.FOLLOWING_ERROR_TIMEOUT].raw * 1e-3
+        si_velocity = (sdo[SI_UNIT_VELOCITY].raw if SI_UNIT_VELOCITY in self.node.object_dictionary
+                       else None)
+        self._velocity_word = _counts_s_per_velocity_word(si_velocity, self._counts_per_rev)
 
     def _on_read(self, index, subindex, od):
         if index in _LIVE:
@@ -304,6 +309,19 @@ class SimulatedDrive(DriveFaults):
         elif index == cia402.HEARTBEAT_CONSUMER and subindex == 1:
             self._consume_master(od.decode_raw(data))
 
+
+
+SI_UNIT_VELOCITY = 0x60A9
+_RPM = 0x00B44700          # CiA 303-2: revolutions (0xB4) per minute (0x47), prefix in bits 24-31
+
+
+def _counts_s_per_velocity_word(si_unit: int | None, counts_per_rev: int) -> float:
+    """Encoder counts/s per unit of the velocity words a drive reports, from its 0x60A9 (SI
+    unit velocity): motor rpm times 10^prefix (as an EPOS4), else counts/s."""
+    if si_unit is None or si_unit & 0x00FFFFFF != _RPM:
+        return 1.0
+    prefix = struct.unpack("b", bytes([si_unit >> 24]))[0]
+    return counts_per_rev / 60.0 * 10.0 ** prefix
 
 
 def _layout(pdo) -> struct.Struct:

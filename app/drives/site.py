@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.drives.profiles import DriveProfile, ProfileFileError, load_profile, profile_names
 from app.drives.units import DriveUnits, JointUnits
 from app.exceptions import InvalidInput, ModelFileError
 from app.model_files import Fields, read_toml
@@ -22,7 +23,8 @@ CAN_BITRATES = (10_000, 20_000, 50_000, 125_000, 250_000, 500_000, 800_000, 1_00
 _TOP = ("robot", "eds", "sync_rate_hz", "bitrate", "master_node_id", "master_heartbeat_ms",
         "master_heartbeat_timeout_ms", "drive_heartbeat_ms", "drive_heartbeat_timeout_ms",
         "quick_stop_decel_deg_s2", "following_error_window_deg", "following_error_timeout_ms",
-        "sync_echo_timeout_ms", "joints")
+        "sync_echo_timeout_ms", "profile", "max_velocity_deg_s", "max_acceleration_deg_s2",
+        "joints")
 _JOINT = ("id", "node_id", "encoder", "brake", "counts_per_rev", "gear_ratio", "direction",
           "zero_offset_counts", "rated_torque_nm")
 _UNIT_FIELDS = _JOINT[4:]
@@ -67,6 +69,9 @@ class DriveSite:
     following_error_window: float = math.inf    # [rad] at the joint (0x6065)
     following_error_timeout_ms: int = 0         # 0x6066
     sync_echo_timeout_ms: float = 20.0          # the transmit path's watchdog (see cycle.py)
+    profile: DriveProfile | None = None         # the vendor's unit objects and limits
+    max_velocity: float = math.inf              # [rad/s] at the joint (0x607F and the like)
+    max_acceleration: float = math.inf          # [rad/s²] at the joint (0x60C5, 0x60C6)
 
     @property
     def period_s(self) -> float:
@@ -74,7 +79,15 @@ class DriveSite:
 
     @property
     def units(self) -> DriveUnits:
-        return DriveUnits([j.units for j in self.joints])
+        return self.drive_units([j.units for j in self.joints])
+
+    def drive_units(self, joints: list[JointUnits]) -> DriveUnits:
+        """The conversions of ``joints`` (one JointUnits per drive, e.g. referenced), velocity
+        words (0x606C) in the profile's unit."""
+        profile = self.profile
+        words = None if profile is None else [profile.counts_s_per_velocity_word(j)
+                                              for j in joints]
+        return DriveUnits(joints, counts_s_per_velocity_word=words)
 
     @property
     def node_ids(self) -> tuple[int, ...]:
@@ -129,11 +142,33 @@ def load_site(robot, path: str | Path | None = None) -> DriveSite:
     # At least two periods (the bus's own bound), at most the drives' own console timeout.
     echo_ms = field.number("sync_echo_timeout_ms", 2e3 / rate,
                            heartbeats["master_heartbeat_timeout_ms"])
+    profile = _profile(field, eds_path)
+    max_velocity = math.radians(field.number("max_velocity_deg_s", 1.0, 3600.0))
+    max_acceleration = math.radians(field.number("max_acceleration_deg_s2",
+                                                 math.degrees(decel), 1e6))
     joints = _joints(field, robot, master)
     return DriveSite(robot.id, eds_path, rate, bitrate, master, heartbeats["master_heartbeat_ms"],
                      heartbeats["master_heartbeat_timeout_ms"], heartbeats["drive_heartbeat_ms"],
                      heartbeats["drive_heartbeat_timeout_ms"], decel, joints, source,
-                     window, window_ms, echo_ms)
+                     window, window_ms, echo_ms, profile, max_velocity, max_acceleration)
+
+
+def _profile(field: Fields, eds_path: Path) -> DriveProfile:
+    """The site's drive profile; every object it writes must be in the site's EDS."""
+    import canopen     # the EDS reader; imported here: the site file is read without a bus
+
+    name = field.text("profile")
+    try:
+        profile = load_profile(name)
+    except ProfileFileError as exc:
+        field.fail("profile", f"got {name!r}: {exc}; shipped: {', '.join(profile_names())}")
+    od = canopen.import_od(str(eds_path))
+    for obj in profile.objects:
+        entry = od.get(obj.index)
+        if entry is None or (obj.subindex is not None and obj.subindex not in entry):
+            field.fail("profile", f"profile {name!r} writes {obj.where} ({obj.name}), which "
+                                  f"{eds_path.name} does not have; name the drives' own EDS")
+    return profile
 
 
 def _joints(field: Fields, robot, master: int) -> tuple[JointDrive, ...]:

@@ -44,7 +44,8 @@ _DISABLE_TIMEOUT_S = 0.5
 def configure_drive(node, drive: JointDrive, site: DriveSite, *, limit_counts: tuple[int, int]
                     ) -> str | None:
     """NMT pre-operational, check the drive, write heartbeats, limits, reactions, the
-    following-error window, CSP and the PDO map, each read back; the target set to where the
+    following-error window, the drive profile's unit objects and limits, CSP and the PDO map,
+    each read back; the target set to where the
     drive stands (0x607A = 0x6064), so nothing moves it when NMT starts it.
 
     ``node`` is a canopen RemoteNode; ``limit_counts`` the software position limits (0x607D)
@@ -95,6 +96,11 @@ def configure_drive(node, drive: JointDrive, site: DriveSite, *, limit_counts: t
             ("interpolation period value", (od.INTERPOLATION_PERIOD, 1), value),
             ("interpolation period index", (od.INTERPOLATION_PERIOD, 2), index)):
         _write_checked(node, name, what, obj, sub, wanted)
+    if site.profile is not None:        # the vendor's units and limits
+        for obj, wanted in site.profile.values(drive.units, site.max_velocity,
+                                               site.max_acceleration):
+            _write_checked(node, name, f"{site.profile.name} profile: {obj.name}", obj.index,
+                           obj.subindex, wanted)
     found = None
     if state in (od.State.OPERATION_ENABLED, od.State.QUICK_STOP_ACTIVE, od.State.SWITCHED_ON,
                  od.State.READY_TO_SWITCH_ON):

@@ -69,8 +69,13 @@ def _positive(value) -> bool:
 class DriveUnits:
     """The conversions for all joints at once; arrays (dof,) in, arrays (dof,) out."""
 
-    def __init__(self, joints: Sequence[JointUnits]):
+    def __init__(self, joints: Sequence[JointUnits], *,
+                 counts_s_per_velocity_word: Sequence[float] | None = None):
+        """``counts_s_per_velocity_word``: encoder counts/s of one unit of each drive's
+        velocity words (0x606C; a drive profile's unit; default 1: counts/s)."""
         self.joints = tuple(joints)
+        self._velocity_word = (np.ones(len(self.joints)) if counts_s_per_velocity_word is None
+                               else np.asarray(counts_s_per_velocity_word, dtype=float))
         self._offset = np.array([j.zero_offset_counts for j in self.joints], dtype=float)
         self._counts_per_rad = np.array([j.direction * j.counts_per_rad for j in self.joints])
         self._nm_per_per_mille = np.array([j.direction * j.nm_per_per_mille
@@ -105,6 +110,10 @@ class DriveUnits:
     def qd_from_counts_s(self, counts_s) -> np.ndarray:
         """Velocity [counts/s] -> joint velocities [rad/s]."""
         return np.asarray(counts_s, dtype=float) / self._counts_per_rad
+
+    def qd_from_velocity_words(self, words) -> np.ndarray:
+        """Velocity words as the drives report them (0x606C) -> joint velocities [rad/s]."""
+        return self.qd_from_counts_s(np.asarray(words, dtype=float) * self._velocity_word)
 
     def per_mille_from_tau(self, tau) -> np.ndarray:
         """Joint torques [N·m] -> per mille of rated motor torque (int64, within INTEGER16)."""
