@@ -77,7 +77,7 @@ def test_start_up_writes_the_profile_and_reads_it_back_and_velocities_are_in_its
     assert site.profile.name == profile
     with rig("exo6", q0_deg=ELBOW_P0_DEG, capture=True, site=site) as (_, driver, drives, bus):
         state = driver.enable()
-        for j, (joint, node) in enumerate(zip(site.joints, driver.nodes)):
+        for joint, node in zip(site.joints, driver.nodes):
             wanted = _expected(profile, joint.units, site)
             downloads = _sdo_downloads(bus, joint.node_id)
             for (index, sub), value in wanted.items():
@@ -89,7 +89,7 @@ def test_start_up_writes_the_profile_and_reads_it_back_and_velocities_are_in_its
         qd = np.zeros(robot.dof)
         qd[ELBOW] = speed
         seen = []
-        for k in range(1, 101):
+        for _ in range(100):
             q[ELBOW] += speed * driver.period_s
             driver.command(q, qd)
             driver.sync()
