@@ -25,6 +25,17 @@ def read_toml(path: Path, error: type[ModelFileError] = ModelFileError) -> dict[
         raise error(str(path), "(file)", f"not valid TOML: {exc}") from None
 
 
+def read_fields(path: Path, error: type[ModelFileError], missing: str,
+                known: Iterable[str]) -> Fields:
+    """The top table of the data file at ``path``, its fields among ``known``; ``error`` with
+    ``missing`` (what to do) when there is no such file."""
+    if not path.is_file():
+        raise error(str(path), "(file)", missing)
+    field = Fields(str(path), read_toml(path, error), error=error)
+    field.known(known)
+    return field
+
+
 class Fields:
     """Typed reads of one table of a data file. ``where``: the table's place in the file
     (``""`` at the top, ``joints[2]`` in an array of tables); ``error``: the exception raised."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+import uuid
 from pathlib import Path
 
 import pytest
@@ -77,6 +78,25 @@ def sign_in(page, url: str, username: str) -> float:
     page.get_by_role("button", name="Sign in").click()
     page.get_by_role("heading", name="Patients").wait_for()
     return time.perf_counter() - start
+
+
+def patient_to_prescribe(page, name: str, elbow_deg: tuple[int, int]) -> None:
+    """Register patient ``name`` (right arm, 70 kg), save an elbow flexion range ``elbow_deg``
+    (lowest, highest) on the default robot, and open the patient's prescribe page."""
+    page.get_by_text("Register a new patient").click()
+    page.get_by_label("Medical record number").fill(f"D-{uuid.uuid4().hex[:8]}")
+    page.get_by_label("Name", exact=True).fill(name)
+    page.get_by_label("Treated arm").select_option("right")
+    page.get_by_label("Mass (kg)").fill("70")
+    page.get_by_role("button", name="Register patient").click()
+    page.get_by_role("heading", name=name).wait_for()
+    page.get_by_role("link", name="Range of motion").click()
+    page.get_by_label("Elbow flexion: lowest angle in degrees").fill(str(elbow_deg[0]))
+    page.get_by_label("Elbow flexion: highest angle in degrees").fill(str(elbow_deg[1]))
+    page.get_by_role("button", name="Save as a new version").click()
+    page.get_by_text("Saved as version 1.").wait_for()
+    page.get_by_role("link", name="Back to the patient").click()
+    page.get_by_role("link", name="Prescribe an exercise").click()
 
 
 def screenshot(page, name: str) -> None:

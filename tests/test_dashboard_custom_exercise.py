@@ -6,14 +6,13 @@ twin, and get the report that names its source."""
 import io
 import json
 import time
-import uuid
 
 import pytest
 from pypdf import PdfReader
 
 from app.storage import sessions as session_store
-from tests.dashboard_browser import (browser_context, console, page, screenshot,  # noqa: F401
-                                     sign_in)
+from tests.dashboard_browser import (browser_context, console, page,  # noqa: F401
+                                     patient_to_prescribe, screenshot, sign_in)
 from tests.test_api_custom_exercises import reach_recording
 
 
@@ -21,20 +20,7 @@ def test_a_captured_exercise_is_imported_previewed_saved_prescribed_run_and_repo
         console, page, tmp_path):
     synthetic = reach_recording(tmp_path / "reach.tsv")
     sign_in(page, console.url, "clinician")
-    page.get_by_text("Register a new patient").click()
-    page.get_by_label("Medical record number").fill(f"C-{uuid.uuid4().hex[:8]}")
-    page.get_by_label("Name", exact=True).fill("Casey Capture")
-    page.get_by_label("Treated arm").select_option("right")
-    page.get_by_label("Mass (kg)").fill("70")
-    page.get_by_role("button", name="Register patient").click()
-    page.get_by_role("heading", name="Casey Capture").wait_for()
-    page.get_by_role("link", name="Range of motion").click()
-    page.get_by_label("Elbow flexion: lowest angle in degrees").fill("0")
-    page.get_by_label("Elbow flexion: highest angle in degrees").fill("100")
-    page.get_by_role("button", name="Save as a new version").click()
-    page.get_by_text("Saved as version 1.").wait_for()
-    page.get_by_role("link", name="Back to the patient").click()
-    page.get_by_role("link", name="Prescribe an exercise").click()
+    patient_to_prescribe(page, "Casey Capture", elbow_deg=(0, 100))
     page.get_by_role("heading", name="Import a motion capture").wait_for()
 
     page.get_by_label("Motion capture file").set_input_files(str(tmp_path / "reach.tsv"))

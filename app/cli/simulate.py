@@ -119,12 +119,11 @@ def _simulate(args: argparse.Namespace) -> Result:
     try:
         schedule = prepare_interaction(driver, plan, motion, limits, settings, patient,
                                        arm_weight)
-        if drive_fault:       # T into the run: the drives' clock started at enable()
-            dry_run_faults.arm(driver, args.fault, driver.read().t_s + args.fault_at_s)
         summary = rehearse(driver, robot, limits, motion,
                            console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,
                            arm_weight=arm_weight, stop_at_s=args.stop_at_s,
-                           back_off=back_off, interaction=schedule)
+                           back_off=back_off, interaction=schedule,
+                           on_tick=_armed_at_first_tick(driver, args) if drive_fault else None)
     finally:
         driver.close()
     recording = summary.pop("recording", None)
@@ -139,6 +138,20 @@ def _simulate(args: argparse.Namespace) -> Result:
     if torque_limits is not None:
         data["torque_limits_nm"] = dict(zip(robot.joint_names, map(float, torque_limits)))
     return Result(_text(data), data)
+
+
+def _armed_at_first_tick(driver, args):
+    """The run's tick callback that injects the drive fault ``--fault-at-s`` after the run's
+    first tick: the drives' clock starts at enable(), and the planning and the supervisor's
+    set-up before the run took over 1 s at load 7 (a T in driver time struck before the
+    motion, which was then refused)."""
+    armed: list[bool] = []
+
+    def on_tick(tick: int, t_s: float) -> None:
+        if not armed:
+            armed.append(True)
+            dry_run_faults.arm(driver, args.fault, t_s + args.fault_at_s)
+    return on_tick
 
 
 def _write_csv(path: str, recording, robot) -> None:

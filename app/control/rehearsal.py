@@ -20,7 +20,7 @@ def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
              console_lost_at_s: float = np.inf, torque_limits_nm=None, arm_weight=None,
              block_ticks: int = BLOCK_TICKS, stop_at_s: float | None = None,
              back_off: BackOff | None = None, publish=None, publish_every: int = 10,
-             interaction=None) -> dict:
+             interaction=None, on_tick=None) -> dict:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
     ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
     ``arm_weight``: the supervisor's model of the arm's weight (its limit is then on the
@@ -30,7 +30,7 @@ def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
     controller's subscriber (a block's snapshots reach it once the block is checked);
     ``interaction``: the run's :class:`app.interaction.InteractionSchedule` in an interaction
     mode (the supervisor is set to its mode; the summary adds the work figures and the
-    assistance)."""
+    assistance); ``on_tick(tick, t_s)``: called every tick of the run (tick by tick then)."""
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
     supervisor = Supervisor(limits, robot.joint_names, driver.period_s, arm_weight=arm_weight)
     if interaction is not None:
@@ -41,7 +41,8 @@ def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
     controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks,
                             back_off=back_off, publish=publish, publish_every=publish_every)
     try:
-        result = controller.run(motion, stop_at_s=stop_at_s, interaction=interaction)
+        result = controller.run(motion, stop_at_s=stop_at_s, interaction=interaction,
+                                on_tick=on_tick)
     except MotionRefused as exc:
         return {"status": "refused", "stop_reason": str(exc), "samples": 0,
                 "realtime_factor": 0.0, "tracking_rms_deg": None, "tracking_max_deg": None,

@@ -28,7 +28,7 @@ from fractions import Fraction
 
 from app.drives.units import JointUnits
 from app.exceptions import ModelFileError
-from app.model_files import Fields, read_toml
+from app.model_files import read_fields
 from app.resources import data_dir
 
 PROFILES_DIR = data_dir("models") / "drives" / "profiles"
@@ -92,13 +92,8 @@ def profile_names() -> tuple[str, ...]:
 
 def load_profile(name: str) -> DriveProfile:
     """The shipped profile ``name`` (models/drives/profiles/<name>.toml)."""
-    path = PROFILES_DIR / f"{name}.toml"
-    source = str(path)
-    if not path.is_file():
-        raise ProfileFileError(source, "(file)", f"no drive profile {name!r}; shipped: "
-                               f"{', '.join(profile_names())}")
-    field = Fields(source, read_toml(path, ProfileFileError), error=ProfileFileError)
-    field.known(_TOP)
+    field = read_fields(PROFILES_DIR / f"{name}.toml", ProfileFileError,
+                        f"no drive profile {name!r}; shipped: {', '.join(profile_names())}", _TOP)
     unit = field.text("velocity_unit")
     if unit not in VELOCITY_UNITS:
         field.fail("velocity_unit", f"got {unit!r}; one of {', '.join(VELOCITY_UNITS)}")

@@ -15,7 +15,7 @@ from pathlib import Path
 from app.drives.profiles import DriveProfile, ProfileFileError, load_profile, profile_names
 from app.drives.units import DriveUnits, JointUnits
 from app.exceptions import InvalidInput, ModelFileError
-from app.model_files import Fields, read_toml
+from app.model_files import Fields, read_fields
 from app.resources import data_dir
 
 DRIVES_DIR = data_dir("models") / "drives"
@@ -108,11 +108,8 @@ def load_site(robot, path: str | Path | None = None) -> DriveSite:
     """The site file of ``robot`` (a loaded Robot): ``path`` or models/drives/<robot.id>.toml."""
     path = Path(path) if path is not None else DRIVES_DIR / f"{robot.id}.toml"
     source = str(path)
-    if not path.is_file():
-        raise SiteFileError(source, "(file)", f"no site file for robot {robot.id!r}; create it "
-                            f"(see models/drives/ for examples)")
-    field = Fields(source, read_toml(path, SiteFileError), error=SiteFileError)
-    field.known(_TOP)
+    field = read_fields(path, SiteFileError, f"no site file for robot {robot.id!r}; create it "
+                        "(see models/drives/ for examples)", _TOP)
     if field.data.get("robot") != robot.id:
         field.fail("robot", f"got {field.data.get('robot')!r}; this file is read for robot "
                             f"{robot.id!r}")

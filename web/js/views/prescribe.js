@@ -1,12 +1,13 @@
 // Prescribe an exercise from the library or one of the patient's own (custom exercises, from a
 // motion capture imported here: previewed with the captured motion as a ghost beside the planned
-// one, then saved): its parameters (defaults shown), the planning options; a refusal (the motion
-// would leave the patient's range) is said plainly.
+// one, then saved; or composed from postures, views/compose.js): its parameters (defaults shown),
+// the planning options; a refusal (the motion would leave the patient's range) is said plainly.
 
 import { api, query, upload } from "../api.js";
 import { curveChart } from "../charts.js";
 import { busy, clear, field, h, notice, select } from "../dom.js";
 import { plainRefusal, robotLabel, withJointNames } from "../labels.js";
+import { composeSection } from "./compose.js";
 
 // The interaction mode's fields: sent as the prescription's `interaction` object.
 const INTERACTION_FIELDS = ["mode", "assist_max", "resist_damping_nm_s_rad", "weight_support"];
@@ -58,9 +59,12 @@ export async function render(main, [pid]) {
     field("Notes", h("textarea", { name: "notes", rows: 2, maxlength: 2000 })),
     refusal,
     h("div", { class: "actions" }, h("button", { type: "submit" }, "Plan and save the prescription")));
-  main.append(h("section", {}, form), captureSection());
-  robotSelect.addEventListener("change", loadExercises);
-  await loadExercises();
+  const composeBox = h("div");
+  main.append(h("section", {}, form), captureSection(), composeBox);
+  const compose = async () => clear(composeBox, await composeSection(pid,
+    robots.robots.find((r) => r.id === robotSelect.value), loadExercises));
+  robotSelect.addEventListener("change", () => { loadExercises(); compose(); });
+  await Promise.all([loadExercises(), compose()]);
 
   async function loadExercises(chosen) {
     const [{ exercises: templates }, { exercises: own }] = await Promise.all([

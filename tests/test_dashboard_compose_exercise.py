@@ -1,0 +1,77 @@
+"""A clinician composes an exercise from postures in a real browser against a real console: the
+per-joint sliders are bounded by the patient's range, postures are added as keyframes, reordered,
+re-timed and given a rest, the composition is previewed as planned and saved, and it is offered
+for prescription beside the templates with exactly the keyframes composed."""
+
+
+from tests.dashboard_browser import (browser_context, console, page,  # noqa: F401
+                                     patient_to_prescribe, screenshot, sign_in)
+
+
+def _slider(page, label):
+    return page.get_by_role("slider", name=f"{label} (°)")
+
+
+def _set(page, label, value):
+    _slider(page, label).evaluate(
+        "(el, v) => { el.value = v; el.dispatchEvent(new Event('input', {bubbles: true})); }",
+        str(value))
+
+
+def test_a_composed_exercise_is_built_from_postures_previewed_saved_and_offered(console, page):
+    sign_in(page, console.url, "clinician")
+    patient_to_prescribe(page, "Pat Posture", elbow_deg=(10, 100))
+    page.get_by_role("heading", name="Compose from postures").wait_for()
+
+    elbow = _slider(page, "Elbow flexion")
+    assert (elbow.get_attribute("min"), elbow.get_attribute("max")) == ("10", "100")   # the ROM
+    elbow.focus()
+    page.keyboard.press("End")                      # as far as the slider goes: the ROM's top
+    assert elbow.input_value() == "100"
+    page.keyboard.press("Home")
+    assert elbow.input_value() == "10"
+
+    move, rest = page.get_by_label("Move time to this posture (s)"), page.get_by_label(
+        "Rest at this posture (s)")
+    add = page.get_by_role("button", name="Add this posture as a keyframe")
+    _set(page, "Elbow flexion", 20)
+    move.fill("3")
+    add.click()
+    _set(page, "Elbow flexion", 80)
+    _set(page, "Shoulder flexion", 30)
+    move.fill("4")
+    rest.fill("1")
+    add.click()
+    _set(page, "Elbow flexion", 50)
+    _set(page, "Shoulder flexion", 0)
+    rest.fill("0")
+    add.click()
+    items = page.locator("#compose-keyframes > li")
+    assert items.count() == 3
+    page.get_by_role("button", name="Move keyframe 3 up").click()          # reordered
+    assert "Elbow flexion 50°" in items.nth(1).inner_text()
+    page.get_by_label("Keyframe 1: move time (s)").fill("2.5")            # re-timed
+    page.get_by_label("Keyframe 2: rest (s)").fill("0.5")
+    page.get_by_role("button", name="Preview the composed exercise").click()
+    page.get_by_text("Preview: not saved.").wait_for()
+    chart = page.locator("#compose-chart")
+    assert chart.locator("canvas").count() >= 1
+    assert int(chart.get_attribute("data-series")) >= 2                  # elbow and shoulder
+    # moves 4 + 4 and the closing 2.5, rests 0.5 + 1 (the caps may only stretch it)
+    assert float(chart.get_attribute("data-duration-s")) >= 12 - 1e-6
+    screenshot(page, "13-compose-preview")
+
+    page.get_by_label("Save it under the name").last.fill("posture reach")
+    page.get_by_role("button", name="Save the composed exercise").click()
+    page.get_by_text("Saved as custom-").wait_for()
+    chosen = page.get_by_label("Exercise", exact=True).input_value()
+    assert chosen.startswith("custom-")
+    pid = page.url.split("/patients/")[1].split("/")[0]
+    stored = page.request.get(console.url + f"/api/v1/patients/{pid}/exercises").json()
+    exercise = stored["exercises"][0]
+    assert exercise["exercise"] == chosen and exercise["source"]["kind"] == "composed"
+    assert [(k["posture_deg"]["elbow_flexion"], k["posture_deg"]["shoulder_flexion"],
+             k["move_s"], k["dwell_s"]) for k in exercise["keyframes"]] == [
+        (20, 0, 2.5, 0), (50, 0, 4, 0.5), (80, 30, 4, 1)]
+    page.get_by_role("button", name="Plan and save the prescription").click()
+    page.get_by_role("heading", name="Planned joint angles").wait_for()
