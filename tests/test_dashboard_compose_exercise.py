@@ -61,7 +61,7 @@ def test_a_composed_exercise_is_built_from_postures_previewed_saved_and_offered(
     assert float(chart.get_attribute("data-duration-s")) >= 12 - 1e-6
     screenshot(page, "13-compose-preview")
 
-    page.get_by_label("Save it under the name").last.fill("posture reach")
+    page.get_by_label("Name of the composed exercise").fill("posture reach")
     page.get_by_role("button", name="Save the composed exercise").click()
     page.get_by_text("Saved as custom-").wait_for()
     chosen = page.get_by_label("Exercise", exact=True).input_value()
@@ -70,6 +70,7 @@ def test_a_composed_exercise_is_built_from_postures_previewed_saved_and_offered(
     stored = page.request.get(console.url + f"/api/v1/patients/{pid}/exercises").json()
     exercise = stored["exercises"][0]
     assert exercise["exercise"] == chosen and exercise["source"]["kind"] == "composed"
+    assert exercise["name"] == "posture reach"
     assert [(k["posture_deg"]["elbow_flexion"], k["posture_deg"]["shoulder_flexion"],
              k["move_s"], k["dwell_s"]) for k in exercise["keyframes"]] == [
         (20, 0, 2.5, 0), (50, 0, 4, 0.5), (80, 30, 4, 1)]

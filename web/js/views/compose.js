@@ -34,7 +34,7 @@ export async function composeSection(pid, robot, saved) {
       field("Rest at this posture (s)", dwell)),
     h("div", { class: "actions" }, h("button", { type: "button", onclick: add }, "Add this posture as a keyframe")),
     h("h3", {}, "Keyframes"), list,
-    field("Save it under the name", name),
+    field("Name of the composed exercise", name),
     h("div", { class: "actions" },
       h("button", { type: "button", onclick: () => send(true) }, "Preview the composed exercise"),
       h("button", { type: "submit" }, "Save the composed exercise")));
