@@ -18,7 +18,7 @@ import can
 import numpy as np
 
 from app.bench import Timing
-from app.control.controller import Controller, Heartbeat, Motion
+from app.control.controller import Controller, Heartbeat, Motion, MotionRefused
 from app.drives import simulated_canopen_driver
 from app.drives.startup import SYNC_COB_ID
 from app.kinematics import load_robot
@@ -89,7 +89,10 @@ def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
     """The controller and supervisor run a ±5° sine on every joint for ``duration_s`` (in runs
     of at most a minute), the live view's snapshots serialised every 10 ticks. A fault (on a
     loaded machine: this process stalled beyond a timeout) is counted, resumed and the run goes
-    on. The faults by reason."""
+    on. Every run is centred on the pose the bench started in (the controller approaches it
+    from where a stop left the arm): centred on the stopped pose instead, the sine walked a
+    little further after each fault and left the device limits after enough of them. The
+    faults by reason."""
     period, dof = driver.period_s, robot.dof
     limits = SafetyLimits(q_lo=robot.q_limits[0], q_hi=robot.q_limits[1],
                           qd_max=np.full(dof, math.radians(30)),
@@ -103,13 +106,19 @@ def _console_load(driver, robot, duration_s: float) -> dict[str, int]:
     controller = Controller(driver, Supervisor(limits, robot.joint_names, period),
                             heartbeat=heartbeat, publish=publish)
     faults: dict[str, int] = {}
+    centre = driver.read().q.copy()
     end = time.perf_counter() + duration_s
     while (left := end - time.perf_counter()) > period:
-        result = controller.run(_sine(driver.read().q, min(left, 60.0), period),
-                                on_tick=lambda tick, t_s: heartbeat.beat())
-        if result.status != "completed":
+        try:
+            result = controller.run(_sine(centre, min(left, 60.0), period),
+                                    on_tick=lambda tick, t_s: heartbeat.beat())
+            reason = None if result.status == "completed" else (result.stop_reason
+                                                                or result.status)
+        except MotionRefused as exc:       # a fault latched again between resume and run
+            reason = f"refused: {exc}"
+        if reason is not None:
             # One row per kind of fault: the numbers in a reason vary from one to the next.
-            reason = re.sub(r"-?\d[\d.]*", "#", result.stop_reason or result.status)[:70]
+            reason = re.sub(r"-?\d[\d.]*", "#", reason)[:70]
             faults[reason] = faults.get(reason, 0) + 1
             if not _resumed(controller, driver, heartbeat):
                 faults["not resumable: the run ended early"] = 1
