@@ -80,6 +80,7 @@ def test_no_bearer_token_starts_or_resumes_motion_whatever_its_scopes(clients):
         resume = clients[name].post("/api/v1/controller/resume")
         assert (start.status_code, resume.status_code) == (403, 403), name
         assert "no token may move the arm" in start.json()["detail"]
+        assert "no token may move the arm" in resume.json()["detail"]
     viewer = clients["viewer"].post(f"/api/v1/prescriptions/{rx}/sessions", json={})
     assert viewer.status_code == 403 and "viewer role" in viewer.json()["detail"]
 
@@ -166,7 +167,7 @@ def test_resume_with_the_arm_moved_outside_its_range_is_409_naming_the_joint(ser
     assert audited[1]["after"]["field"] == "elbow_flexion"
 
 
-def test_resume_while_a_session_moves_the_arm_is_409_and_leaves_it_running(clients):
+def test_resume_or_a_second_start_while_a_session_moves_is_409_and_leaves_it_running(clients):
     clinician = clients["clinician"]
     rx = _prescription(clinician, _patient(clinician))
     sid = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
@@ -177,5 +178,11 @@ def test_resume_while_a_session_moves_the_arm_is_409_and_leaves_it_running(clien
         time.sleep(0.02)
     refused = clinician.post("/api/v1/controller/resume")
     assert refused.status_code == 409 and refused.json()["field"] == "session"
+    second = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
+                            json={"driver": "twin", "realtime": False})
+    assert second.status_code == 409, second.text
+    body = second.json()
+    assert (body["field"], body["value"], body["allowed"]) == ("session", sid, "no session running")
+    assert f"session {sid} is moving the arm" in body["detail"]
     assert clinician.get(f"/api/v1/sessions/{sid}").json()["status"] == "running"
     assert clinician.post(f"/api/v1/sessions/{sid}/stop").status_code == 200

@@ -25,6 +25,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from app.exceptions import Conflict
 from app.motion.messages import Report
 from app.motion.samples import CHANNELS, edge_values
 from app.sessions.recorder import BUSY_TIMEOUT_MS, PendingWrites, transient
@@ -54,8 +55,12 @@ def ahead_of_ordinary_work() -> bool:
         return False
 
 
-class SessionBusy(Exception):
-    """Another session is moving the arm."""
+class SessionBusy(Conflict):
+    """Another session is moving the arm (409 naming it, as a resume refused for it is)."""
+
+    def __init__(self, active: int):
+        super().__init__("session", active, "no session running",
+                         f"session {active} is moving the arm; stop it first")
 
 
 class ControllerDown(Exception):
@@ -200,7 +205,7 @@ class SessionManager:
         Blocking while a large run is written: call it from a worker thread."""
         with self._lock:
             if self.active is not None:
-                raise SessionBusy(f"session {self.active} is moving the arm")
+                raise SessionBusy(self.active)
             self.active = request.session_id
         self.heartbeat_gap_max_s = 0.0          # from now on: this session's
         try:

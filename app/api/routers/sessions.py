@@ -141,8 +141,9 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     except (SessionBusy, ControllerDown) as exc:
         with write_transaction(db):
             store.update_session(db, session["id"], status="aborted", stop_reason=str(exc))
-        status = 409 if isinstance(exc, SessionBusy) else 503
-        raise HTTPException(status, str(exc)) from None
+        if isinstance(exc, SessionBusy):
+            raise                               # 409 naming the session (field, value, allowed)
+        raise HTTPException(503, str(exc)) from None
     return json_response(session_document(db, store.require_session(db, session["id"])), 202)
 
 
