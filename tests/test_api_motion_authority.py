@@ -182,7 +182,8 @@ def test_resume_or_a_second_start_while_a_session_moves_is_409_and_leaves_it_run
                             json={"driver": "twin", "realtime": False})
     assert second.status_code == 409, second.text
     body = second.json()
-    assert (body["field"], body["value"], body["allowed"]) == ("session", sid, "no session running")
+    assert (body["field"], body["value"]) == ("session", sid)
+    assert body["allowed"] == "no session running"
     assert f"session {sid} is moving the arm" in body["detail"]
     assert clinician.get(f"/api/v1/sessions/{sid}").json()["status"] == "running"
     assert clinician.post(f"/api/v1/sessions/{sid}/stop").status_code == 200

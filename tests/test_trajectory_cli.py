@@ -92,6 +92,10 @@ def test_exercises_lists_templates_with_parameters(capsys):
      "rom.max_velocity_deg_s"),
     (["plan", "elbow_lift", "--robot", "exo6", "--start-q-deg", "1", "2"], "--start-q-deg"),
     (["plan", "elbow_lift", "--robot", "exo6", "--fraction", "0.5"], "fraction"),
+    (["plan", "elbow_lift", "--robot", "exo6", "--duration-s", "1e-300"],
+     "duration_s: got 1e-300"),
+    (["plan", "elbow_lift", "--robot", "exo6", "--duration-s", "600", "--repetitions", "200"],
+     "repetitions: got 200"),
     (["plan", "elbow_lift", "--robot", "exo6", "--rom", "elbow_flexion", "40", "100"],
      "elbow_flexion reaches"),
 ])

@@ -2,6 +2,7 @@
 single-joint exercises, parameters and typed errors."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -90,6 +91,10 @@ def test_unknown_and_unavailable_exercises_are_refused_with_the_known_ones(exo6)
 
 @pytest.mark.parametrize("options, field", [({"duration_s": -5.0}, "duration_s"),
                                             ({"duration_s": 0.0}, "duration_s"),
+                                            ({"duration_s": 1e-300}, "duration_s"),
+                                            ({"duration_s": 0.099}, "duration_s"),
+                                            ({"duration_s": 600.5}, "duration_s"),
+                                            ({"duration_s": float("nan")}, "duration_s"),
                                             ({"repetitions": 0}, "repetitions"),
                                             ({"repetitions": 2.5}, "repetitions"),
                                             ({"hold_s": -1.0}, "hold_s"),
@@ -98,6 +103,24 @@ def test_bad_parameters_are_refused_naming_them(exo6, options, field):
     with pytest.raises(InvalidInput) as error:
         plan_exercise(exo6, "elbow_lift", **options)
     assert error.value.field == field
+
+
+def test_plan_exercise_itself_bounds_a_plan_to_1800_s_before_sampling_it(exo6):
+    """The bounds hold for Python and CLI callers, not only the API: 200 repetitions of 600 s
+    (which once took 24 GB) are refused before any sample is made, naming how many fit."""
+    start = time.perf_counter()
+    with pytest.raises(InvalidInput) as error:
+        plan_exercise(exo6, "elbow_lift", duration_s=600.0, repetitions=200)
+    assert time.perf_counter() - start < 5.0                  # refused, not sampled
+    assert (error.value.field, error.value.value) == ("repetitions", 200)
+    assert error.value.allowed.startswith("repetitions + warm_up_cycles <= 3") \
+        and "at most 1800 s" in error.value.allowed
+    assert plan_exercise(exo6, "elbow_lift", duration_s=600.0, repetitions=3).duration_s \
+        == pytest.approx(1800.0)                              # the ceiling itself plans
+    slow = RomProfile.for_robot(exo6, max_velocity_deg_s=0.1)  # one move stretched past it
+    with pytest.raises(InvalidInput) as error:
+        plan_exercise(exo6, "elbow_lift", rom=slow, repetitions=1)
+    assert error.value.field == "duration_s" and error.value.value > 1800.0
 
 
 _HEADER = "name = 'n'\ndescription = 'd'\nsource = 's'\nrobots = ['exo6']\n"
