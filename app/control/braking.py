@@ -84,6 +84,7 @@ class SupervisedStop:
         self.settle_ticks = max(1, math.ceil(SETTLE_MAX_S / period - 1e-9))
         self.escalation: SafetyEvent | None = None
         self.emergency = controller.emergency_requested()
+        self.phase = STOP                 # the phase of the last tick recorded (a back-off's)
 
     def run(self, cause: SafetyEvent | None, q_last: np.ndarray, qd_last: np.ndarray
             ) -> StopOutcome:
@@ -209,6 +210,7 @@ class SupervisedStop:
         self.tick += 1
 
     def _record(self, state, q_cmd, qd_cmd, phase: int) -> None:
+        self.phase = phase
         self.recording.append(state.t_s, phase, state, np.array(q_cmd, float),
                               np.array(qd_cmd, float))
 
@@ -221,6 +223,7 @@ class SupervisedStop:
         self.driver.disable()
         state = self.driver.read()
         self.recording.append(state.t_s, STOP, state, state.q, np.zeros(self.driver.dof))
+        self.phase = STOP
         self.recording.power_off_t_s = float(state.t_s)
 
 

@@ -350,7 +350,8 @@ class Controller:
             state = driver.read()
             last = recording.last_command()
             q_cmd = last[0] if last is not None else state.q
-            self.publish(_snapshot(tick, 2, state, q_cmd, np.zeros(driver.dof), status, reason))
+            self.publish(_snapshot(tick, stop.phase, state, q_cmd, np.zeros(driver.dof), status,
+                                   reason))
         return status, reason, event
 
     @staticmethod

@@ -59,7 +59,8 @@ class RunRequest:
     trajectory's segments, sampled by each process as its loop reaches them: kilobytes however
     long the session) or a ``Motion`` of arrays (n, dof) [rad, rad/s, rad/s²]; limits: the
     SafetyLimits to enforce; dry_run: the twin spec for the fast-mode rehearsal that runs ahead
-    of the real run (None: no rehearsal); record_every: control ticks per recorded sample.
+    of the real run (None: no rehearsal); record_every: control ticks per recorded sample;
+    back_off: the prescription's spasm back-off (``app.control.braking.BackOff``; None: off).
     """
 
     session_id: int
@@ -68,6 +69,7 @@ class RunRequest:
     driver: DriverSpec
     dry_run: DriverSpec | None
     record_every: int = 10
+    back_off: object = None
 
     @property
     def q0(self) -> np.ndarray:

@@ -313,7 +313,8 @@ class ControllerWorker:
                                 arm_weight=self.arm_weight)
         publisher = _Publisher(self.events, sid)
         controller = Controller(driver, supervisor, heartbeat=self.heartbeat,
-                                publish=publisher, publish_every=request.record_every)
+                                publish=publisher, publish_every=request.record_every,
+                                back_off=request.back_off)
         gate = None if ahead is None else ahead.gate_for(controller, driver.read().q,
                                                          realtime=driver.realtime)
         if not self._take_up(sid, controller, ahead=ahead):

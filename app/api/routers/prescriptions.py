@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
@@ -13,6 +14,7 @@ from app.api.schemas.common import PathId
 from app.api.schemas.prescriptions import (PrescriptionCreate, PrescriptionList, PrescriptionOut,
                                            TrajectoryOut)
 from app.api.security import ClinicianWriter, Reader
+from app.control.braking import BackOff
 from app.exceptions import InvalidInput
 from app.interaction import ModeSettings
 from app.prescribing import plan_record, trajectory_json
@@ -43,6 +45,7 @@ def prescription_document(record: dict) -> dict:
                           for k in plan["keyframes"]],
             "adjustments": plan["adjustments"], "notes": record["notes"],
             "interaction": ModeSettings.from_dict(record.get("interaction")).to_dict(),
+            "back_off": record.get("back_off"),
             "created_by": record["created_by"], "created_at": record["created_at"]}
 
 
@@ -71,6 +74,8 @@ async def create_prescription(pid: PatientId, body: PrescriptionCreate, request:
         template = template_from_record(custom)
         exercise = template.id
     interaction = _interaction(body)
+    back_off = None if body.back_off is None else \
+        asdict(BackOff(body.back_off.distance_deg, body.back_off.speed_fraction))
     record = await in_thread(plan_record, robot_id=robot.id, exercise=exercise,
                              segments_m=patient_store.segments_m(patient), rom_row=rom_row,
                              options=body.model_dump(), template=template)
@@ -78,7 +83,8 @@ async def create_prescription(pid: PatientId, body: PrescriptionCreate, request:
     with write_transaction(db):
         saved = store.create_prescription(db, patient_id=pid, rom_profile_id=rom_row["id"],
                                           notes=body.notes, created_by=principal.label,
-                                          interaction=interaction, **record)
+                                          interaction=interaction, back_off=back_off,
+                                          **record)
         document = prescription_document(saved)
         audit(request, db, principal, "prescription.create", patient_id=pid, after=document)
     return json_response(document, 201)

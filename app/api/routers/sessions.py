@@ -29,6 +29,7 @@ from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
 from app.api.security import (MOTION_SECURITY, Authenticated, MotionOperator, Principal,
                               Reader, authenticate_connection)
+from app.control.braking import BackOff
 from app.control.motion_source import PlannedMotion
 from app.exceptions import InvalidInput, OtherStation
 from app.prescribing import plan_from_record
@@ -118,6 +119,7 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
                         heartbeat_timeout_s=settings.heartbeat_timeout_s)
     mass, mass_source = patient_body_mass(patient)
     arm = {"body_mass_kg": mass, "body_mass_source": mass_source}
+    back_off = prescription.get("back_off")         # the spasm response; None: the arm holds
     twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
                 patient_model=body.patient_model, body_mass_kg=mass,
                 control_period_s=1.0 / settings.control_rate_hz)
@@ -126,7 +128,8 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     with write_transaction(db):
         session = store.create_session(db, prescription_id=pid, patient_id=patient["id"],
                                        driver=body.driver, realtime=body.realtime,
-                                       created_by=principal.label, metrics={"arm": arm},
+                                       created_by=principal.label,
+                                       metrics={"arm": arm, "back_off": back_off},
                                        station=settings.station)
         audit(request, db, principal, "session.start", patient_id=patient["id"],
               after={"session": session["id"], "prescription": pid, **body.model_dump(),
@@ -135,7 +138,8 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     run = RunRequest(session_id=session["id"], motion=motion, limits=limits, driver=driver,
                      dry_run=DriverSpec(kind="twin", realtime=False, **twin),
                      record_every=max(1, round(settings.control_rate_hz
-                                               / settings.record_rate_hz)))
+                                               / settings.record_rate_hz)),
+                     back_off=None if back_off is None else BackOff(**back_off))
     try:
         await in_thread(manager.run, run)
     except (SessionBusy, ControllerDown) as exc:

@@ -25,6 +25,16 @@ class InteractionIn(Input):
     power_max_w: FiniteFloat | None = None
 
 
+class BackOffIn(Input):
+    """The spasm back-off: after a resistance stop has come to rest, a short move back, away from
+    the resisted direction, inside the ROM (README *Safety supervisor and controller*)."""
+
+    distance_deg: FiniteFloat = Field(description="how far the joint that moved most goes back "
+                                                  "(> 0, <= 20)")
+    speed_fraction: FiniteFloat = Field(0.25, description="its peak speed, as a fraction of the "
+                                                          "velocity cap (> 0, <= 1)")
+
+
 class PrescriptionCreate(Input):
     """Template parameters left out take the template's defaults (``GET /exercises``)."""
 
@@ -44,6 +54,8 @@ class PrescriptionCreate(Input):
     notes: Text(2000) | None = None
     interaction: InteractionIn | None = Field(None, description="the interaction mode "
                                               "(default passive) and its parameters")
+    back_off: BackOffIn | None = Field(None, description="the spasm back-off after a "
+                                       "resistance stop (default: none, the arm holds)")
 
     model_config = {"json_schema_extra": {"examples": [
         {"robot": "exo6", "exercise": "elbow_lift", "repetitions": 3, "duration_s": 20}]}}
@@ -74,6 +86,8 @@ class PrescriptionOut(BaseModel):
     adjustments: list[str]
     notes: str | None
     interaction: dict = Field(description="the interaction mode and its parameters")
+    back_off: dict | None = Field(description="the spasm back-off (distance_deg, "
+                                  "speed_fraction); null: none")
     created_by: str
     created_at: str
 
@@ -87,6 +101,7 @@ class PrescriptionSummary(BaseModel):
     rom_profile_id: int
     notes: str | None
     interaction: dict | None = None
+    back_off: dict | None = None
     created_by: str
     created_at: str
 
