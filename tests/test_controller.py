@@ -65,6 +65,18 @@ def test_a_motion_that_leaves_the_limits_is_never_started():
     assert driver.t == 0.0                          # not one period ran
 
 
+@pytest.mark.parametrize("q0,field,value", [((0.0, math.nan, 0.0), "b", "nan"),
+                                             ((0.0, 0.0, math.inf), "c", "inf"),
+                                             ((1.2, 0.0, 0.0), "a",
+                                              pytest.approx(68.75, abs=0.01))])
+def test_a_measured_start_pose_not_finite_or_outside_is_never_moved_from(q0, field, value):
+    ctl, driver, hb = make(q0=q0)
+    with pytest.raises(MotionRefused, match="measured start pose") as refusal:
+        ctl.run(stroke([0, 0, 0], [0.3, 0, 0]), on_tick=beating(hb))
+    assert (refusal.value.field, refusal.value.value) == (field, value)
+    assert driver.t == 0.0 and driver.calls == ["enable"]      # nothing commanded, not a tick
+
+
 def test_a_spline_overshoot_between_in_range_points_is_refused():
     ctl, _, hb = make(qd_max=np.full(N, 2.0), qdd_max=np.full(N, 10.0))
     t = np.arange(0, 1000) * PERIOD
