@@ -109,6 +109,18 @@ def test_the_four_twisting_prescriptions_are_refused_or_stay_in_the_twist_range(
     if code != 0:
         assert code == 2 and "humerus_twist reaches" in err and "-90.00°..70.00°" in err
         assert "held posture" in err                  # clamped into a twisting pose: said so
+        # The same plan in Python: the refused sample's twist, computed from its FK frames,
+        # is the value named, and it is outside the range.
+        joints = {argv[i + 1]: (float(argv[i + 2]), float(argv[i + 3]))
+                  for i, a in enumerate(argv) if a == "--rom"}
+        fraction = float(argv[argv.index("--fraction") + 1]) if "--fraction" in argv else None
+        with pytest.raises(TwistViolation) as refusal:
+            plan_exercise(robot, argv[0], rom=RomProfile.for_robot(robot, joints),
+                          fraction=fraction)
+        twist = math.degrees(twist_from_frames(robot, refusal.value.trajectory.at(
+            refusal.value.t_s).q)[0])
+        assert f"humerus_twist reaches {twist:.2f}°" in err
+        assert twist < -90.0 or twist > 70.0
         return
     q = np.radians(json.loads(out)["q_deg"])
     twist = twist_from_frames(robot, q)
@@ -163,14 +175,14 @@ def twist_cases(draw):
     rom = RomProfile.for_robot(robot, joints, humerus_twist_deg=twist,
                                max_velocity_deg_s=draw(st.floats(20.0, 120.0)),
                                max_acceleration_deg_s2=draw(st.floats(40.0, 600.0)))
-    options = {"duration_s": draw(st.floats(2.0, 8.0)), "repetitions": 1,
+    options = {"duration_s": draw(st.floats(2.0, 8.0)), "repetitions": draw(st.integers(1, 2)),
                "fit_fraction": draw(st.none() | st.floats(0.3, 1.0))}
     if exercise_templates()[exercise].joint is not None:
         options["fraction"] = draw(st.floats(0.1, 1.0))
     return robot, exercise, rom, options
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(twist_cases())
 def test_no_validated_plan_leaves_the_twist_range_at_10_khz(case):
     robot, exercise, rom, options = case
