@@ -121,7 +121,9 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
         deadline = time.monotonic() + 30
         while clinician.get("/api/v1/controller").json()["active_session"] != sid or \
                 clinician.get(f"/api/v1/sessions/{sid}").json()["status"] != "running":
-            assert time.monotonic() < deadline, "the live session did not start"
+            assert time.monotonic() < deadline, ("the live session did not start",
+                                                 clinician.get(f"/api/v1/sessions/{sid}").json(),
+                                                 clinician.get("/api/v1/controller").json())
             time.sleep(0.05)
 
         state_s, estop_s = [], []
