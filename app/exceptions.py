@@ -57,7 +57,19 @@ class ExerciseFileError(ModelFileError):
 
 
 class TrajectoryRefused(ConsoleError):
-    """A planned trajectory failed its safety check; nothing may move along it."""
+    """A planned trajectory failed its safety check; nothing may move along it. ``field``,
+    ``value``, ``allowed`` and ``t_s`` name what failed, for every refusal body (None where
+    unknown)."""
+
+    field: str | None = None
+    value: object = None
+    allowed: str | None = None
+    t_s: float | None = None
+
+    def __init__(self, message: str, *, field: str | None = None, value: object = None,
+                 allowed: str | None = None, t_s: float | None = None):
+        super().__init__(message)
+        self.field, self.value, self.allowed, self.t_s = field, value, allowed, t_s
 
 
 class MotionRefused(ConsoleError):

@@ -4,9 +4,12 @@ keyframes keep moving, stop and dwell keyframes rest."""
 import numpy as np
 import pytest
 
+from app.exceptions import TrajectoryRefused
 from app.kinematics import load_robot
-from app.trajectory import (Keyframe, boundary_jumps, exercise_templates, keyframe_motion,
-                            plan_exercise)
+from app.trajectory import (Keyframe, RomProfile, boundary_jumps, exercise_templates,
+                            keyframe_motion, plan_exercise)
+from app.trajectory.piecewise import PiecewiseQuintic
+from app.trajectory.validation import validate
 
 CASES = [(robot_id, exercise_id) for robot_id in ("exo6", "exo7")
          for exercise_id, template in sorted(exercise_templates().items())
@@ -72,3 +75,31 @@ def test_a_dwell_holds_still_for_hold_s(exo7):
     held = plan.trajectory.at(np.linspace(arrive, arrive + 2.0, 50))
     assert np.ptp(held.q, axis=0).max() < 1e-12 and np.abs(held.qd).max() < 1e-12
     assert plan.keyframes[-1].t_s - arrive > 2.0
+
+
+def _refusal_body(trajectory, robot, rom):
+    """The refusal of ``validate`` and the body the API's one error mapping makes of it."""
+    from app.api.errors import _console_body
+    with pytest.raises(TrajectoryRefused) as refusal:
+        validate(trajectory, robot, rom)
+    return refusal.value, _console_body(refusal.value)
+
+
+def test_a_jump_a_motion_not_at_rest_or_another_robots_rom_is_refused_naming_what():
+    exo6 = load_robot("exo6")
+    rom = RomProfile.for_robot(exo6)
+    good = plan_exercise(exo6, "elbow_lift").trajectory
+    elbow = exo6.joint_names.index("elbow_flexion")
+    b = good.coefficients.copy()
+    b[1, 0, elbow] += 0.01                       # segment 1 starts 0.01 rad off: a jump
+    refusal, body = _refusal_body(PiecewiseQuintic(good.durations_s, b), exo6, rom)
+    assert "position jumps" in body["detail"]
+    assert (body["field"], body["t_s"]) == ("elbow_flexion", pytest.approx(good.start_s[1]))
+    assert body["value"] == pytest.approx(0.01) and body["allowed"].startswith("a position jump")
+    b = good.coefficients[:1].copy()
+    b[0, 1, elbow] += 0.05                       # one segment, moving at its start
+    refusal, body = _refusal_body(PiecewiseQuintic(good.durations_s[:1], b), exo6, rom)
+    assert "start and end at rest" in body["detail"] and body["field"] == "elbow_flexion"
+    assert body["value"] > 0 and "at the start and end" in body["allowed"]
+    refusal, body = _refusal_body(good, exo6, RomProfile.for_robot(load_robot("exo7")))
+    assert (body["field"], body["value"]) == ("rom.robot", "exo7") and "exo6" in body["allowed"]

@@ -113,6 +113,9 @@ def _console_body(exc: ConsoleError) -> dict:
     elif isinstance(exc, (InvalidInput, ResumeRefused, Conflict)):
         body.update(field=exc.field, value=_safe_value(exc.field, exc.value),
                     allowed=exc.allowed)
+    elif isinstance(exc, TrajectoryRefused) and exc.field is not None:
+        body.update(field=exc.field, value=_safe_value(exc.field, exc.value),
+                    allowed=exc.allowed, t_s=exc.t_s)
     elif isinstance(exc, JointLimitViolation):
         body.update(field=exc.joint, value=exc.angle_deg, t_s=exc.t_s,
                     allowed=f"{exc.lo_deg:.2f}..{exc.hi_deg:.2f} deg")

@@ -89,14 +89,18 @@ def _validate(trajectory, robot, rom, rate_hz, by_extremes) -> ValidatedTrajecto
     if rom.robot_id != robot.id or trajectory.dof != robot.dof:
         raise TrajectoryRefused(f"the ROM profile is for {rom.robot_id} and the trajectory has "
                                 f"{trajectory.dof} joints; the robot is {robot.id} "
-                                f"({robot.dof} joints)")
+                                f"({robot.dof} joints)", field="rom.robot", value=rom.robot_id,
+                                allowed=f"{robot.id!r} with {robot.dof} joints")
     jumps = boundary_jumps(trajectory)
     for name, jump in zip(("position", "velocity", "acceleration"), jumps):
         if jump.size and jump.max() > _JUMP_TOL:
             k, j = np.unravel_index(np.argmax(jump), jump.shape)
             raise TrajectoryRefused(f"{robot.joint_names[j]} {name} jumps by {jump[k, j]:.3g} at "
                                     f"t={trajectory.start_s[k + 1]:.3f} s; the motion must be "
-                                    "continuous in position, velocity and acceleration")
+                                    "continuous in position, velocity and acceleration",
+                                    field=robot.joint_names[j], value=float(jump[k, j]),
+                                    allowed=f"a {name} jump <= {_JUMP_TOL:g}",
+                                    t_s=float(trajectory.start_s[k + 1]))
     n = sample_count(trajectory.duration_s, rate_hz)
     first_last = np.concatenate([sample_window(trajectory.duration_s, rate_hz, 0, 1),
                                  sample_window(trajectory.duration_s, rate_hz, n - 1, n)])
@@ -105,7 +109,10 @@ def _validate(trajectory, robot, rom, rate_hz, by_extremes) -> ValidatedTrajecto
         quantity, j = np.unravel_index(np.argmax(ends.max(axis=2)), ends.shape[:2])
         raise TrajectoryRefused(f"{robot.joint_names[j]} {('velocity', 'acceleration')[quantity]} "
                                 "is not zero at the start or end; a motion must start and end "
-                                "at rest")
+                                "at rest", field=robot.joint_names[j],
+                                value=float(ends[quantity, j].max()),
+                                allowed=f"|{('velocity', 'acceleration')[quantity]}| <= "
+                                        f"{_REST_TOL:g} at the start and end")
     if by_extremes:
         reached, checked = check_by_extremes(trajectory, robot, rom, rate_hz)
         peaks, checked = Peaks(*reached), checked + 2
