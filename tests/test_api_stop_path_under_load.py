@@ -91,6 +91,14 @@ def _prescription(client, **params) -> tuple[int, int]:
     return pid, reply.json()["id"]
 
 
+def _not_started(client, sid) -> str:
+    session = client.get(f"/api/v1/sessions/{sid}").json()
+    controller = client.get("/api/v1/controller").json()
+    return (f"the live session did not start in 30 s: status {session['status']}, "
+            f"stop reason {session['stop_reason']}, dry run {session.get('dry_run')}, "
+            f"metrics {session.get('metrics')}; controller {controller}")
+
+
 def _timed(call):
     start = time.perf_counter()
     reply = call()
@@ -121,9 +129,7 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
         deadline = time.monotonic() + 30
         while clinician.get("/api/v1/controller").json()["active_session"] != sid or \
                 clinician.get(f"/api/v1/sessions/{sid}").json()["status"] != "running":
-            assert time.monotonic() < deadline, ("the live session did not start",
-                                                 clinician.get(f"/api/v1/sessions/{sid}").json(),
-                                                 clinician.get("/api/v1/controller").json())
+            assert time.monotonic() < deadline, _not_started(clinician, sid)
             time.sleep(0.05)
 
         state_s, estop_s = [], []
