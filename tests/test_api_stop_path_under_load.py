@@ -19,6 +19,7 @@ import pytest
 from app.api.embedded import free_port
 from app.sessions.manager import ahead_of_ordinary_work
 from app.storage import Storage
+from tests.download_load import received
 from tests.long_session import seed_long_session
 from tests.api_server import client_for, seed_accounts
 
@@ -26,6 +27,7 @@ CLIENTS = 4
 PHASE_LIVE_S = 8.0                  # GET /controller polled while the session moves
 ESTOPS = 10                         # then timed e-stops, 100 ms apart
 BOUND_S = 0.100
+MIN_DURING_MB = 5.0                 # each client receives at least this while the stops are timed
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 0, "max_deg": 100}},
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
 
@@ -99,6 +101,15 @@ def _not_started(client, sid) -> str:
             f"metrics {session.get('metrics')}; controller {controller}")
 
 
+def _every_client_receiving(progress: list[Path], timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while min(received(p) for p in progress) < MIN_DURING_MB * 1e6:
+        assert time.monotonic() < deadline, ("the download clients are not receiving: bytes "
+                                             f"{[received(p) for p in progress]} after "
+                                             f"{timeout_s:.0f} s")
+        time.sleep(0.1)
+
+
 def _timed(call):
     start = time.perf_counter()
     reply = call()
@@ -119,11 +130,13 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
     clinician = client_for(server, "clinician")
     patient, rx = _prescription(clinician, repetitions=4, duration_s=6)
     big = seed_long_session(server.storage, patient_id=patient, prescription_id=rx)
+    progress = [server.db_path.parent / f"download-{i}.bytes" for i in range(CLIENTS)]
     clients = [subprocess.Popen([sys.executable, "-m", "tests.download_load", server.url,
-                                 server.tokens["read_token"], str(big), "60",
-                                 "json" if i % 2 == 0 else "csv"],
+                                 server.tokens["read_token"], str(big), "90",
+                                 "json" if i % 2 == 0 else "csv", str(progress[i])],
                                 stdout=subprocess.PIPE, text=True) for i in range(CLIENTS)]
     try:
+        _every_client_receiving(progress)          # the load is there before anything is timed
         sid = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
                              json={"driver": "twin", "realtime": True}).json()["id"]
         deadline = time.monotonic() + 30
@@ -133,6 +146,7 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
             time.sleep(0.05)
 
         state_s, estop_s = [], []
+        bytes_before = [received(p) for p in progress]
         end = time.monotonic() + PHASE_LIVE_S            # phase 1: the session moves
         while time.monotonic() < end:
             seconds, reply = _timed(lambda: clinician.get("/api/v1/controller"))
@@ -150,6 +164,7 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
             seconds, reply = _timed(lambda: clinician.get("/api/v1/controller"))
             state_s.append(seconds)
             time.sleep(0.1)
+        during_mb = [(received(p) - b) / 1e6 for p, b in zip(progress, bytes_before)]
         session = clinician.get(f"/api/v1/sessions/{sid}").json()
         controller = clinician.get("/api/v1/controller").json()
         still_loading = [c.poll() is None for c in clients]
@@ -161,8 +176,12 @@ def test_controller_state_and_estop_answer_within_100_ms_while_four_clients_down
           + f"\nheartbeat gap max {controller['heartbeat_gap_max_ms']} ms; session "
           f"{session['samples']} samples, pacing {session['metrics'].get('pacing')}; downloads "
           + ", ".join(f"{d.get('downloads', '?')} done, {d.get('bytes', 0) / 1e6:.0f} MB"
-                      for d in loads))
+                      for d in loads)
+          + "; during the measurements " + ", ".join(f"{mb:.0f} MB" for mb in during_mb))
     assert all(still_loading), "a download client ended before the measurements did"
+    # Each client kept receiving while the stop path was timed (a client starved of CPU, or a
+    # server that stopped sending, would leave no load to time the stops under).
+    assert min(during_mb) >= MIN_DURING_MB, during_mb
     assert session["status"] == "stopped" and session["stop_reason"].startswith(
         "timed e-stop 0"), session["stop_reason"]      # stopped by the e-stop, not a heartbeat
     assert session["samples"] > PHASE_LIVE_S * 100 * 0.9
