@@ -4,6 +4,7 @@ resource (fhir.resources R4B) and whose counts equal the database's; _type and _
 same authorisation for the files; files deleted after expiry."""
 
 import json
+import os
 import time
 from contextlib import closing
 from pathlib import Path
@@ -18,6 +19,10 @@ from tests.api_server import client_for
 ASYNC = {"Prefer": "respond-async", "Accept": "application/fhir+json"}
 SNOMED = "http://snomed.info/sct"
 LATERALITY = {"right": "24028007", "left": "7771000"}
+SITES = {"rom": {"16982005", "16953009", "14975008", "74670003"}, "hand": {"85562004"},
+         "upper limb": {"53120007"}}
+HAND_METRICS = {"sparc", "ldlj", "velocity-peaks", "path-length-ratio", "movement-time",
+                "peak-speed", "mean-speed"}
 
 
 def export(client: httpx.Client, path: str = "/fhir/$export", *, timeout_s: float = 90,
@@ -113,25 +118,36 @@ def test_every_observation_body_site_is_snomed_with_laterality_and_sex_is_gender
     for pid, sex in population.sex.items():
         assert patients[str(pid)].get("gender") == sex
     observations = lines(ehr, by_type["Observation"])
-    with_site = [o for o in observations if "bodySite" in o]
-    assert len(with_site) == sum(1 for o in observations
-                                 if any(c["code"] == "364564000" for c in o["code"]["coding"]))
-    assert with_site
-    for observation in with_site:
-        site = observation["bodySite"]
-        assert site["coding"][0]["system"] == SNOMED
-        assert site["coding"][1]["code"].startswith(site["coding"][0]["code"] + ":272741003=")
-        side = site["extension"][0]["valueCodeableConcept"]["coding"][0]
-        assert side["system"] == SNOMED and side["code"] == LATERALITY["right"]
-        assert observation["category"][0]["coding"][0]["code"] == "exam"
-        assert observation["method"]["coding"][0]["code"] == "robot-measured-passive"
-    others = [o for o in observations if "bodySite" not in o]
-    assert {o["category"][0]["coding"][0]["code"] for o in others} == {"activity"}
+    assert {population.side[int(o["subject"]["reference"].split("/")[1])]
+            for o in observations} == {"left", "right"}
+    sites = set()
     for observation in observations:
+        pid = int(observation["subject"]["reference"].split("/")[1])
+        side = population.side[pid]
+        site = observation["bodySite"]
+        structure, lateral = site["coding"][0], site["coding"][1]
+        assert structure["system"] == lateral["system"] == SNOMED
+        assert lateral["code"] == f"{structure['code']}:272741003={LATERALITY[side]}"
+        laterality = site["extension"][0]
+        assert laterality["url"].endswith("/observation-structureLaterality")
+        assert laterality["valueCodeableConcept"]["coding"][0] == {
+            "system": SNOMED, "code": LATERALITY[side], "display": side.capitalize()}
+        rom = any(c["code"] == "364564000" for c in observation["code"]["coding"])
+        metric = observation["code"]["coding"][-1]["code"]
+        expected = SITES["rom"] if rom else SITES["hand"] if metric in HAND_METRICS \
+            else SITES["upper limb"]
+        assert structure["code"] in expected, (observation["id"], structure)
+        sites.add(structure["code"])
+        assert observation["category"][0]["coding"][0]["code"] == ("exam" if rom else
+                                                                   "activity")
+        kind = "passive" if population.mode[pid] == "passive" else "active"
+        assert observation["method"]["coding"][0]["code"] == f"robot-measured-{kind}"
         for quantity in [observation.get("valueQuantity")] + [
                 c.get("valueQuantity") for c in observation.get("component", [])]:
             if quantity:
                 assert quantity["system"] == "http://unitsofmeasure.org"
+    assert sites == {"16953009", "85562004", "53120007"}     # elbow (moved), hand, upper limb
+    assert {population.mode[p] for p in population.patients} == {"passive", "assist"}
 
 
 def test_the_export_references_each_report_pdf_and_draws_none(population, ehr, full_export):
@@ -148,6 +164,22 @@ def test_the_export_references_each_report_pdf_and_draws_none(population, ehr, f
     first = reports[-1]["presentedForm"][0]["url"]
     pdf = ehr.get(first)                # drawn on its first read, by the report workers
     assert pdf.status_code == 200 and pdf.content[:5] == b"%PDF-"
+
+
+def test_a_patient_level_export_has_the_compartment_with_the_database_counts(population,
+                                                                            ehr):
+    manifest, _ = export(ehr, "/fhir/Patient/$export")
+    assert manifest["request"].endswith("/fhir/Patient/$export")
+    by_type = {o["type"]: o["count"] for o in manifest["output"]}
+    assert by_type == database_counts(population.server)     # no Practitioner, no Device
+
+
+def test_the_export_runs_in_a_process_of_its_own_that_ends(population, ehr, full_export):
+    job_id = full_export[0]["_status_url"].rsplit("/", 1)[1]
+    process = population.server.server.config.app.state.fhir_export_processes[job_id]
+    assert process.pid != os.getpid() and process.name.startswith("rehab-fhir-export-")
+    process.join(10)
+    assert process.exitcode == 0
 
 
 def test_type_and_since_narrow_a_patient_level_export(population, ehr, full_export):

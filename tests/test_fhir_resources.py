@@ -4,6 +4,7 @@ searches filter by patient, date and code, errors are OperationOutcomes, scopes 
 
 import base64
 import io
+from contextlib import closing
 
 import pypdf
 import pytest
@@ -190,24 +191,103 @@ def test_fhir_needs_the_fhir_scope_per_resource_type(made):
         f"/fhir/Patient/{made.patient_id}").status_code == 200
 
 
-def test_the_capability_statement_advertises_exactly_what_is_served(ehr):
+# Every route under /fhir, and what of the CapabilityStatement stands for it. The status and
+# file URLs of a Bulk export are handed out by the kick-off and its manifest (Bulk Data IG), and
+# the SMART discovery document and token endpoint by the security section, not as resources.
+FHIR_ROUTES = {
+    ("GET", "/fhir/metadata"): "the statement itself",
+    ("GET", "/fhir/.well-known/smart-configuration"): "security: SMART-on-FHIR",
+    ("POST", "/fhir/token"): "security: oauth-uris token",
+    ("GET", "/fhir/$export"): "rest.operation export",
+    ("GET", "/fhir/Patient/$export"): "Patient operation export",
+    ("GET", "/fhir/$export-status/{job_id}"): "export: Content-Location",
+    ("DELETE", "/fhir/$export-status/{job_id}"): "export: Content-Location",
+    ("GET", "/fhir/bulk-files/{job_id}/{name}"): "export: manifest output url",
+    ("GET", "/fhir/Patient/{pid}/$everything"): "Patient operation everything",
+    ("GET", "/fhir/{resource_type}"): "search-type of the searchable types",
+    ("GET", "/fhir/Binary/{rid}"): "Binary read",
+    ("GET", "/fhir/{resource_type}/{rid}"): "read of the readable types",
+}
+VALUES = {"reference": None, "date": "ge2000-01-01", "token": "http://snomed.info/sct|364564000"}
+
+
+def _fhir_routes(made) -> set[tuple[str, str]]:
+    """The server's routes under /fhir, from its OpenAPI document (every route is in it)."""
+    with closing(client_for(made.server, "read_token")) as reader:
+        paths = reader.get("/openapi.json").json()["paths"]
+    return {(method.upper(), path) for path, operations in paths.items()
+            if path.startswith("/fhir") for method in operations}
+
+
+def test_the_capability_statement_advertises_exactly_what_is_served(made, ehr):
     statement = valid(ehr.get("/fhir/metadata").json())
     assert statement["fhirVersion"] == "4.0.1" and statement["format"] == [FHIR_JSON]
-    resources = {r["type"]: r for r in statement["rest"][0]["resource"]}
-    assert {p["name"] for p in resources["Observation"]["searchParam"]} == {
-        "patient", "date", "code", "_lastUpdated"}
-    assert {p["name"] for p in resources["ServiceRequest"]["searchParam"]} == {
-        "patient", "_lastUpdated"}
+    assert _fhir_routes(made) == set(FHIR_ROUTES)       # a new route must be advertised here
+    rest = statement["rest"][0]
+    resources = {r["type"]: r for r in rest["resource"]}
+    assert set(resources) == {"Patient", "Practitioner", "Device", "ServiceRequest",
+                              "Procedure", "Observation", "DiagnosticReport", "Binary"}
+    every_param = {p["name"] for r in resources.values() for p in r.get("searchParam", [])}
+    assert every_param == {"patient", "date", "code", "_lastUpdated"}
+    for resource_type, entry in resources.items():
+        interactions = {i["code"] for i in entry["interaction"]}
+        assert interactions <= {"read", "search-type"}
+        missing = "999999-report" if resource_type == "Binary" else "999999"
+        read = ehr.get(f"/fhir/{resource_type}/{missing}")        # advertised: served
+        assert "read" in interactions and read.status_code == 404
+        assert "not served" not in valid(read.json())["issue"][0]["diagnostics"]
+        search = ehr.get(f"/fhir/{resource_type}", params={"_count": 1})
+        if "search-type" not in interactions:                    # not advertised: refused
+            assert "searchParam" not in entry and search.status_code in (404, 405)
+            assert valid(search.json())["issue"][0]["code"] == "not-supported"
+            continue
+        assert search.status_code == 200
+        advertised = {p["name"]: p["type"] for p in entry["searchParam"]}
+        for name, kind in advertised.items():
+            value = made.patient_id if kind == "reference" else VALUES[kind]
+            answer = ehr.get(f"/fhir/{resource_type}", params={name: value, "_count": 1})
+            assert answer.status_code == 200, (resource_type, name, answer.text)
+        assert ehr.get(f"/fhir/{resource_type}", params={"_summary": "count"}).status_code \
+            == 200
+        for name in every_param - set(advertised) | {"name", "_sort"}:
+            refused = ehr.get(f"/fhir/{resource_type}", params={name: "x"})
+            assert refused.status_code == 400 and f"unknown parameter {name!r}" in valid(
+                refused.json())["issue"][0]["diagnostics"]
+    for resource_type in ("Medication", "Group", "Encounter"):  # not advertised: not served
+        assert ehr.get(f"/fhir/{resource_type}/1").status_code == 404
+        assert ehr.get(f"/fhir/{resource_type}").status_code == 404
+    # operations: the advertised ones answer, Group export (no groups) is not served
     assert [o["name"] for o in resources["Patient"]["operation"]] == ["everything", "export"]
-    assert [o["name"] for o in statement["rest"][0]["operation"]] == ["export"]
-    assert "searchParam" not in resources["Patient"] and "searchParam" not in resources["Device"]
-    security = statement["rest"][0]["security"]
+    assert [o["name"] for o in rest["operation"]] == ["export"]
+    assert ehr.get(f"/fhir/Patient/{made.patient_id}/$everything").status_code == 200
+    for path in ("/fhir/$export", "/fhir/Patient/$export"):
+        kick_off = ehr.get(path, params={"_type": "Patient"},
+                           headers={"Prefer": "respond-async"})
+        assert kick_off.status_code == 202, kick_off.text
+        assert ehr.delete(kick_off.headers["content-location"]).status_code == 202
+    assert ehr.get("/fhir/Group/1/$export", headers={"Prefer": "respond-async"}
+                   ).status_code == 404
+    security = rest["security"]
     assert security["service"][0]["coding"][0]["code"] == "SMART-on-FHIR"
-    assert security["extension"][0]["extension"][0]["valueUri"].endswith("/fhir/token")
+    assert security["extension"][0]["extension"][0]["valueUri"] == f"{made.server.url}/fhir/token"
     assert "system/Observation.rs" in security["description"]
-    for resource_type, entry in resources.items():          # each advertised search answers
-        for interaction in entry["interaction"]:
-            if interaction["code"] == "search-type":
-                assert ehr.get(f"/fhir/{resource_type}", params={"_count": 1}).status_code == 200
-            else:
-                assert ehr.get(f"/fhir/{resource_type}/999999").status_code == 404
+    assert ehr.get("/fhir/.well-known/smart-configuration").json()["token_endpoint"] == \
+        f"{made.server.url}/fhir/token"
+
+
+@pytest.mark.parametrize("method, path, status, words", [
+    ("GET", "/fhir/no/such/route/here", 404, "listed in /fhir/metadata"),
+    ("GET", "/fhir/Group/1/$export", 404, "listed in /fhir/metadata"),
+    ("POST", "/fhir/Observation", 405, "allowed: GET"),
+    ("PUT", "/fhir/Patient/1", 405, "read-only"),
+    ("DELETE", "/fhir/Patient/1", 405, "read-only"),
+    ("POST", "/fhir/$export", 405, "allowed: GET"),
+    ("GET", "/fhir/token", 404, "not supported"),
+])
+def test_unrouted_paths_and_methods_are_operation_outcomes_too(ehr, method, path, status,
+                                                                words):
+    reply = ehr.request(method, path, headers={"Prefer": "respond-async"})
+    assert reply.status_code == status and reply.headers["content-type"] == FHIR_JSON
+    outcome = valid(reply.json())
+    assert outcome["resourceType"] == "OperationOutcome" and words in outcome["issue"][0][
+        "diagnostics"], outcome

@@ -117,6 +117,12 @@ def test_a_registered_client_reads_patient_and_observation_with_its_token(server
     assert "system/Procedure.rs" in refused.json()["issue"][0]["diagnostics"]
     assert 'insufficient_scope' in refused.headers["www-authenticate"]
     assert httpx.get(f"{server.url}/api/v1/patients", headers=headers).status_code == 401
+    # the console's own bearer tokens keep working: for the REST API, and (scope fhir) /fhir
+    with closing(client_for(server, "read_token")) as console_reader:
+        assert console_reader.get("/api/v1/patients").status_code == 200
+        assert console_reader.get(f"/api/v1/patients/{patient_id}").json()["sex"] == "female"
+    with closing(client_for(server, "fhir_token")) as console_fhir:
+        assert console_fhir.get(f"/fhir/Patient/{patient_id}").json()["gender"] == "female"
 
 
 def test_a_replayed_assertion_is_refused(server, registered, rsa_key):
@@ -206,7 +212,7 @@ class _Jwks(BaseHTTPRequestHandler):
         pass
 
 
-def test_a_client_registered_by_jwks_url_signs_es384(server, patient_id):
+def test_a_client_registered_by_jwks_url_signs_es384(server, patient_id, capsys):
     key = ec.generate_private_key(ec.SECP384R1())
     jwk = jwt.algorithms.ECAlgorithm.to_jwk(key.public_key(), as_dict=True)
     _Jwks.body = json.dumps({"keys": [{**jwk, "kid": "ec-1", "alg": "ES384"}]}).encode()
@@ -225,6 +231,14 @@ def test_a_client_registered_by_jwks_url_signs_es384(server, patient_id):
         reply = ask(server, assertion(client_id, key, "ec-1", token_url(server), alg="ES384"),
                     scope="system/*.rs")
         assert reply.status_code == 200, reply.text
+        capsys.readouterr()
+        assert main(["fhir-clients", "add", "registry-cli", "--jwks-url",
+                     f"http://127.0.0.1:{jwks_server.server_port}/jwks.json", "--scopes",
+                     "system/Patient.rs", "--db", str(server.settings.db_path)]) == 0
+        cli_client = capsys.readouterr().out.strip()
+        by_cli = ask(server, assertion(cli_client, key, "ec-1", token_url(server),
+                                       alg="ES384"), scope="system/Patient.rs")
+        assert by_cli.status_code == 200 and by_cli.json()["scope"] == "system/Patient.rs"
         headers = {"Authorization": f"Bearer {reply.json()['access_token']}"}
         assert httpx.get(f"{server.url}/fhir/Procedure", headers=headers).status_code == 200
         # an RS384 assertion naming this EC key is refused (no algorithm confusion)
@@ -251,3 +265,60 @@ def test_registration_refuses_private_keys_and_unknown_scopes(server, rsa_key, t
                  "--scopes", "system/Medication.rs", *db]) == 2
     assert main(["fhir-clients", "add", "odd", "--public-key", str(public),
                  "--jwks-url", "https://x", "--scopes", "system/*.rs", *db]) == 2
+
+
+def test_scopes_are_enforced_per_resource_type_and_interaction_on_real_observations(
+        population):
+    """An EC P-384 PEM registered through the admin route: ES384 assertions, a token whose
+    scopes grant read but not search, or search but not read, per type, on the population's
+    stored sessions."""
+    server, pid = population.server, population.patients[3]
+    key = ec.generate_private_key(ec.SECP384R1())
+    with closing(client_for(server, "admin")) as admin:
+        made = admin.post("/api/v1/fhir-clients", json={
+            "name": "per-interaction", "public_key": _pem(key),
+            "scopes": ["system/Patient.r", "system/Observation.rs", "system/Procedure.s"]})
+        assert made.status_code == 201, made.text
+        assert admin.post("/api/v1/fhir-clients", json={
+            "name": "clerk", "public_key": _pem(key), "scopes": ["system/*.rs"]},
+            headers={"X-CSRF-Token": "wrong"}).status_code in (401, 403)
+    client_id, kid = made.json()["client_id"], made.json()["jwks"]["keys"][0]["kid"]
+    assert made.json()["jwks"]["keys"][0]["alg"] == "ES384"
+
+    def reader(scope: str) -> httpx.Client:
+        reply = ask(server, assertion(client_id, key, kid, token_url(server), alg="ES384"),
+                    scope=scope)
+        assert reply.status_code == 200, reply.text
+        return httpx.Client(base_url=server.url, timeout=30, headers={
+            "Authorization": f"Bearer {reply.json()['access_token']}"})
+
+    with closing(reader("system/Patient.r system/Observation.rs system/Procedure.s")) as ehr:
+        patient = ehr.get(f"/fhir/Patient/{pid}")
+        assert patient.status_code == 200
+        get_fhir_model_class("Patient").model_validate(patient.json())
+        assert patient.json().get("gender") == population.sex[pid]
+        found = ehr.get("/fhir/Observation", params={"patient": pid}).json()
+        assert found["total"] > 0
+        first = found["entry"][0]["resource"]
+        observation = ehr.get(f"/fhir/Observation/{first['id']}")
+        assert observation.status_code == 200 and observation.json() == first
+        get_fhir_model_class("Observation").model_validate(observation.json())
+        procedures = ehr.get("/fhir/Procedure", params={"patient": pid})
+        assert procedures.status_code == 200 and procedures.json()["total"] == 3
+        sid = procedures.json()["entry"][0]["resource"]["id"]
+        no_read = ehr.get(f"/fhir/Procedure/{sid}")                 # s without r
+        assert no_read.status_code == 403
+        assert "the 'r' permission" in no_read.json()["issue"][0]["diagnostics"]
+        assert ehr.get("/fhir/DiagnosticReport", params={"patient": pid}).status_code == 403
+        assert ehr.get(f"/fhir/Patient/{pid}/$everything").status_code == 403
+    with closing(reader("system/Observation.s")) as searcher:      # the token's own scopes
+        assert searcher.get("/fhir/Observation", params={"patient": pid}).status_code == 200
+        refused = searcher.get(f"/fhir/Observation/{first['id']}")
+        assert refused.status_code == 403 and "system/Observation.rs" in refused.json()[
+            "issue"][0]["diagnostics"]
+        assert searcher.get(f"/fhir/Patient/{pid}").status_code == 403
+    with closing(reader("system/Observation.r")) as only_read:       # r without s
+        assert only_read.get(f"/fhir/Observation/{first['id']}").status_code == 200
+        no_search = only_read.get("/fhir/Observation", params={"patient": pid})
+        assert no_search.status_code == 403
+        assert "the 's' permission" in no_search.json()["issue"][0]["diagnostics"]

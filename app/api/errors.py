@@ -21,6 +21,7 @@ from starlette.exceptions import HTTPException
 
 from app.exceptions import (Conflict, ConsoleError, InvalidInput, JointLimitViolation, LimitViolation,
                             MotionRefused, RateLimitViolation, TrajectoryRefused)
+from app.fhir.outcome import operation_outcome
 from app.storage import StorageUnavailable
 from app.storage.audit import SECRET_MARKERS
 
@@ -122,6 +123,22 @@ def _console_body(exc: ConsoleError) -> dict:
     return body
 
 
+def _fhir_outcome(request: Request, exc: HTTPException) -> JSONResponse:
+    """An error under ``/fhir`` that no FHIR route answered (no such route, a method it does
+    not take): an OperationOutcome too, as FHIR clients expect of every error."""
+    headers = dict(getattr(exc, "headers", None) or {})
+    if exc.status_code == 404:
+        message = (f"no FHIR interaction at {request.url.path}; what this server serves is "
+                   "listed in /fhir/metadata")
+    elif exc.status_code == 405:
+        message = (f"{request.method} {request.url.path}: not supported; allowed: "
+                   f"{headers.get('Allow', 'GET')} (this FHIR facade is read-only)")
+    else:
+        message = str(exc.detail)
+    return JSONResponse(operation_outcome(exc.status_code, message), status_code=exc.status_code,
+                        headers=headers or None, media_type="application/fhir+json")
+
+
 def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError):
@@ -133,6 +150,8 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(HTTPException)
     async def _http(request: Request, exc: HTTPException):
+        if request.url.path == "/fhir" or request.url.path.startswith("/fhir/"):
+            return _fhir_outcome(request, exc)
         return ErrorResponse({"detail": exc.detail}, status_code=exc.status_code,
                              headers=getattr(exc, "headers", None))
 

@@ -9,12 +9,16 @@ candidates (41355-9 and 41299-9 are *active* ROM, 41316-1 is the end-range *pass
 rotation of the right shoulder) describe a goniometric assessment of the joint's range, while a
 robot session records the range the arm was moved through inside the prescribed limits.
 
-Body structures (SNOMED CT International, body structure hierarchy): 16982005 "Shoulder joint
+Body structures (SNOMED CT International, body structure hierarchy): 16982005 "Shoulder region
 structure" (the three shoulder motions), 16953009 "Elbow joint structure", 14975008 "Forearm
 structure" (pronation/supination happens at the proximal and distal radio-ulnar joints
 together; no single radio-ulnar joint concept was checked, so the forearm is named), 74670003
 "Wrist joint structure" (flexion and deviation). Several motions share one joint, so the
 motion stays in a third bodySite coding, the console's joint id in its local joint CodeSystem.
+The session-wide Observations have a body site with laterality too: 85562004 "Hand structure"
+for the hand-path metrics (SPARC, LDLJ, speed peaks, path ratio, movement time, hand speeds),
+53120007 "Upper limb structure" for those over the arm's joints (tracking error, interaction
+torque, the robot's work).
 
 Method (``Observation.method``): local codes ``robot-measured-passive`` (the robot moved the
 arm: passive exercise) and ``robot-measured-active`` (the patient moved with the robot
@@ -53,7 +57,7 @@ LATERALITY = {"right": {"system": SNOMED, "code": "24028007", "display": "Right"
               "left": {"system": SNOMED, "code": "7771000", "display": "Left"}}
 LATERALITY_ATTRIBUTE = "272741003"
 METHOD_SYSTEM = f"{LOCAL}:method"           # local CodeSystem: how a value was measured
-_SHOULDER = {"system": SNOMED, "code": "16982005", "display": "Shoulder joint structure"}
+_SHOULDER = {"system": SNOMED, "code": "16982005", "display": "Shoulder region structure"}
 _WRIST = {"system": SNOMED, "code": "74670003", "display": "Wrist joint structure"}
 BODY_SITES = {"shoulder_abduction": _SHOULDER, "shoulder_flexion": _SHOULDER,
               "shoulder_rotation": _SHOULDER,
@@ -62,6 +66,8 @@ BODY_SITES = {"shoulder_abduction": _SHOULDER, "shoulder_flexion": _SHOULDER,
               "forearm_rotation": {"system": SNOMED, "code": "14975008",
                                    "display": "Forearm structure"},
               "wrist_flexion": _WRIST, "wrist_deviation": _WRIST}
+HAND = {"system": SNOMED, "code": "85562004", "display": "Hand structure"}
+UPPER_LIMB = {"system": SNOMED, "code": "53120007", "display": "Upper limb structure"}
 METHODS = {"passive": {"system": METHOD_SYSTEM, "code": "robot-measured-passive",
                        "display": "Measured by the rehabilitation robot, passive motion"},
            "active": {"system": METHOD_SYSTEM, "code": "robot-measured-active",
@@ -71,11 +77,19 @@ CATEGORIES = {"exam": {"system": OBSERVATION_CATEGORY, "code": "exam", "display"
                            "display": "Activity"}}
 
 
-def lateral_body_site(joint: str, side: str) -> dict:
-    """The joint's body structure with its laterality, as a post-coordinated SNOMED coding."""
-    site, lat = BODY_SITES[joint], LATERALITY[side]
+def lateral_body_site(site: dict, side: str) -> dict:
+    """The body structure ``site`` with its laterality, as a post-coordinated SNOMED coding."""
+    lat = LATERALITY[side]
     return {"system": SNOMED, "code": f"{site['code']}:{LATERALITY_ATTRIBUTE}={lat['code']}",
             "display": f"{site['display']}, {lat['display'].lower()}"}
+
+
+def body_site(site: dict, side: str, *, text: str, local: dict | None = None) -> dict:
+    """``Observation.bodySite``: the SNOMED structure, the same with its laterality, then
+    ``local`` (the joint id) when given; the side also as the structureLaterality extension."""
+    coding = [site, lateral_body_site(site, side)] + ([local] if local else [])
+    return {"coding": coding, "text": text, "extension": [{
+        "url": LATERALITY_EXTENSION, "valueCodeableConcept": {"coding": [LATERALITY[side]]}}]}
 
 
 class Metric(NamedTuple):

@@ -4,7 +4,9 @@ Per moved joint (commanded through >= 0.5 deg): the range moved (``valueRange`` 
 code SNOMED 364564000, the joint as bodySite with the patient's laterality), with components
 for the percent of the commanded range and of the patient's ROM. Per session: tracking error
 RMS and max (components per joint), SPARC, LDLJ, speed peaks, path length ratio, movement time,
-peak and mean hand speed, and the peak interaction torque (components per joint). Ids are
+peak and mean hand speed, the peak interaction torque (components per joint), the robot's work
+and the interaction torque RMS. Every one has a SNOMED CT body site with the patient's
+laterality: the joint, the hand (the hand-path metrics) or the upper limb (the rest). Ids are
 ``{session}-{metric}`` and ``{session}-rom-{joint}`` (underscores become hyphens).
 """
 
@@ -20,8 +22,9 @@ _HAND = (("sparc", "sparc"), ("ldlj", "ldlj"), ("velocity-peaks", "velocity_peak
 
 
 def motion_kind(prescription: dict) -> str:
-    """``passive`` when the robot moved the arm (the default mode), else ``active``."""
-    mode = (prescription.get("parameters") or {}).get("mode", "passive")
+    """``passive`` when the robot moved the arm (the prescription's interaction mode passive, the
+    default), else ``active`` (transparent, assist, resist: the patient moves)."""
+    mode = (prescription.get("interaction") or {}).get("mode", "passive")
     return "passive" if mode == "passive" else "active"
 
 
@@ -59,20 +62,23 @@ def session_observations(record, metrics: dict, *, performer: dict) -> list[dict
               "device": ref("Device", device_id(record.prescription["robot"], s["driver"]))}
     side = record.patient["side"]
     out = [_rom(s["id"], joint, metrics["rom"][joint], side, common) for joint in _moved(metrics)]
+    hand = {**common, "bodySite": codes.body_site(codes.HAND, side, text=f"{side} hand")}
+    arm = {**common, "bodySite": codes.body_site(codes.UPPER_LIMB, side,
+                                                 text=f"{side} upper limb")}
     tracking = metrics["tracking"]
     for code, key in (("tracking-error-rms", "rms_deg"), ("tracking-error-max", "max_deg")):
-        out.append(_metric(s["id"], code, tracking[key], common, components=[
+        out.append(_metric(s["id"], code, tracking[key], arm, components=[
             (joint, values[key]) for joint, values in tracking["by_joint"].items()]))
     for code, key in _HAND:
-        out.append(_metric(s["id"], code, metrics["hand"][key], common))
+        out.append(_metric(s["id"], code, metrics["hand"][key], hand))
     out.append(_metric(s["id"], "interaction-torque-peak",
                        max((v["peak_nm"] for v in metrics["interaction"].values()
-                            if v["peak_nm"] is not None), default=None), common,
+                            if v["peak_nm"] is not None), default=None), arm,
                        components=[(j, v["peak_nm"]) for j, v in metrics["interaction"].items()]))
     work = metrics.get("work") or {}
-    out.append(_metric(s["id"], "robot-work", work.get("robot_work_j"), common))
+    out.append(_metric(s["id"], "robot-work", work.get("robot_work_j"), arm))
     out.append(_metric(s["id"], "interaction-torque-rms", work.get("interaction_torque_rms_nm"),
-                       common))
+                       arm))
     return out
 
 
@@ -100,18 +106,14 @@ def _metric(sid: int, code: str, value, common: dict, *, components=()) -> dict:
 def _rom(sid: int, joint: str, rom: dict, side: str, common: dict) -> dict:
     lo, hi = rom["achieved_deg"]
     oid = observation_id(sid, "rom", joint)
-    laterality = codes.LATERALITY[side]
     return {"resourceType": "Observation", "id": oid,
             "identifier": [{"system": codes.OBSERVATION_SYSTEM, "value": oid}], **common,
             "category": _category("exam"),
             "code": {"coding": [codes.RANGE_OF_JOINT_MOVEMENT, codes.metric_coding("rom")],
                      "text": f"{joint.replace('_', ' ')}: range moved during the session"},
-            "bodySite": {"coding": [codes.BODY_SITES[joint],
-                                    codes.lateral_body_site(joint, side),
-                                    codes.joint_coding(joint)],
-                         "text": f"{side} {joint.replace('_', ' ')}",
-                         "extension": [{"url": codes.LATERALITY_EXTENSION,
-                                        "valueCodeableConcept": {"coding": [laterality]}}]},
+            "bodySite": codes.body_site(codes.BODY_SITES[joint], side,
+                                        text=f"{side} {joint.replace('_', ' ')}",
+                                        local=codes.joint_coding(joint)),
             "valueRange": {"low": codes.degrees(lo), "high": codes.degrees(hi)},
             "component": [
                 {"code": {"coding": [codes.metric_coding("rom-of-commanded")]},
