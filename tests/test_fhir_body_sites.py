@@ -70,7 +70,7 @@ def test_every_joint_has_its_snomed_body_structure_with_laterality(sessions):
     observations = [e["resource"] for e in bundle["entry"]]
     rom = {o["id"]: o for o in observations
            if any(c["code"] == "364564000" for c in o["code"]["coding"])}
-    for joint, (robot, code, display) in JOINTS.items():
+    for joint, (_, code, display) in JOINTS.items():
         oid = f"{by_joint[joint]}-rom-{joint.replace('_', '-')}"
         assert oid in rom, (joint, sorted(rom))
         site = rom[oid]["bodySite"]
