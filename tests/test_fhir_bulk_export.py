@@ -27,7 +27,7 @@ HAND_METRICS = {"sparc", "ldlj", "velocity-peaks", "path-length-ratio", "movemen
 
 def export(client: httpx.Client, path: str = "/fhir/$export", *, timeout_s: float = 90,
            **params) -> tuple[dict, list[str]]:
-    """Kick off, poll to the end: (manifest, the X-Progress values seen)."""
+    """Kick off, poll every 20 ms to the end: (manifest, the X-Progress values seen)."""
     kick_off = client.get(path, params=params, headers=ASYNC)
     assert kick_off.status_code == 202, kick_off.text
     status_url = kick_off.headers["content-location"]
@@ -38,7 +38,7 @@ def export(client: httpx.Client, path: str = "/fhir/$export", *, timeout_s: floa
             return reply.json() | {"_status_url": status_url}, progress
         assert reply.status_code == 202, reply.text
         progress.append(reply.headers["x-progress"])
-        time.sleep(0.2)
+        time.sleep(0.02)
     pytest.fail(f"the export did not finish in {timeout_s} s; progress {progress[-3:]}")
 
 
@@ -91,10 +91,13 @@ def test_a_system_export_has_a_manifest_of_ndjson_files_with_the_database_counts
     db = population.server.storage.connect()
     assert export_store.get_export(db, job_id)["progress"] == "done"
     db.close()
-    # Progress is stored after each patient; without PDFs to draw the export is quick, so the
-    # polls may see it only before the first patient was done.
+    # Progress is stored after each patient; polled every 20 ms, the export (no PDF to draw)
+    # shows some of its steps: "starting" until the spawned process has done a patient, then
+    # "k/20 patients", k rising.
     assert all(p == "starting" or p.endswith(f"/{len(population.patients)} patients")
                for p in progress)
+    done = [int(p.split("/")[0]) for p in progress if p != "starting"]
+    assert done and done == sorted(done) and 0 < done[-1] <= len(population.patients), progress
     by_type = {o["type"]: o for o in manifest["output"]}
     assert set(by_type) == {"Patient", "ServiceRequest", "Procedure", "Observation",
                             "DiagnosticReport", "Practitioner", "Device"}
@@ -142,10 +145,12 @@ def test_every_observation_body_site_is_snomed_with_laterality_and_sex_is_gender
                                                                    "activity")
         kind = "passive" if population.mode[pid] == "passive" else "active"
         assert observation["method"]["coding"][0]["code"] == f"robot-measured-{kind}"
-        for quantity in [observation.get("valueQuantity")] + [
+        value_range = observation.get("valueRange", {})
+        for quantity in [observation.get("valueQuantity"), value_range.get("low"),
+                         value_range.get("high")] + [
                 c.get("valueQuantity") for c in observation.get("component", [])]:
             if quantity:
-                assert quantity["system"] == "http://unitsofmeasure.org"
+                assert quantity["system"] == "http://unitsofmeasure.org" and quantity["code"]
     assert sites == {"16953009", "85562004", "53120007"}     # elbow (moved), hand, upper limb
     assert {population.mode[p] for p in population.patients} == {"passive", "assist"}
 
