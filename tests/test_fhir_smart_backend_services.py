@@ -1,13 +1,13 @@
 """SMART Backend Services against the real server, with real keys and PyJWT: a client
 registered with a public key gets an access token for a signed assertion and reads Patient and
 Observation within its scopes; replayed, wrongly signed, expired and out-of-grant requests are
-refused with OAuth error bodies; the access token opens /fhir only."""
+refused with OAuth error bodies; the access token opens /fhir only. (Scopes per interaction on
+stored Observations: tests/test_fhir_smart_scopes.py.)"""
 
 import json
 from contextlib import closing
 import threading
 import time
-import uuid
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import httpx
@@ -20,13 +20,7 @@ from fhir.resources.R4B import get_fhir_model_class
 from app.cli import main
 from tests.api_server import client_for, seeded_server
 from tests.report_sessions import new_patient
-
-SCOPES = ["system/Patient.rs", "system/Observation.rs"]
-
-
-def _pem(private_key) -> str:
-    return private_key.public_key().public_bytes(
-        serialization.Encoding.PEM, serialization.PublicFormat.SubjectPublicKeyInfo).decode()
+from tests.smart_clients import SCOPES, ask, assertion, pem, token_url
 
 
 @pytest.fixture(scope="module")
@@ -54,33 +48,13 @@ def rsa_key():
 def registered(server, rsa_key, tmp_path_factory):
     """A client registered on the command line with its PEM public key: (client_id, kid)."""
     key_file = tmp_path_factory.mktemp("keys") / "analytics.pub.pem"
-    key_file.write_text(_pem(rsa_key))
+    key_file.write_text(pem(rsa_key))
     assert main(["fhir-clients", "add", "analytics", "--public-key", str(key_file),
                  "--scopes", *SCOPES, "--db", str(server.settings.db_path)]) == 0
     with closing(client_for(server, "admin")) as admin:
         [client] = [c for c in admin.get("/api/v1/fhir-clients").json()["clients"]
                     if c["name"] == "analytics"]
     return client["client_id"], client["jwks"]["keys"][0]["kid"]
-
-
-def assertion(client_id: str, key, kid: str, token_url: str, *, alg: str = "RS384",
-              exp_in_s: float = 240, jti: str | None = None) -> str:
-    now = time.time()
-    return jwt.encode({"iss": client_id, "sub": client_id, "aud": token_url,
-                       "exp": int(now + exp_in_s), "iat": int(now),
-                       "jti": jti or uuid.uuid4().hex}, key, algorithm=alg,
-                      headers={"kid": kid})
-
-
-def ask(server, signed: str, scope: str = " ".join(SCOPES)) -> httpx.Response:
-    return httpx.post(server.url + "/fhir/token", data={
-        "grant_type": "client_credentials", "scope": scope,
-        "client_assertion_type": "urn:ietf:params:oauth:client-assertion-type:jwt-bearer",
-        "client_assertion": signed})
-
-
-def token_url(server) -> str:
-    return server.url + "/fhir/token"
 
 
 def test_the_smart_configuration_is_public_and_names_the_token_endpoint(server):
@@ -260,65 +234,9 @@ def test_registration_refuses_private_keys_and_unknown_scopes(server, rsa_key, t
     assert main(["fhir-clients", "add", "leaky", "--public-key", str(private),
                  "--scopes", "system/*.rs", *db]) == 2
     public = tmp_path / "public.pem"
-    public.write_text(_pem(rsa_key))
+    public.write_text(pem(rsa_key))
     assert main(["fhir-clients", "add", "odd", "--public-key", str(public),
                  "--scopes", "system/Medication.rs", *db]) == 2
     assert main(["fhir-clients", "add", "odd", "--public-key", str(public),
                  "--jwks-url", "https://x", "--scopes", "system/*.rs", *db]) == 2
 
-
-def test_scopes_are_enforced_per_resource_type_and_interaction_on_real_observations(
-        population):
-    """An EC P-384 PEM registered through the admin route: ES384 assertions, a token whose
-    scopes grant read but not search, or search but not read, per type, on the population's
-    stored sessions."""
-    server, pid = population.server, population.patients[3]
-    key = ec.generate_private_key(ec.SECP384R1())
-    with closing(client_for(server, "admin")) as admin:
-        made = admin.post("/api/v1/fhir-clients", json={
-            "name": "per-interaction", "public_key": _pem(key),
-            "scopes": ["system/Patient.r", "system/Observation.rs", "system/Procedure.s"]})
-        assert made.status_code == 201, made.text
-        assert admin.post("/api/v1/fhir-clients", json={
-            "name": "clerk", "public_key": _pem(key), "scopes": ["system/*.rs"]},
-            headers={"X-CSRF-Token": "wrong"}).status_code in (401, 403)
-    client_id, kid = made.json()["client_id"], made.json()["jwks"]["keys"][0]["kid"]
-    assert made.json()["jwks"]["keys"][0]["alg"] == "ES384"
-
-    def reader(scope: str) -> httpx.Client:
-        reply = ask(server, assertion(client_id, key, kid, token_url(server), alg="ES384"),
-                    scope=scope)
-        assert reply.status_code == 200, reply.text
-        return httpx.Client(base_url=server.url, timeout=30, headers={
-            "Authorization": f"Bearer {reply.json()['access_token']}"})
-
-    with closing(reader("system/Patient.r system/Observation.rs system/Procedure.s")) as ehr:
-        patient = ehr.get(f"/fhir/Patient/{pid}")
-        assert patient.status_code == 200
-        get_fhir_model_class("Patient").model_validate(patient.json())
-        assert patient.json().get("gender") == population.sex[pid]
-        found = ehr.get("/fhir/Observation", params={"patient": pid}).json()
-        assert found["total"] > 0
-        first = found["entry"][0]["resource"]
-        observation = ehr.get(f"/fhir/Observation/{first['id']}")
-        assert observation.status_code == 200 and observation.json() == first
-        get_fhir_model_class("Observation").model_validate(observation.json())
-        procedures = ehr.get("/fhir/Procedure", params={"patient": pid})
-        assert procedures.status_code == 200 and procedures.json()["total"] == 3
-        sid = procedures.json()["entry"][0]["resource"]["id"]
-        no_read = ehr.get(f"/fhir/Procedure/{sid}")                 # s without r
-        assert no_read.status_code == 403
-        assert "the 'r' permission" in no_read.json()["issue"][0]["diagnostics"]
-        assert ehr.get("/fhir/DiagnosticReport", params={"patient": pid}).status_code == 403
-        assert ehr.get(f"/fhir/Patient/{pid}/$everything").status_code == 403
-    with closing(reader("system/Observation.s")) as searcher:      # the token's own scopes
-        assert searcher.get("/fhir/Observation", params={"patient": pid}).status_code == 200
-        refused = searcher.get(f"/fhir/Observation/{first['id']}")
-        assert refused.status_code == 403 and "system/Observation.rs" in refused.json()[
-            "issue"][0]["diagnostics"]
-        assert searcher.get(f"/fhir/Patient/{pid}").status_code == 403
-    with closing(reader("system/Observation.r")) as only_read:       # r without s
-        assert only_read.get(f"/fhir/Observation/{first['id']}").status_code == 200
-        no_search = only_read.get("/fhir/Observation", params={"patient": pid})
-        assert no_search.status_code == 403
-        assert "the 's' permission" in no_search.json()["issue"][0]["diagnostics"]
