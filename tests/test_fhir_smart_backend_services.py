@@ -1,13 +1,13 @@
 """SMART Backend Services against the real server, with real keys and PyJWT: a client
 registered with a public key gets an access token for a signed assertion and reads Patient and
 Observation within its scopes; replayed, wrongly signed, expired and out-of-grant requests are
-refused with OAuth error bodies; the access token opens /fhir only."""
+refused with OAuth error bodies; the access token opens /fhir only. (Scopes per interaction on
+stored Observations: tests/test_fhir_smart_scopes.py.)"""
 
 import json
 from contextlib import closing
 import threading
 import time
-import uuid
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import httpx
@@ -20,13 +20,7 @@ from fhir.resources.R4B import get_fhir_model_class
 from app.cli import main
 from tests.api_server import client_for, seeded_server
 from tests.report_sessions import new_patient
-
-SCOPES = ["system/Patient.rs", "system/Observation.rs"]
-
-
-def _pem(private_key) -> str:
-    return private_key.public_key().public_bytes(
-        serialization.Encoding.PEM, serialization.PublicFormat.SubjectPublicKeyInfo).decode()
+from tests.smart_clients import SCOPES, ask, assertion, pem, token_url
 
 
 @pytest.fixture(scope="module")
@@ -54,33 +48,13 @@ def rsa_key():
 def registered(server, rsa_key, tmp_path_factory):
     """A client registered on the command line with its PEM public key: (client_id, kid)."""
     key_file = tmp_path_factory.mktemp("keys") / "analytics.pub.pem"
-    key_file.write_text(_pem(rsa_key))
+    key_file.write_text(pem(rsa_key))
     assert main(["fhir-clients", "add", "analytics", "--public-key", str(key_file),
                  "--scopes", *SCOPES, "--db", str(server.settings.db_path)]) == 0
     with closing(client_for(server, "admin")) as admin:
         [client] = [c for c in admin.get("/api/v1/fhir-clients").json()["clients"]
                     if c["name"] == "analytics"]
     return client["client_id"], client["jwks"]["keys"][0]["kid"]
-
-
-def assertion(client_id: str, key, kid: str, token_url: str, *, alg: str = "RS384",
-              exp_in_s: float = 240, jti: str | None = None) -> str:
-    now = time.time()
-    return jwt.encode({"iss": client_id, "sub": client_id, "aud": token_url,
-                       "exp": int(now + exp_in_s), "iat": int(now),
-                       "jti": jti or uuid.uuid4().hex}, key, algorithm=alg,
-                      headers={"kid": kid})
-
-
-def ask(server, signed: str, scope: str = " ".join(SCOPES)) -> httpx.Response:
-    return httpx.post(server.url + "/fhir/token", data={
-        "grant_type": "client_credentials", "scope": scope,
-        "client_assertion_type": "urn:ietf:params:oauth:client-assertion-type:jwt-bearer",
-        "client_assertion": signed})
-
-
-def token_url(server) -> str:
-    return server.url + "/fhir/token"
 
 
 def test_the_smart_configuration_is_public_and_names_the_token_endpoint(server):
@@ -117,6 +91,12 @@ def test_a_registered_client_reads_patient_and_observation_with_its_token(server
     assert "system/Procedure.rs" in refused.json()["issue"][0]["diagnostics"]
     assert 'insufficient_scope' in refused.headers["www-authenticate"]
     assert httpx.get(f"{server.url}/api/v1/patients", headers=headers).status_code == 401
+    # the console's own bearer tokens keep working: for the REST API, and (scope fhir) /fhir
+    with closing(client_for(server, "read_token")) as console_reader:
+        assert console_reader.get("/api/v1/patients").status_code == 200
+        assert console_reader.get(f"/api/v1/patients/{patient_id}").json()["sex"] == "female"
+    with closing(client_for(server, "fhir_token")) as console_fhir:
+        assert console_fhir.get(f"/fhir/Patient/{patient_id}").json()["gender"] == "female"
 
 
 def test_a_replayed_assertion_is_refused(server, registered, rsa_key):
@@ -206,7 +186,7 @@ class _Jwks(BaseHTTPRequestHandler):
         pass
 
 
-def test_a_client_registered_by_jwks_url_signs_es384(server, patient_id):
+def test_a_client_registered_by_jwks_url_signs_es384(server, patient_id, capsys):
     key = ec.generate_private_key(ec.SECP384R1())
     jwk = jwt.algorithms.ECAlgorithm.to_jwk(key.public_key(), as_dict=True)
     _Jwks.body = json.dumps({"keys": [{**jwk, "kid": "ec-1", "alg": "ES384"}]}).encode()
@@ -225,6 +205,14 @@ def test_a_client_registered_by_jwks_url_signs_es384(server, patient_id):
         reply = ask(server, assertion(client_id, key, "ec-1", token_url(server), alg="ES384"),
                     scope="system/*.rs")
         assert reply.status_code == 200, reply.text
+        capsys.readouterr()
+        assert main(["fhir-clients", "add", "registry-cli", "--jwks-url",
+                     f"http://127.0.0.1:{jwks_server.server_port}/jwks.json", "--scopes",
+                     "system/Patient.rs", "--db", str(server.settings.db_path)]) == 0
+        cli_client = capsys.readouterr().out.strip()
+        by_cli = ask(server, assertion(cli_client, key, "ec-1", token_url(server),
+                                       alg="ES384"), scope="system/Patient.rs")
+        assert by_cli.status_code == 200 and by_cli.json()["scope"] == "system/Patient.rs"
         headers = {"Authorization": f"Bearer {reply.json()['access_token']}"}
         assert httpx.get(f"{server.url}/fhir/Procedure", headers=headers).status_code == 200
         # an RS384 assertion naming this EC key is refused (no algorithm confusion)
@@ -246,8 +234,9 @@ def test_registration_refuses_private_keys_and_unknown_scopes(server, rsa_key, t
     assert main(["fhir-clients", "add", "leaky", "--public-key", str(private),
                  "--scopes", "system/*.rs", *db]) == 2
     public = tmp_path / "public.pem"
-    public.write_text(_pem(rsa_key))
+    public.write_text(pem(rsa_key))
     assert main(["fhir-clients", "add", "odd", "--public-key", str(public),
                  "--scopes", "system/Medication.rs", *db]) == 2
     assert main(["fhir-clients", "add", "odd", "--public-key", str(public),
                  "--jwks-url", "https://x", "--scopes", "system/*.rs", *db]) == 2
+
