@@ -157,9 +157,10 @@ class Controller:
         """Run ``motion`` from the measured pose; returns when done or stopped and held.
         ``stop_at_s``: a scripted clinician Stop at that driver time (the dry run's
         ``--stop-at-s``), at the same tick in blocks as tick by tick. ``interaction``: an
-        :class:`app.interaction.InteractionSchedule`: the motion phase runs on its interaction
-        commands (the approach and every stop stay position-controlled); the supervisor checks
-        the plan as the reference."""
+        :class:`app.interaction.InteractionSchedule`: the motion phase is its windows, the
+        reference set-points (rows of ``motion``; in assist held while the patient lags) and
+        their interaction commands (the approach and every stop stay position-controlled); the
+        supervisor checks every reference set-point at its tick."""
         start_wall = time.perf_counter()
         self.check_motion(motion)
         if self.supervisor.tripped is not None:
@@ -186,7 +187,7 @@ class Controller:
         self._stop_seen_at = None
         self._stop_tick = _ticks_until(stop_at_s, state.t_s, self.driver.period_s)
         self._on_tick, self._outcome = on_tick, None
-        self._schedule, self._motion_row, self._interacting = interaction, 0, False
+        self._schedule, self._interacting = interaction, False
         try:
             status, reason, event = self._loop(phases, recording, on_tick)
         finally:
@@ -214,10 +215,11 @@ class Controller:
         tick = 0
         for phase, motion in phases:
             schedule = self._schedule if phase == 1 else None
-            self._motion_row, self._interacting = recording.n, schedule is not None
-            i = 0                               # the set-point's index within its phase
-            for window in motion_chunks(motion):
-                for q_cmd, qd_cmd, qdd_cmd in zip(*window):
+            self._interacting = schedule is not None
+            for window in (motion_chunks(motion) if schedule is None
+                           else schedule.windows(recording)):
+                for i, (q_cmd, qd_cmd, qdd_cmd) in enumerate(zip(window.q, window.qd,
+                                                                 window.qdd)):
                     state = read()
                     if on_tick is not None:
                         on_tick(tick, state.t_s)
@@ -232,17 +234,12 @@ class Controller:
                     if schedule is None:
                         command(q_cmd, qd_cmd)
                     else:
-                        if i in schedule.boundaries:
-                            self._begin_repetition(i, recording)
-                        driver.command_interaction(schedule.command(i, i + 1).row(0))
+                        driver.command_interaction(window.command.row(i))
                     append(state.t_s, phase, state, q_cmd, qd_cmd)
                     if publish is not None and tick % every == 0:
                         publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
                     sync()
                     tick += 1
-                    i += 1
-            if schedule is not None:
-                self._begin_repetition(i, recording)
         return "completed", None, None
 
     def _loop_blocks(self, phases, recording: Recording):
@@ -250,17 +247,15 @@ class Controller:
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
         for phase, motion in phases:
             schedule = self._schedule if phase == 1 else None
-            self._motion_row, self._interacting = recording.n, schedule is not None
-            offset = 0                          # the window's first index within its phase
-            for window in motion_chunks(motion):
+            self._interacting = schedule is not None
+            for window in (motion_chunks(motion) if schedule is None
+                           else schedule.windows(recording)):
                 start, end = 0, len(window.q)
                 while start < end:
                     # a block ends before a scripted stop's tick, so the stop starts exactly
-                    # there, and at a repetition's start
+                    # there
                     take = min(size, end - start, max(1, self._stop_tick - tick))
-                    if schedule is not None:
-                        take = min(take, schedule.next_boundary(offset + start) - offset - start)
-                    q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in window)
+                    q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in window[:3])
                     first = start
                     start += take
                     if tick >= self._stop_tick:
@@ -271,10 +266,8 @@ class Controller:
                     if schedule is None:
                         states = driver.run_block(q_cmd, qd_cmd)
                     else:
-                        if offset + first in schedule.boundaries:
-                            self._begin_repetition(offset + first, recording)
                         states = driver.run_block_interaction(
-                            schedule.command(offset + first, offset + start))
+                            window.command.part(first, start))
                     n = states.n
                     hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
                     done = n if hit is None else hit[0]
@@ -289,22 +282,7 @@ class Controller:
                     if n < len(q_cmd):          # a driver may end a block early only at a fault
                         driver.disable()
                         raise DriverFault("the driver ended a block early without a fault")
-                offset += end
-            if schedule is not None:        # the last repetition adapts the next session's
-                self._begin_repetition(offset, recording)
         return "completed", None, None
-
-    def _begin_repetition(self, i: int, recording: Recording) -> None:
-        """Tell the schedule a repetition starts at motion tick ``i``, with the previous one's
-        recorded reference and measured angles."""
-        schedule = self._schedule
-        previous = max((b for b in schedule.boundaries if b < i), default=None)
-        if previous is None:
-            schedule.begin_repetition(i, np.zeros((0, self.driver.dof)),
-                                      np.zeros((0, self.driver.dof)))
-            return
-        rows = slice(self._motion_row + previous, self._motion_row + i)
-        schedule.begin_repetition(i, recording.q_cmd[rows], recording.q[rows])
 
     def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done) -> None:
         if self.publish is None:

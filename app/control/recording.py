@@ -115,6 +115,14 @@ class Recording:
             return arrays["q_cmd"][-1], arrays["qd_cmd"][-1]
         return None
 
+    def last_q(self) -> np.ndarray | None:
+        """The latest measured q (dof,), without stacking; None before the first sample."""
+        if self._pending:
+            return self._pending[-1][2].q
+        if self._blocks:
+            return self._blocks[-1]["q"][-1]
+        return None
+
     def tracking_error(self) -> np.ndarray:
         """q_cmd - q (n, dof) [rad]."""
         return self.q_cmd - self.q

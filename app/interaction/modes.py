@@ -40,6 +40,8 @@ class ModeSettings:
     assist_initial: float = 1.0
     forgetting_factor: float = 0.8
     learning_gain_per_deg: float = 0.07
+    wait_max_s: float = 5.0
+    wait_band_deg: float = 5.0
     resist_damping_nm_s_rad: float = 2.0
     resist_stiffness_nm_rad: float = 0.0
     weight_support: float = 0.0
@@ -51,6 +53,7 @@ class ModeSettings:
             raise InvalidInput("mode", self.mode, "one of " + ", ".join(MODES))
         ranges = {"assist_max": (0.0, 1.0), "assist_initial": (0.0, 1.0),
                   "forgetting_factor": (0.0, 1.0), "learning_gain_per_deg": (0.0, 1.0),
+                  "wait_max_s": (0.0, 120.0), "wait_band_deg": (0.5, 30.0),
                   "resist_damping_nm_s_rad": (0.0, 50.0), "resist_stiffness_nm_rad": (0.0, 100.0),
                   "weight_support": (0.0, 1.0), "wall_ramp_deg": (0.25, 2.0),
                   "power_max_w": (0.1, 200.0)}

@@ -1,38 +1,55 @@
 """A run's interaction commands, repetition by repetition: what the controller sends in a mode.
 
-The controller asks :meth:`InteractionSchedule.command` for the set-point rows of a stretch of the
-motion and calls :meth:`InteractionSchedule.begin_repetition` at each repetition's first tick
-(:attr:`boundaries`), where assist-as-needed adapts its assistance from the tracking error of the
-repetition just done. Commands depend only on the plan and on what was measured up to the last
-boundary, so a fast block driver that cuts its blocks at the boundaries runs exactly the
-tick-by-tick run.
+The controller takes the motion phase as :meth:`InteractionSchedule.windows`: consecutive
+:class:`Window` s of reference set-points (checked by the supervisor, recorded as ``q_cmd``) and
+their interaction commands, made as the loop reaches them. At each repetition's start
+assist-as-needed adapts its assistance from the tracking error of the repetition just done; in
+assist the reference waits for the patient (:mod:`app.interaction.progress`), so a repetition
+takes as long as the patient needs, within the clinician's time limit. Windows depend only on
+the plan and on the recorded samples before them, so a fast block driver that runs each window
+as its blocks runs exactly the tick-by-tick run.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from typing import NamedTuple
+
 import numpy as np
 
 from app.interaction.modes import ModeSettings, damping_for, full_stiffness
+from app.interaction.progress import Progress
 from app.motion.interaction import InteractionCommand
 
 # The position servo carried the arm's weight before the motion phase; in assist the command
 # hands that weight over to the patient and the assistance over this time, so a weak arm
 # settles into its assistance instead of dropping.
 HANDOVER_S = 0.5
+CHUNK_TICKS = 4096          # a window that does not wait: as the motion's own windows
+
+
+class Window(NamedTuple):
+    """A stretch of the motion phase: the reference set-points q, qd, qdd ((k, dof) [rad,
+    rad/s, rad/s²]) and the interaction command sent with them (each field (k, dof))."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    command: InteractionCommand
 
 
 class InteractionSchedule:
-    """Commands for ``motion`` (q, qd (n, dof)) in the ``settings``' mode. ``boundaries``:
-    the ticks where repetitions start (0 first); ``torque_limit_nm``, ``inertia_kg_m2`` (dof,)
-    size the assistance; ``assistance`` (dof,) 0..1 carries the level from a previous session
-    (default ``assist_initial``); ``arm_weight``: q (n, dof) -> the arm's weight (n, dof)
-    [N·m], for the hand-over; ``period_s``: the control period."""
+    """Commands for ``motion`` (q, qd, qdd (n, dof)) in the ``settings``' mode. ``boundaries``:
+    the plan's ticks where repetitions start (0 first); ``torque_limit_nm``, ``inertia_kg_m2``
+    (dof,) size the assistance; ``assistance`` (dof,) 0..1 carries the level from a previous
+    session (default ``assist_initial``); ``arm_weight``: q (n, dof) -> the arm's weight
+    (n, dof) [N·m], for the hand-over; ``period_s``: the control period."""
 
     def __init__(self, settings: ModeSettings, motion, *, boundaries, torque_limit_nm,
                  inertia_kg_m2, arm_weight, period_s: float, assistance=None):
         if not settings.interactive:
             raise ValueError("a schedule is for an interaction mode")
-        self.settings, self.motion = settings, motion
+        self.settings, self.motion, self.period_s = settings, motion, float(period_s)
         n, dof = motion.q.shape
         self.boundaries = sorted({0, *(int(b) for b in boundaries if 0 < b < n)})
         self._k_full = full_stiffness(torque_limit_nm)
@@ -41,8 +58,8 @@ class InteractionSchedule:
         self.assistance = np.clip(np.broadcast_to(np.asarray(level, float), (dof,)), 0.0,
                                   settings.assist_max).copy()
         self.history: list[dict] = []
-        self._zero = np.zeros((0, dof))
         self._start_pose = motion.q[0].copy()
+        self._waits = settings.mode == "assist" and settings.wait_max_s > 0
         ticks = max(1, round(HANDOVER_S / period_s))
         # only assist hands over: in transparent and resist the patient carries the arm
         # from the start (a patient who cannot is stopped by the supervisor as it sags)
@@ -51,11 +68,11 @@ class InteractionSchedule:
                           else np.zeros((0, dof)))
 
     def next_boundary(self, tick: int) -> int:
-        """The first boundary after ``tick`` (the motion's length when none)."""
+        """The first boundary after plan tick ``tick`` (the motion's length when none)."""
         return next((b for b in self.boundaries if b > tick), len(self.motion.q))
 
     def begin_repetition(self, tick: int, q_cmd: np.ndarray, q: np.ndarray) -> None:
-        """Repetition starting at ``tick``; q_cmd, q ((m, dof) [rad]): the previous
+        """Repetition starting at plan tick ``tick``; q_cmd, q ((m, dof) [rad]): the previous
         repetition's recorded reference and measured angles (empty for the first). At the
         motion's end (``tick`` = its length) it only adapts: :attr:`assistance` is then the
         level for the next session."""
@@ -69,29 +86,73 @@ class InteractionSchedule:
                                           s.assist_max)
         if tick < len(self.motion.q):
             self.history.append({"tick": int(tick), "assistance": self.assistance.tolist(),
-                                 "tracking_rms_deg": None})
+                                 "tracking_rms_deg": None, "duration_s": None,
+                                 "waited_s": 0.0, "completed_by_robot": False})
 
-    def command(self, start: int, stop: int) -> InteractionCommand:
-        """The rows for motion ticks start..stop-1 ((k, dof) each)."""
-        s, k = self.settings, stop - start
-        dof = self.motion.q.shape[1]
+    def windows(self, recording) -> Iterator[Window]:
+        """The motion phase's windows, each made when asked for, from the samples ``recording``
+        (:class:`app.control.recording.Recording`) holds by then; repetitions begin (and the
+        assistance adapts) as the reference reaches them, and once more at the end."""
+        n, rows = len(self.motion.q), recording.n
+        tick = 0                            # motion ticks sent so far
+        for start in self.boundaries:
+            self.begin_repetition(start, recording.q_cmd[rows:], recording.q[rows:])
+            rows = recording.n
+            progress = Progress.for_repetition(
+                self.motion.q, start, self.next_boundary(start),
+                wait_max_s=self.settings.wait_max_s if self._waits else 0.0,
+                band_deg=self.settings.wait_band_deg, period_s=self.period_s)
+            first = tick
+            while not progress.done:
+                p = progress.p
+                step = progress.next_step(recording.last_q(), CHUNK_TICKS)
+                yield self._window(p, step, tick)
+                tick += step.ticks
+            last = self.history[-1]
+            last["duration_s"] = (tick - first) * self.period_s
+            last["waited_s"] = progress.waited * self.period_s
+            last["completed_by_robot"] = progress.completing
+        self.begin_repetition(n, recording.q_cmd[rows:], recording.q[rows:])
+
+    def _window(self, p: int, step, tick: int) -> Window:
+        k, dof = step.ticks, self.motion.q.shape[1]
+        m = self.motion
+        if step.advance:
+            q, qd, qdd = m.q[p:p + k], m.qd[p:p + k], m.qdd[p:p + k]
+        else:
+            q, qd, qdd = np.repeat(m.q[p][None], k, axis=0), np.zeros((k, dof)), np.zeros((k, dof))
+        level = self.assistance
+        if step.ramp is not None:       # from the adapted level to full, quasi-static
+            level = level + (1.0 - level) * step.ramp[:, None]
+        elif step.full:
+            level = np.ones(dof)
+        return Window(q, qd, qdd, self._command(q, qd, tick, k, level))
+
+    def _command(self, q, qd, tick: int, k: int, level) -> InteractionCommand:
+        """The interaction rows for reference rows q, qd ((k, dof)) at motion ticks
+        tick..tick+k-1; ``level``: the assistance, (dof,) or (k, dof)."""
+        s, dof = self.settings, q.shape[1]
         zeros = np.zeros((k, dof))
         feed = zeros.copy()
-        if start < len(self._handover):
-            part = self._handover[start:stop]
+        if tick < len(self._handover):
+            part = self._handover[tick:tick + k]
             feed[:len(part)] = part
         if s.mode == "transparent":
-            return InteractionCommand(self.motion.q[start:stop], self.motion.qd[start:stop],
-                                      zeros, zeros, feed)
+            return InteractionCommand(q, qd, zeros, zeros, feed)
         if s.mode == "assist":
-            stiffness = self.assistance * self._k_full
-            damping = damping_for(stiffness, self._inertia)
-            return InteractionCommand(self.motion.q[start:stop], self.motion.qd[start:stop],
-                                      np.broadcast_to(stiffness, (k, dof)).copy(),
-                                      np.broadcast_to(damping, (k, dof)).copy(), feed)
+            stiffness = np.broadcast_to(level * self._k_full, (k, dof))
+            return InteractionCommand(q, qd, stiffness.copy(),
+                                      damping_for(stiffness, self._inertia), feed)
         return InteractionCommand(np.broadcast_to(self._start_pose, (k, dof)).copy(), zeros,
                                   np.full((k, dof), s.resist_stiffness_nm_rad),
                                   np.full((k, dof), s.resist_damping_nm_s_rad), feed)
+
+    def command(self, start: int, stop: int) -> InteractionCommand:
+        """The rows for motion ticks start..stop-1 ((k, dof) each) of a reference that follows
+        the clock at the current assistance (the benchmark's tick cost)."""
+        m = self.motion
+        return self._command(m.q[start:stop], m.qd[start:stop], start, stop - start,
+                             self.assistance)
 
     def mean_assistance(self) -> float:
         """The run's assistance: the mean level over its repetitions and joints (0..1)."""

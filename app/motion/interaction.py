@@ -58,6 +58,10 @@ class InteractionCommand(NamedTuple):
         return np.ascontiguousarray(np.concatenate([np.atleast_2d(a) for a in self], axis=1),
                                     dtype=float)
 
+    def part(self, start: int, stop: int) -> InteractionCommand:
+        """Rows ``start``..``stop - 1`` of a block command."""
+        return InteractionCommand(*(a[start:stop] for a in self))
+
     def row(self, k: int) -> InteractionCommand:
         """Row ``k`` of a block command, as a one-period command ((dof,) each)."""
         return InteractionCommand(*(a[k] for a in self))

@@ -18,6 +18,8 @@ class InteractionIn(Input):
     assist_initial: FiniteFloat | None = None
     forgetting_factor: FiniteFloat | None = None
     learning_gain_per_deg: FiniteFloat | None = None
+    wait_max_s: FiniteFloat | None = None
+    wait_band_deg: FiniteFloat | None = None
     resist_damping_nm_s_rad: FiniteFloat | None = None
     resist_stiffness_nm_rad: FiniteFloat | None = None
     weight_support: FiniteFloat | None = None
