@@ -18,13 +18,16 @@ from typing import NamedTuple
 import numpy as np
 
 from app.interaction.modes import ModeSettings, damping_for, full_stiffness
-from app.interaction.progress import Progress
+from app.interaction.progress import COMPLETION_RAMP_S, Progress
 from app.motion.interaction import InteractionCommand
 
 # The position servo carried the arm's weight before the motion phase; in assist the command
 # hands that weight over to the patient and the assistance over this time, so a weak arm
 # settles into its assistance instead of dropping.
 HANDOVER_S = 0.5
+# A change of assistance (a repetition's adapted level, the completion's full assistance) is
+# ramped in over this time, so a fall in stiffness does not drop the arm nor a rise jerk it.
+LEVEL_RAMP_S = COMPLETION_RAMP_S
 CHUNK_TICKS = 4096          # a window that does not wait: as the motion's own windows
 
 
@@ -43,13 +46,16 @@ class InteractionSchedule:
     the plan's ticks where repetitions start (0 first); ``torque_limit_nm``, ``inertia_kg_m2``
     (dof,) size the assistance; ``assistance`` (dof,) 0..1 carries the level from a previous
     session (default ``assist_initial``); ``arm_weight``: q (n, dof) -> the arm's weight
-    (n, dof) [N·m], for the hand-over; ``period_s``: the control period."""
+    (n, dof) [N·m], for the hand-over; ``period_s``: the control period; ``qdd_max`` (dof,)
+    [rad/s²]: the supervisor's commanded acceleration cap, which a waiting reference's changes
+    of rate keep within."""
 
     def __init__(self, settings: ModeSettings, motion, *, boundaries, torque_limit_nm,
-                 inertia_kg_m2, arm_weight, period_s: float, assistance=None):
+                 inertia_kg_m2, arm_weight, period_s: float, assistance=None, qdd_max=None):
         if not settings.interactive:
             raise ValueError("a schedule is for an interaction mode")
         self.settings, self.motion, self.period_s = settings, motion, float(period_s)
+        self.qdd_max = qdd_max
         n, dof = motion.q.shape
         self.boundaries = sorted({0, *(int(b) for b in boundaries if 0 < b < n)})
         self._k_full = full_stiffness(torque_limit_nm)
@@ -59,7 +65,10 @@ class InteractionSchedule:
                                   settings.assist_max).copy()
         self.history: list[dict] = []
         self._start_pose = motion.q[0].copy()
+        self._full = np.ones(dof)
         self._waits = settings.mode == "assist" and settings.wait_max_s > 0
+        self._ramp_ticks = max(1, round(LEVEL_RAMP_S / period_s))
+        self._level = (self.assistance, self.assistance, 0)     # from, to, from which tick
         ticks = max(1, round(HANDOVER_S / period_s))
         # only assist hands over: in transparent and resist the patient carries the arm
         # from the start (a patient who cannot is stopped by the supervisor as it sags)
@@ -94,39 +103,53 @@ class InteractionSchedule:
         (:class:`app.control.recording.Recording`) holds by then; repetitions begin (and the
         assistance adapts) as the reference reaches them, and once more at the end."""
         n, rows = len(self.motion.q), recording.n
-        tick = 0                            # motion ticks sent so far
+        tick, rate = 0, 1.0                 # motion ticks sent so far; the path's rate
         for start in self.boundaries:
             self.begin_repetition(start, recording.q_cmd[rows:], recording.q[rows:])
+            if start == 0:                  # the first level at once (the weight hands over)
+                self._level = (self.assistance, self.assistance, tick)
+            else:
+                self._level_to(self.assistance, tick)
             rows = recording.n
             progress = Progress.for_repetition(
-                self.motion.q, start, self.next_boundary(start),
+                self.motion, start, self.next_boundary(start),
                 wait_max_s=self.settings.wait_max_s if self._waits else 0.0,
-                band_deg=self.settings.wait_band_deg, period_s=self.period_s)
+                band_deg=self.settings.wait_band_deg, period_s=self.period_s, qdd_max=self.qdd_max, rate=rate)
             first = tick
             while not progress.done:
-                p = progress.p
                 step = progress.next_step(recording.last_q(), CHUNK_TICKS)
-                yield self._window(p, step, tick)
-                tick += step.ticks
+                if step.full and self._level[1] is not self._full:
+                    self._level_to(self._full, tick)
+                yield self._window(step, tick)
+                tick += len(step.index)
+            rate = progress.rate
             last = self.history[-1]
             last["duration_s"] = (tick - first) * self.period_s
             last["waited_s"] = progress.waited * self.period_s
             last["completed_by_robot"] = progress.completing
         self.begin_repetition(n, recording.q_cmd[rows:], recording.q[rows:])
 
-    def _window(self, p: int, step, tick: int) -> Window:
-        k, dof = step.ticks, self.motion.q.shape[1]
-        m = self.motion
-        if step.advance:
-            q, qd, qdd = m.q[p:p + k], m.qd[p:p + k], m.qdd[p:p + k]
+    def _window(self, step, tick: int) -> Window:
+        """The window of ``step`` (:class:`app.interaction.progress.Step`) from motion tick
+        ``tick``: planned rows, at the rate's scaled velocity and acceleration."""
+        m, index, k = self.motion, step.index, len(step.index)
+        if step.rate[0] == 1.0 and step.rate[-1] == 1.0 and not step.rate_change.any():
+            q, qd, qdd = (a[index[0]:index[0] + k] for a in (m.q, m.qd, m.qdd))
         else:
-            q, qd, qdd = np.repeat(m.q[p][None], k, axis=0), np.zeros((k, dof)), np.zeros((k, dof))
-        level = self.assistance
-        if step.ramp is not None:       # from the adapted level to full, quasi-static
-            level = level + (1.0 - level) * step.ramp[:, None]
-        elif step.full:
-            level = np.ones(dof)
-        return Window(q, qd, qdd, self._command(q, qd, tick, k, level))
+            rate, change = step.rate[:, None], step.rate_change[:, None] / self.period_s
+            q, qd_plan = m.q[index], m.qd[index]
+            qd, qdd = rate * qd_plan, rate ** 2 * m.qdd[index] + change * qd_plan
+        return Window(q, qd, qdd, self._command(q, qd, tick, k, self._levels(tick, k)))
+
+    def _level_to(self, level: np.ndarray, tick: int) -> None:
+        """Ramp the assistance from where it is at ``tick`` to ``level`` (dof,)."""
+        self._level = (self._levels(tick, 1)[0], level, tick)
+
+    def _levels(self, tick: int, k: int) -> np.ndarray:
+        """The assistance at motion ticks tick..tick+k-1 (k, dof)."""
+        before, after, since = self._level
+        share = np.clip((tick - since + 1 + np.arange(k)) / self._ramp_ticks, 0.0, 1.0)
+        return before + (after - before) * share[:, None]
 
     def _command(self, q, qd, tick: int, k: int, level) -> InteractionCommand:
         """The interaction rows for reference rows q, qd ((k, dof)) at motion ticks

@@ -59,14 +59,16 @@ def configure_driver(driver, limits, settings: ModeSettings) -> None:
 
 
 def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
-                 assistance=None) -> InteractionSchedule:
-    """The run's interaction schedule, repetitions from the plan's cycles."""
+                 assistance=None, limits=None) -> InteractionSchedule:
+    """The run's interaction schedule, repetitions from the plan's cycles; ``limits``: the
+    supervisor's, whose acceleration cap a waiting reference keeps within."""
     return InteractionSchedule(settings, motion,
                                boundaries=repetition_ticks(plan, driver.period_s),
                                torque_limit_nm=driver.torque_limits_nm,
                                inertia_kg_m2=joint_inertia(driver),
                                arm_weight=arm_weight, period_s=driver.period_s,
-                               assistance=assistance)
+                               assistance=assistance,
+                               qdd_max=None if limits is None else limits.qdd_max)
 
 
 def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
@@ -90,4 +92,4 @@ def prepare_interaction(driver, plan, motion, limits, settings: ModeSettings | N
     if settings is None or not settings.interactive:
         return None
     configure_driver(driver, limits, settings)
-    return schedule_for(driver, plan, motion, settings, arm_weight)
+    return schedule_for(driver, plan, motion, settings, arm_weight, limits=limits)
