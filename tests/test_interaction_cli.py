@@ -46,7 +46,9 @@ def test_simulate_in_resist_mode_has_the_robot_absorb_work(capsys):
     (["--mode", "assist", "--assist-max", "2"], "assist_max"),
     (["--mode", "resist", "--resist-damping-nm-s-rad", "40"], "resist_damping_nm_s_rad"),
     (["--mode", "assist", "--driver", "canopen"], "--mode"),
-    (["--mode", "assist", "--fault", "frozen_encoder"], "--fault"),
+    (["--mode", "assist", "--fault", "following_error"], "--fault"),   # a CANopen drive's
+    (["--mode", "assist", "--assist-wait-max-s", "-1"], "wait_max_s"),
+    (["--mode", "assist", "--assist-wait-band-deg", "0"], "wait_band_deg"),
 ])
 def test_bad_interaction_options_exit_2_naming_them(capsys, argv, named):
     code, out, err = _simulate(capsys, *argv)

@@ -23,6 +23,14 @@ def add_interaction_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--assist-initial", type=finite_float, default=None, metavar="A",
                        help="assist: the first repetition's assistance 0..1 (default "
                        "--assist-max)")
+    group.add_argument("--assist-wait-max-s", type=finite_float, default=_DEFAULTS.wait_max_s,
+                       metavar="S", help="assist: the longest the reference waits for a "
+                       "lagging patient in one repetition, then the robot completes it "
+                       f"(default {_DEFAULTS.wait_max_s:g}; 0: the reference follows the clock)")
+    group.add_argument("--assist-wait-band-deg", type=finite_float,
+                       default=_DEFAULTS.wait_band_deg, metavar="D",
+                       help="assist: the tracking band; the reference waits while the patient "
+                       f"lags by more (default {_DEFAULTS.wait_band_deg:g})")
     group.add_argument("--resist-damping-nm-s-rad", type=finite_float,
                        default=_DEFAULTS.resist_damping_nm_s_rad, metavar="B",
                        help="resist: viscous resistance, every joint [N·m·s/rad]")
@@ -70,10 +78,6 @@ def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
                            "interaction modes run on the twin in this version)")
     if active and args.driver != "twin":
         raise InvalidInput("--patient-model", "active", "with --driver twin")
-    if (active or args.mode != "passive") and args.fault is not None:
-        raise InvalidInput("--fault", args.fault, "with --mode passive and a relaxed, spastic or "
-                           "stiff arm (fault injection does not wrap the interaction commands "
-                           "in this version)")
     patient = None
     if active:
         patient = ActivePatient(
@@ -85,6 +89,8 @@ def interaction_from_args(args, limits, robot) -> tuple[ModeSettings | None,
         return None, patient
     initial = args.assist_initial if args.assist_initial is not None else args.assist_max
     settings = ModeSettings(mode=args.mode, assist_max=args.assist_max, assist_initial=initial,
+                            wait_max_s=args.assist_wait_max_s,
+                            wait_band_deg=args.assist_wait_band_deg,
                             resist_damping_nm_s_rad=args.resist_damping_nm_s_rad,
                             resist_stiffness_nm_rad=args.resist_stiffness_nm_rad,
                             weight_support=args.weight_support)

@@ -1,7 +1,12 @@
 """Fault injection: a ``Driver`` wrapper that breaks the state it passes on, at a set time.
 
 For the supervisor's tests, the benchmark and demonstrations; it wraps any driver (the twin, the
-CANopen driver) so the real controller and supervisor meet the fault exactly as they would.
+CANopen driver) so the real controller and supervisor meet the fault exactly as they would. It
+wraps the interaction protocols too (:class:`app.motion.InteractionDriver`, and
+:class:`~app.motion.InteractionBlockDriver` for a fast twin): interaction commands pass through
+and the states they return are broken the same way, so a fault can be injected in every mode.
+What a driver offers beyond the protocols (the twin's arm model, its simulated patient) is
+reached through the wrapper.
 """
 
 from __future__ import annotations
@@ -70,6 +75,23 @@ class FaultInjection:
             fields["tau_interaction"][spike, f.joint] += f.torque_nm
         return JointStates(**fields, fault=states.fault)
 
+    def __getattr__(self, name: str):
+        # only for what this class does not define: the inner driver's own extras
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def configure_interaction(self, law, *, weight_support: float = 0.0,
+                              inertia_kg_m2=None) -> None:
+        self.inner.configure_interaction(law, weight_support=weight_support,
+                                         inertia_kg_m2=inertia_kg_m2)
+
+    def compensation(self):
+        return self.inner.compensation()
+
+    def command_interaction(self, command) -> None:
+        self.inner.command_interaction(command)
+
     def reset_fault(self) -> None:
         self.fault = replace(self.fault, at_s=np.inf)
         self._held = None
@@ -100,6 +122,9 @@ class _BlockFaultInjection(FaultInjection):
 
     def run_block(self, q: np.ndarray, qd: np.ndarray) -> JointStates:
         return self._broken(self.inner.run_block(q, qd))
+
+    def run_block_interaction(self, command) -> JointStates:
+        return self._broken(self.inner.run_block_interaction(command))
 
     def rewind(self, k: int) -> JointState:
         state = self.inner.rewind(k)
