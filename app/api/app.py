@@ -23,7 +23,8 @@ from app.api.errors import install_error_handlers
 from app.api.responses import ResponseCache
 from app.api.schemas.common import ERROR_RESPONSES
 from app.api.routers import (auth, custom_exercises, exercises, fhir, fhir_clients, patients,
-                             prescriptions, reports, robots, rom, sessions, users, viewer)
+                             prescriptions, reports, robots, rom, rom_proposals, sessions, users,
+                             viewer)
 from app.api.security import (SECURITY_SCHEMES, Reader, RequireCredentials,
                               security_requirement)
 from app.api.settings import Settings
@@ -114,7 +115,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.tokens = ResponseCache()            # active bearer tokens, on PostgreSQL
     install_error_handlers(app)
     app.add_middleware(RequireCredentials)
-    for module in (patients, rom, prescriptions, robots, exercises, custom_exercises, auth,
+    for module in (patients, rom, rom_proposals, prescriptions, robots, exercises, custom_exercises, auth,
                    users, fhir_clients, sessions, reports, viewer):   # reports: exports, push
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
     app.include_router(fhir.router)                                    # the /fhir facade

@@ -14,12 +14,22 @@ from __future__ import annotations
 import numpy as np
 
 from app.exceptions import InvalidInput
-from app.motion.samples import PHASES
+from app.interaction.motion_samples import motion_samples
 
 KINDS = ("active", "passive")
 MIN_MOVED_DEG = 2.0
 AT_WALL_DEG = 1.0
-_MOTION = PHASES.index("motion")
+
+
+def reached_range(source, robot) -> dict[str, tuple[float, float]]:
+    """Per joint, the measured anatomical range [deg] of the motion phase of ``source`` (a
+    recording or a session's stored samples, :func:`motion_samples`)."""
+    q = motion_samples(source).q
+    if not len(q):
+        raise InvalidInput("recording", "no motion", "a recording with motion samples")
+    angles = np.degrees(robot.anatomical_from_q(q))
+    return {name: (float(lo), float(hi)) for name, lo, hi in
+            zip(robot.joint_names, angles.min(axis=0), angles.max(axis=0))}
 
 
 def rom_proposal(recording, robot, rom, *, kind: str) -> dict:
@@ -28,22 +38,36 @@ def rom_proposal(recording, robot, rom, *, kind: str) -> dict:
     {"reached_min_deg", "reached_max_deg", "assessed", "at_wall"}}}``."""
     if kind not in KINDS:
         raise InvalidInput("kind", kind, "one of " + ", ".join(KINDS))
-    moving = recording.phase == _MOTION if recording.n else np.zeros(0, bool)
-    if not moving.any():
-        raise InvalidInput("recording", "no motion", "a recording with motion samples")
-    angles = np.degrees(robot.anatomical_from_q(recording.q[moving]))
-    reached_lo, reached_hi = angles.min(axis=0), angles.max(axis=0)
+    return proposal_from_reached(reached_range(recording, robot), robot, rom, kind=kind)
+
+
+def proposal_from_reached(reached: dict, robot, rom, *, kind: str) -> dict:
+    """:func:`rom_proposal` from the ranges reached per joint ``{joint: (min_deg, max_deg)}``
+    (anatomical); a joint left out was not assessed and keeps its range."""
+    if kind not in KINDS:
+        raise InvalidInput("kind", kind, "one of " + ", ".join(KINDS))
+    for name, (lo, hi) in reached.items():
+        if name not in robot.joint_names:
+            raise InvalidInput("reached", name, "joints of " + robot.id + ": "
+                               + ", ".join(robot.joint_names))
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+            raise InvalidInput(f"reached.{name}", [lo, hi], "finite min_deg <= max_deg")
     device = np.degrees(robot.anatomical_from_q(robot.q_limits))
     device_lo, device_hi = device.min(axis=0), device.max(axis=0)
     document = rom.to_document()
     joints = {}
     for j, name in enumerate(robot.joint_names):
-        assessed = bool(reached_hi[j] - reached_lo[j] >= MIN_MOVED_DEG)
-        lo = float(np.clip(reached_lo[j], device_lo[j], device_hi[j]))
-        hi = float(np.clip(reached_hi[j], device_lo[j], device_hi[j]))
+        if name not in reached:
+            joints[name] = {"reached_min_deg": None, "reached_max_deg": None,
+                            "assessed": False, "at_wall": False}
+            continue
+        reached_lo, reached_hi = reached[name]
+        assessed = bool(reached_hi - reached_lo >= MIN_MOVED_DEG)
+        lo = float(np.clip(reached_lo, device_lo[j], device_hi[j]))
+        hi = float(np.clip(reached_hi, device_lo[j], device_hi[j]))
         at_wall = bool(lo - rom.lo_deg[j] <= AT_WALL_DEG or rom.hi_deg[j] - hi <= AT_WALL_DEG)
-        joints[name] = {"reached_min_deg": float(reached_lo[j]),
-                        "reached_max_deg": float(reached_hi[j]), "assessed": assessed,
+        joints[name] = {"reached_min_deg": float(reached_lo),
+                        "reached_max_deg": float(reached_hi), "assessed": assessed,
                         "at_wall": assessed and at_wall}
         if assessed:
             document["joints"][name] = {"min_deg": lo, "max_deg": hi}

@@ -17,10 +17,9 @@ import numpy as np
 from app.exceptions import InvalidInput
 from app.mocap.keyframe_extraction import (DEFAULT_TOLERANCE_DEG, exercise_from_keyframes,
                                            extract_keyframes)
-from app.motion.samples import PHASES
+from app.interaction.motion_samples import motion_samples
 from app.trajectory import plan_exercise
 
-_MOTION = PHASES.index("motion")
 _WALL_MARGIN_DEG = 2.0
 
 
@@ -37,15 +36,29 @@ class Demonstration(NamedTuple):
 def exercise_from_demonstration(recording, robot, rom, *, name: str = "demonstrated",
                                 rate_hz: float = 100.0,
                                 tolerance_deg: float = DEFAULT_TOLERANCE_DEG) -> Demonstration:
-    """The demonstrated motion in ``recording`` (fitted ``robot``, RomProfile ``rom``) as an
-    exercise; refused (InvalidInput) without motion samples."""
-    moving = recording.phase == _MOTION if recording.n else np.zeros(0, bool)
-    if moving.sum() < 2:
-        raise InvalidInput("recording", int(moving.sum()), "a demonstration with motion samples")
-    t = recording.t_s[moving]
+    """The demonstrated motion in ``recording`` (a dry run's recording or a session's stored
+    samples; fitted ``robot``, RomProfile ``rom``) as an exercise; refused (InvalidInput)
+    without motion samples."""
+    t, q = motion_samples(recording)
+    return exercise_from_motion(t, q, robot, rom, name=name, rate_hz=rate_hz,
+                                tolerance_deg=tolerance_deg)
+
+
+def exercise_from_motion(t_s, q, robot, rom, *, name: str = "demonstrated",
+                         rate_hz: float = 100.0,
+                         tolerance_deg: float = DEFAULT_TOLERANCE_DEG) -> Demonstration:
+    """:func:`exercise_from_demonstration` from the measured motion itself: ``t_s`` (n,) [s]
+    increasing, ``q`` (n, dof) [rad]."""
+    t, q = np.asarray(t_s, float), np.asarray(q, float)
+    if len(t) < 2:
+        raise InvalidInput("recording", int(len(t)), "a demonstration with motion samples")
+    if q.shape != (len(t), robot.dof) or not (np.isfinite(t).all() and np.isfinite(q).all()):
+        raise InvalidInput("q", list(q.shape), f"({len(t)}, {robot.dof}) finite joint angles")
+    if not (np.diff(t) > 0).all():
+        raise InvalidInput("t_s", "not increasing", "strictly increasing times")
     step = max(1, round(1.0 / (rate_hz * float(np.median(np.diff(t))))))
+    angles = np.degrees(robot.anatomical_from_q(q[::step]))
     t = t[::step] - t[0]
-    angles = np.degrees(robot.anatomical_from_q(recording.q[moving][::step]))
     lo, hi = rom.lo_deg, rom.hi_deg
     near = ((angles >= lo - _WALL_MARGIN_DEG) & (angles <= hi + _WALL_MARGIN_DEG))
     angles = np.where(near, np.clip(angles, lo, hi), angles)

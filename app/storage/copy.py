@@ -48,6 +48,8 @@ TABLES = (                                                   # references before
                                        "rom_profile_id": "rom_profiles"}),
     Table("sessions", references={"prescription_id": "prescriptions",
                                   "patient_id": "patients"}),
+    Table("rom_proposals", references={"patient_id": "patients", "session_id": "sessions",
+                                       "rom_profile_id": "rom_profiles"}),
     Table("sample_blocks", references={"session_id": "sessions"}),
     Table("safety_events", references={"session_id": "sessions"}),
     Table("session_outcomes", key=None, references={"session_id": "sessions"}),

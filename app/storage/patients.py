@@ -12,8 +12,11 @@ PATIENT_FIELDS = ("mrn", "name", "side", "sex", "birth_date", "height_m", "mass_
                   "forearm_m", "hand_m")
 SEGMENT_FIELDS = {"upper_arm_m": "upper_arm", "forearm_m": "forearm", "hand_m": "hand"}
 _COLUMNS = "id, " + ", ".join(PATIENT_FIELDS) + ", created_at, updated_at, revision"
-_ROM_COLUMNS = ("id, patient_id, robot, version, joints, max_velocity_deg_s, "
+_ROM_COLUMNS = ("id, patient_id, robot, kind, version, joints, max_velocity_deg_s, "
                 "max_acceleration_deg_s2, humerus_twist, created_by, created_at")
+# Who moved the arm when the range was measured: the clinician (passive: the range that bounds
+# every motion) or the patient (active).
+ROM_KINDS = ("passive", "active")
 
 
 def _write_patient(db, action, fields: dict):
@@ -112,14 +115,17 @@ def segments_m(patient: dict) -> dict[str, float]:
 # -- ROM profiles ----------------------------------------------------------------------------------
 def add_rom_version(db, pid: int, *, robot: str, joints: dict, max_velocity_deg_s: float,
                     max_acceleration_deg_s2: float, created_by: str,
-                    humerus_twist: dict | None = None) -> dict:
-    """Insert the next version of the patient's ROM on ``robot`` (call inside ``db.atomic()``)."""
+                    humerus_twist: dict | None = None, kind: str = "passive") -> dict:
+    """Insert the next version of the patient's ROM on ``robot`` (call inside ``db.atomic()``);
+    ``kind`` passive (the default, the range that bounds motion) or active. Both kinds share
+    one version count per robot."""
+    _check_kind(kind)
     require_patient(db, pid)
     version = db.execute("SELECT coalesce(max(version), 0) + 1 FROM rom_profiles "
                          "WHERE patient_id = ? AND robot = ?", (pid, robot)).fetchone()[0]
     rid = insert(db, "rom_profiles", {
-        "patient_id": pid, "robot": robot, "version": version, "joints": encode_json(joints),
-        "max_velocity_deg_s": float(max_velocity_deg_s),
+        "patient_id": pid, "robot": robot, "kind": kind, "version": version,
+        "joints": encode_json(joints), "max_velocity_deg_s": float(max_velocity_deg_s),
         "max_acceleration_deg_s2": float(max_acceleration_deg_s2),
         "humerus_twist": None if humerus_twist is None else encode_json(humerus_twist),
         "created_by": created_by, "created_at": utc_now()})
@@ -127,15 +133,28 @@ def add_rom_version(db, pid: int, *, robot: str, joints: dict, max_velocity_deg_
                      ("joints", "humerus_twist"))
 
 
-def current_rom(db, pid: int, robot: str | None = None) -> dict | None:
-    """The latest version on ``robot`` (None: the latest saved on any robot)."""
-    where, params = ("AND robot = ?", (pid, robot)) if robot else ("", (pid,))
-    return fetch_one(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE patient_id = ? {where} "
-                         "ORDER BY id DESC LIMIT 1", params, ("joints", "humerus_twist"))
+def current_rom(db, pid: int, robot: str | None = None, kind: str = "passive") -> dict | None:
+    """The latest version of ``kind`` on ``robot`` (None: the latest saved on any robot); the
+    default, passive, is the range that bounds motion."""
+    _check_kind(kind)
+    where, params = ("AND robot = ?", (pid, kind, robot)) if robot else ("", (pid, kind))
+    return fetch_one(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE patient_id = ? "
+                         f"AND kind = ? {where} ORDER BY id DESC LIMIT 1", params,
+                     ("joints", "humerus_twist"))
 
 
-def rom_history(db, pid: int, robot: str | None = None) -> list[dict]:
-    """Every version, newest first."""
-    where, params = ("AND robot = ?", (pid, robot)) if robot else ("", (pid,))
-    return fetch_all(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE patient_id = ? {where} "
+def rom_history(db, pid: int, robot: str | None = None, kind: str | None = None) -> list[dict]:
+    """Every version (of ``kind``, None: both), newest first."""
+    where, params = "", [pid]
+    if robot:
+        where, params = where + " AND robot = ?", [*params, robot]
+    if kind is not None:
+        _check_kind(kind)
+        where, params = where + " AND kind = ?", [*params, kind]
+    return fetch_all(db, f"SELECT {_ROM_COLUMNS} FROM rom_profiles WHERE patient_id = ?{where} "
                          "ORDER BY id DESC", params, ("joints", "humerus_twist"))
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in ROM_KINDS:
+        raise InvalidInput("kind", kind, "one of " + ", ".join(ROM_KINDS))

@@ -128,6 +128,70 @@ async def create_exercise(pid: PatientId, request: Request, db: Db,
     return json_response({**_document(saved, with_captured=True), **planned, **extra}, 201)
 
 
+class Demonstrated(Input):
+    """A demonstration (transparent mode, the arm moved by the patient or the clinician): the
+    recorded joint angles ``t_s``, ``q_deg`` (robot joint coordinates, as ``q_deg.<joint>`` in
+    the samples), or a session of the patient whose motion-phase samples are the
+    demonstration."""
+
+    robot: Text(40)
+    name: Text(200)
+    session_id: int | None = Field(None, ge=1)
+    t_s: list[FiniteFloat] | None = Field(None, min_length=2, max_length=400_000)
+    q_deg: list[list[FiniteFloat]] | None = Field(None, max_length=400_000)
+    preview: bool = False
+
+
+@router.post("/patients/{pid}/exercises/demonstrations", status_code=201,
+             summary="Save a demonstrated motion as a custom exercise (source_kind "
+             "demonstration), through the keyframe pipeline")
+async def create_demonstration(pid: PatientId, body: Demonstrated, request: Request, db: Db,
+                               principal: ClinicianWriter):
+    from app.interaction.teaching import exercise_from_demonstration, exercise_from_motion
+    patient = patient_store.require_patient(db, pid)
+    robot = robot_by_id(body.robot)
+    check_side(robot, patient)
+    fitted = fitted_robot(robot.id, patient_store.segments_m(patient))
+    rom_row = _rom(db, pid, robot)
+    rom = RomProfile.for_robot(fitted) if rom_row is None else rom_profile(fitted, rom_row)
+    if (body.session_id is None) == (body.t_s is None or body.q_deg is None):
+        raise InvalidInput("session_id/t_s", None, "either session_id or both t_s and q_deg")
+    if body.session_id is not None:
+        samples = _session_samples(db, pid, body.session_id, robot)
+        shown = await in_thread(exercise_from_demonstration, samples, fitted, rom,
+                                name=body.name)
+        source = f"session {body.session_id}"
+    else:
+        if len(body.q_deg) != len(body.t_s) or any(len(r) != robot.dof for r in body.q_deg):
+            raise InvalidInput("q_deg", f"{len(body.q_deg)} rows", f"{len(body.t_s)} rows "
+                               f"(one per t_s) of {robot.dof} joint angles [deg]")
+        q = np.radians(np.asarray(body.q_deg, float))
+        shown = await in_thread(exercise_from_motion, body.t_s, q, fitted, rom, name=body.name)
+        source = "recorded samples"
+    record = {"name": body.name, "robot": robot.id, "source_kind": "demonstration",
+              "source_name": source, "keyframes": shown.keyframes, "captured": shown.captured}
+    draft = {"id": 0, "patient_id": pid, "version": 0, "source_sha256": None, **record}
+    planned = await in_thread(_plan, draft, patient, robot.id, rom_row)
+    if body.preview:
+        return json_response({**_document(draft, with_captured=True), "id": None,
+                              "exercise": None, **planned})
+    with write_transaction(db):
+        saved = store.create_custom_exercise(db, patient_id=pid, created_by=principal.label,
+                                             **record)
+        audit(request, db, principal, "exercise.create", patient_id=pid,
+              after=_document(saved, with_captured=False))
+    return json_response({**_document(saved, with_captured=True), **planned}, 201)
+
+
+def _session_samples(db, pid: int, sid: int, robot):
+    from app.storage import prescriptions, samples, sessions
+    session = sessions.require_session(db, sid)
+    ran_on = prescriptions.require_prescription(db, session["prescription_id"])["robot"]
+    if session["patient_id"] != pid or ran_on != robot.id:
+        raise InvalidInput("session_id", sid, f"a session of patient {pid} on {robot.id}")
+    return samples.read_samples(db, sid, robot.dof)
+
+
 @router.get("/patients/{pid}/exercises", summary="The patient's custom exercises, newest first")
 async def list_exercises(pid: PatientId, db: Db, principal: Reader):
     patient_store.require_patient(db, pid)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
@@ -23,6 +23,9 @@ class RomIn(Input):
     """Joints left out keep the device's range; every PUT makes a new version."""
 
     robot: Text(40) = Field(description="robot id")
+    kind: Literal["passive", "active"] = Field("passive", description=(
+        "passive: moved by the clinician, the range that bounds every motion (the default); "
+        "active: the patient's own range, kept beside it"))
     joints: Annotated[dict[Text(40), JointRange], Field(max_length=7)] = {}
     max_velocity_deg_s: FiniteFloat = Field(20.0, ge=MIN_VELOCITY_DEG_S, le=180.0)
     max_acceleration_deg_s2: FiniteFloat = Field(40.0, ge=MIN_ACCELERATION_DEG_S2, le=1000.0)
@@ -46,6 +49,7 @@ class RomOut(BaseModel):
     id: int
     patient_id: int
     robot: str
+    kind: str = Field(description="passive (bounds motion) or active (the patient's own)")
     version: int
     joints: dict[str, RangeOut] = Field(description="every joint: the patient's range, or the "
                                                      "device's where none was given")
@@ -61,3 +65,34 @@ class RomOut(BaseModel):
 
 class RomHistory(BaseModel):
     versions: list[RomOut] = Field(description="newest first")
+
+
+class RomProposalIn(Input):
+    """A ROM assessment's result to propose: the ranges reached per joint (anatomical
+    degrees; joints left out are not assessed), or a session whose motion-phase samples are
+    the assessment."""
+
+    robot: Text(40) = Field(description="robot id")
+    kind: Literal["passive", "active"] = Field(description="who moved the arm: the clinician "
+                                               "(passive) or the patient (active)")
+    reached: Annotated[dict[Text(40), JointRange], Field(max_length=7)] | None = None
+    session_id: int | None = Field(None, ge=1, description="a session of this patient on "
+                                   "this robot (instead of reached)")
+
+
+class RomProposalOut(BaseModel):
+    id: int
+    patient_id: int
+    robot: str
+    kind: str
+    source: str = Field(description="reached (posted ranges) or session")
+    session_id: int | None
+    rom: dict = Field(description="the PUT /rom document the confirmation saves")
+    joints: dict = Field(description="per joint: reached_min_deg, reached_max_deg, assessed, "
+                                     "at_wall (the bound within 1 deg of the range it ran in)")
+    status: str = Field(description="proposed, or confirmed")
+    rom_version_id: int | None
+    created_by: str
+    created_at: str
+    confirmed_by: str | None
+    confirmed_at: str | None
