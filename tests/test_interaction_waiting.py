@@ -117,22 +117,29 @@ def _progress(motion, **options):
                                    band_deg=5.0, period_s=1e-3, **options)
 
 
+def _decide(progress, q_measured):
+    """One decision from the measured pose, as the schedule makes it."""
+    lagging = bool(progress.reads_lag and q_measured is not None
+                   and progress.lagging(q_measured))
+    return progress.next_step(lagging, 4096)
+
+
 def test_the_reference_holds_for_a_patient_behind_and_not_for_one_ahead():
     motion = _line_motion()
     behind, ahead = _progress(motion), _progress(motion)
     for progress in (behind, ahead):
-        progress.next_step(None, 4096)
+        _decide(progress, None)
         while progress.p < 400:
-            progress.next_step(motion.q[progress.p], 4096)      # on the path: it advances
+            _decide(progress, motion.q[progress.p])      # on the path: it advances
     p = behind.p
-    behind.next_step(motion.q[p] - [0.2, 0.0], 4096)             # 11° behind on the way out
-    ahead.next_step(motion.q[p] + [0.2, 0.0], 4096)              # 11° ahead
+    _decide(behind, motion.q[p] - [0.2, 0.0])             # 11° behind on the way out
+    _decide(ahead, motion.q[p] + [0.2, 0.0])              # 11° ahead
     assert behind.waited == 20 and behind.rate < 1.0
     assert ahead.waited == 0 and ahead.rate == 1.0
     # short of the turning point, as the path turns back: still behind, still waited for
     turn = _progress(motion)
     turn.travelled = 1000.0 - 10
-    turn.next_step(motion.q[990] - [0.2, 0.0], 4096)
+    _decide(turn, motion.q[990] - [0.2, 0.0])
     assert turn.waited == 20
 
 
@@ -146,7 +153,7 @@ def test_the_rate_changes_keep_the_commanded_acceleration_within_the_cap():
     accelerations = []
     for _ in range(40):                         # hold, then go: both ramps of the rate
         measured = far if len(accelerations) < 20 else motion.q[progress.p]
-        step = progress.next_step(measured, 4096)
+        step = _decide(progress, measured)
         qdd = (step.rate[:, None] ** 2 * motion.qdd[step.index]
                + step.rate_change[:, None] / 1e-3 * motion.qd[step.index])
         accelerations.append(np.abs(qdd).max(axis=0))

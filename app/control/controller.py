@@ -249,7 +249,7 @@ class Controller:
             schedule = self._schedule if phase == 1 else None
             self._interacting = schedule is not None
             for window in (motion_chunks(motion) if schedule is None
-                           else schedule.windows(recording)):
+                           else schedule.windows(recording, ahead_ticks=size)):
                 start, end = 0, len(window.q)
                 while start < end:
                     # a block ends before a scripted stop's tick, so the stop starts exactly
@@ -268,8 +268,14 @@ class Controller:
                     else:
                         states = driver.run_block_interaction(
                             window.command.part(first, start))
+                    ran = states.n
+                    keep = ran if schedule is None else window.stands(first, states.q,
+                                                                      recording.last_q())
+                    if keep < ran:          # a decision made ahead was wrong: it ends there
+                        states, start = states.head(keep)._replace(fault=None), end
                     n = states.n
-                    hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
+                    hit = (check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
+                           if n else None)
                     done = n if hit is None else hit[0]
                     recording.extend(phase, states.head(done), q_cmd[:done].copy(),
                                      qd_cmd[:done].copy())
@@ -279,7 +285,9 @@ class Controller:
                         driver.rewind(done)
                         return self._protective_stop(hit[1], *self._last_command(recording),
                                                      recording, tick)
-                    if n < len(q_cmd):          # a driver may end a block early only at a fault
+                    if keep < ran:
+                        driver.rewind(keep)     # and the next window decides from there
+                    elif n < len(q_cmd):        # a driver may end a block early only at a fault
                         driver.disable()
                         raise DriverFault("the driver ended a block early without a fault")
         return "completed", None, None

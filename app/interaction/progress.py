@@ -25,8 +25,12 @@ its velocity is the planned one scaled by ``r`` ≤ 1, and its acceleration is a
 one plus ``plan.qd / RATE_RAMP_S`` (67°/s² at a 20°/s cap). The supervisor still checks each
 set-point, with that acceleration, at its tick.
 
-The decision reads only the last recorded sample before the window, so a fast block driver
-running each window as its blocks makes the same decisions as the tick-by-tick loop.
+Each decision reads only the last recorded sample before it. The tick-by-tick loop decides
+window by window; a fast block driver runs a long block *ahead*, assuming each decision in it is
+the first one's, then checks every decision against the samples the block measured and, at the
+first that differs, rewinds the driver there and decides again
+(:class:`app.interaction.schedule.Ahead`): the same decisions on the same samples, so the same
+run, sample for sample, at the cost of a block per change of decision.
 """
 
 from __future__ import annotations
@@ -102,9 +106,21 @@ class Progress:
         """The holding budget is spent: the robot completes the repetition."""
         return self._wait_ticks > 0 and self.waited >= self._wait_ticks
 
-    def next_step(self, q_measured: np.ndarray | None, chunk: int) -> Step:
-        """The next window's progress from the last measured pose (None: none yet); a window
-        at the planned rate with nothing to decide runs up to ``chunk`` ticks."""
+    @property
+    def reads_lag(self) -> bool:
+        """Whether the next decision reads the patient's lag (the reference may wait)."""
+        return self._wait_ticks > 0 and not self.completing
+
+    def snapshot(self) -> tuple:
+        return (self.travelled, self.rate, self.waited, self.ramped)
+
+    def restore(self, snapshot: tuple) -> None:
+        self.travelled, self.rate, self.waited, self.ramped = snapshot
+
+    def next_step(self, lagging: bool, chunk: int) -> Step:
+        """The next decision's progress, ``lagging``: whether the patient lags (from the last
+        measured pose, :meth:`lagging`; read only when :attr:`reads_lag`); a window at the
+        planned rate with nothing to decide runs up to ``chunk`` ticks."""
         if self.completing and self.ramped < self._ramp:
             k = min(self._decision, self._ramp - self.ramped)
             self.ramped += k
@@ -112,7 +128,7 @@ class Progress:
         if self._wait_ticks == 0 or self.completing:
             return self._go(1.0, chunk if self.rate == 1.0 else self._decision,
                             full=self.completing)
-        if q_measured is not None and self._lagging(q_measured):
+        if lagging:
             k = min(self._decision, self._wait_ticks - self.waited)
             self.waited += k
             return self._go(0.0, k)
@@ -167,12 +183,15 @@ class Progress:
         lo, hi = bounds.min(axis=0).max(), bounds.max(axis=0).min()
         return float(np.clip(want, min(lo, 0.0), max(hi, 0.0)))
 
-    def _lagging(self, q_measured: np.ndarray) -> bool:
-        ahead = self.q_plan[self.p] - q_measured
+    def lagging(self, q_measured: np.ndarray, p: int | None = None) -> bool:
+        """Whether the patient at ``q_measured`` (dof,) lags the reference at path index ``p``
+        (default the current one)."""
+        p = self.p if p is None else p
+        here = self.q_plan[p]
+        ahead = here - q_measured
         if np.abs(ahead).max() <= self._band:
             return False
-        here = self.q_plan[self.p]
-        back = self.q_plan[max(self.start, self.p - self._lookback):self.p + 1]
+        back = self.q_plan[max(self.start, p - self._lookback):p + 1]
         far = np.flatnonzero(np.abs(back - here).max(axis=1) >= math.radians(_DIRECTION_DEG))
         if not len(far):
             return False                # the path has not moved yet: nothing to lag behind

@@ -18,7 +18,8 @@ from typing import NamedTuple
 import numpy as np
 
 from app.interaction.modes import ModeSettings, damping_for, full_stiffness
-from app.interaction.progress import COMPLETION_RAMP_S, Progress
+from app.interaction.ahead import Ahead, Point
+from app.interaction.progress import COMPLETION_RAMP_S, Progress, Step
 from app.motion.interaction import InteractionCommand
 
 # The position servo carried the arm's weight before the motion phase; in assist the command
@@ -39,6 +40,17 @@ class Window(NamedTuple):
     qd: np.ndarray
     qdd: np.ndarray
     command: InteractionCommand
+    ahead: Ahead | None = None
+
+    def used(self) -> int:
+        """The ticks of the window that ran: all, unless a decision made ahead was wrong."""
+        return len(self.q) if self.ahead is None or self.ahead.cut is None else self.ahead.cut
+
+    def stands(self, first: int, q_block: np.ndarray, q_before) -> int:
+        """How many of the ticks from ``first`` that a block ran (its measured q (n, dof); the
+        sample before it ``q_before``) stand (:meth:`app.interaction.ahead.Ahead.stands`)."""
+        return len(q_block) if self.ahead is None else self.ahead.stands(first, q_block,
+                                                                         q_before)
 
 
 class InteractionSchedule:
@@ -98,10 +110,13 @@ class InteractionSchedule:
                                  "tracking_rms_deg": None, "duration_s": None,
                                  "waited_s": 0.0, "completed_by_robot": False})
 
-    def windows(self, recording) -> Iterator[Window]:
+    def windows(self, recording, *, ahead_ticks: int | None = None) -> Iterator[Window]:
         """The motion phase's windows, each made when asked for, from the samples ``recording``
         (:class:`app.control.recording.Recording`) holds by then; repetitions begin (and the
-        assistance adapts) as the reference reaches them, and once more at the end."""
+        assistance adapts) as the reference reaches them, and once more at the end.
+        ``ahead_ticks``: a fast block driver's windows, up to that many ticks of decisions made
+        ahead, which :meth:`Window.stands` checks against the block's samples (None: one
+        decision a window, the tick-by-tick loop)."""
         n, rows = len(self.motion.q), recording.n
         tick, rate = 0, 1.0                 # motion ticks sent so far; the path's rate
         for start in self.boundaries:
@@ -114,14 +129,13 @@ class InteractionSchedule:
             progress = Progress.for_repetition(
                 self.motion, start, self.next_boundary(start),
                 wait_max_s=self.settings.wait_max_s if self._waits else 0.0,
-                band_deg=self.settings.wait_band_deg, period_s=self.period_s, qdd_max=self.qdd_max, rate=rate)
+                band_deg=self.settings.wait_band_deg, period_s=self.period_s,
+                qdd_max=self.qdd_max, rate=rate)
             first = tick
             while not progress.done:
-                step = progress.next_step(recording.last_q(), CHUNK_TICKS)
-                if step.full and self._level[1] is not self._full:
-                    self._level_to(self._full, tick)
-                yield self._window(step, tick)
-                tick += len(step.index)
+                window = self._decide(progress, recording.last_q(), tick, ahead_ticks)
+                yield window
+                tick += window.used()
             rate = progress.rate
             last = self.history[-1]
             last["duration_s"] = (tick - first) * self.period_s
@@ -129,17 +143,43 @@ class InteractionSchedule:
             last["completed_by_robot"] = progress.completing
         self.begin_repetition(n, recording.q_cmd[rows:], recording.q[rows:])
 
-    def _window(self, step, tick: int) -> Window:
+    def _decide(self, progress: Progress, q_last, tick: int, ahead_ticks: int | None):
+        """The next window from motion tick ``tick``: one decision from ``q_last`` (the last
+        measured pose, None: none yet), or with ``ahead_ticks`` as many as fit, each assuming
+        the patient lags as at the first."""
+        lagging = bool(progress.reads_lag and q_last is not None
+                       and progress.lagging(q_last))
+        points, steps, levels, offset = [], [], [], 0
+        limit = CHUNK_TICKS if ahead_ticks is None else ahead_ticks
+        while not progress.done and offset < limit:
+            points.append(Point(offset, progress.p, progress.snapshot(), self._level,
+                                progress.reads_lag, lagging))
+            step = progress.next_step(lagging, limit - offset)
+            if step.full and self._level[1] is not self._full:
+                self._level_to(self._full, tick + offset)
+            steps.append(step)
+            levels.append(self._levels(tick + offset, len(step.index)))
+            offset += len(step.index)
+            if ahead_ticks is None:
+                break
+        step = steps[0] if len(steps) == 1 else Step(
+            *(np.concatenate(parts) for parts in zip(*(s[:3] for s in steps))))
+        level = levels[0] if len(levels) == 1 else np.concatenate(levels)
+        return self._window(step, tick, level)._replace(ahead=Ahead(points, progress, self))
+
+    def _window(self, step, tick: int, levels: np.ndarray) -> Window:
         """The window of ``step`` (:class:`app.interaction.progress.Step`) from motion tick
-        ``tick``: planned rows, at the rate's scaled velocity and acceleration."""
+        ``tick`` at the assistance ``levels`` (k, dof): planned rows, at the rate's scaled
+        velocity and acceleration."""
         m, index, k = self.motion, step.index, len(step.index)
-        if step.rate[0] == 1.0 and step.rate[-1] == 1.0 and not step.rate_change.any():
+        if (step.rate[0] == 1.0 and step.rate[-1] == 1.0 and not step.rate_change.any()
+                and index[-1] - index[0] == k - 1):
             q, qd, qdd = (a[index[0]:index[0] + k] for a in (m.q, m.qd, m.qdd))
         else:
             rate, change = step.rate[:, None], step.rate_change[:, None] / self.period_s
             q, qd_plan = m.q[index], m.qd[index]
             qd, qdd = rate * qd_plan, rate ** 2 * m.qdd[index] + change * qd_plan
-        return Window(q, qd, qdd, self._command(q, qd, tick, k, self._levels(tick, k)))
+        return Window(q, qd, qdd, self._command(q, qd, tick, k, levels))
 
     def _level_to(self, level: np.ndarray, tick: int) -> None:
         """Ramp the assistance from where it is at ``tick`` to ``level`` (dof,)."""
