@@ -5,6 +5,7 @@ mode's period error at 1 kHz while the interaction law runs."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
@@ -17,7 +18,7 @@ from app.kinematics import load_robot
 from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
 from app.trajectory import RomProfile, plan_exercise
-from app.twin import ArmWeight, TwinDriver
+from app.twin import ArmWeight, TwinDriver, realtime_priority
 from app.twin.active_patient import ActivePatient
 
 
@@ -37,15 +38,21 @@ def run(*, quick: bool) -> list[Timing]:
         driver, schedule = _ready(robot, plan, motion, limits, mode, realtime=False)
         timings.append(Timing("interaction", f"exo6 {mode} tick one at a time", ticks, "tick",
                               _single_tick_s(driver, schedule, ticks), 200e-6))
-    driver, schedule = _ready(robot, plan, motion, limits, "assist", realtime=True)
     seconds = 0.5 if quick else 2.0
-    _single_tick_s(driver, schedule, round(seconds / driver.period_s))
-    stats = driver.pacing_stats()
-    driver.close()
-    timings += [Timing("interaction", "exo6 assist rt jitter p50", stats.n, "period",
-                       stats.period_error_p50_s),
-                Timing("interaction", "exo6 assist rt jitter p99", stats.n, "period",
-                       stats.period_error_p99_s, 1e-3)]
+    # as a real-time session's worker runs its loop (SCHED_FIFO where permitted), and at the
+    # ordinary priority, which a loaded machine preempts
+    for fifo in (True, False):
+        driver, schedule = _ready(robot, plan, motion, limits, "assist", realtime=True)
+        with realtime_priority() if fifo else contextlib.nullcontext(False) as applied:
+            _single_tick_s(driver, schedule, round(seconds / driver.period_s))
+        stats = driver.pacing_stats()
+        driver.close()
+        how = ("SCHED_FIFO" if applied else "FIFO refused, normal priority") if fifo else (
+            "normal priority")
+        timings += [Timing("interaction", f"exo6 assist rt jitter p50 ({how})", stats.n,
+                           "period", stats.period_error_p50_s),
+                    Timing("interaction", f"exo6 assist rt jitter p99 ({how})", stats.n,
+                           "period", stats.period_error_p99_s, 1e-3 if fifo else None)]
     return timings
 
 
