@@ -10,6 +10,7 @@ client per principal of the authorisation matrix.
 from __future__ import annotations
 
 import time
+import uuid
 from dataclasses import dataclass, field
 
 import httpx
@@ -76,6 +77,15 @@ def controller_server(directory, **settings) -> LiveServer:
     server = seeded_server(directory, **{"start_controller": True, **settings})
     assert server.server.config.app.state.sessions.ready.wait(30), "no controller process"
     return server
+
+
+def new_patient(client, mrn_prefix: str) -> int:
+    """A new right-sided patient (a unique MRN with ``mrn_prefix``); its id."""
+    reply = client.post("/api/v1/patients", json={
+        "mrn": f"{mrn_prefix}-{uuid.uuid4().hex[:12]}", "name": f"{mrn_prefix} Patient",
+        "side": "right"})
+    assert reply.status_code == 201, reply.text
+    return reply.json()["id"]
 
 
 def wait_for_session(client, sid, statuses, timeout_s=60.0, poll_s=0.02) -> dict:

@@ -1,12 +1,27 @@
 """Storage fixtures: a migrated database on each engine (a SQLite file; a PostgreSQL database
 of the session's throw-away cluster), and a stored session with all it points to."""
 
+import shutil
+
 import pytest
 
 from app.storage import Storage
 from app.storage import patients, prescriptions, sessions
+from app.storage.schema import MIGRATIONS_DIR
 
 ENGINES = ("sqlite", "postgresql")
+
+
+def storage_before(request, tmp_path, engine: str, number: int) -> Storage:
+    """A new database on ``engine`` as every migration before ``number`` left it."""
+    old = tmp_path / f"migrations-before-{number:04d}"
+    old.mkdir()
+    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
+        if int(path.name[:4]) < number:
+            shutil.copy(path, old / path.name)
+    storage = engine_storage(request, tmp_path, engine, migrated=False)
+    storage.migrate(directory=old)
+    return storage
 
 
 def engine_storage(request, tmp_path, engine: str, *, migrated: bool = True) -> Storage:

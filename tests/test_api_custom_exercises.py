@@ -19,9 +19,9 @@ ROM = {"robot": "exo6", "joints": {"shoulder_flexion": {"min_deg": 0, "max_deg":
        "max_velocity_deg_s": 30, "max_acceleration_deg_s2": 60}
 
 
-def reach_recording(path, robot_id="exo6"):
-    """A 6 s capture: shoulder flexion 10 -> 40 deg with the elbow 20 -> 80 deg, and back."""
-    robot = load_robot(robot_id)
+def reach_motion(robot) -> np.ndarray:
+    """6 s at 100 Hz, q (601, dof) [rad]: shoulder flexion 10 -> 40 deg with the elbow
+    20 -> 80 deg, and back."""
     a = np.zeros(robot.dof)
     a[[1, 3]] = np.radians([10, 20])
     b = a.copy()
@@ -29,7 +29,13 @@ def reach_recording(path, robot_id="exo6"):
     t = np.arange(0, 3.0, 0.01)
     go = Quintic(robot.q_from_anatomical(a), robot.q_from_anatomical(b), 3.0).at(t)[0]
     back = Quintic(robot.q_from_anatomical(b), robot.q_from_anatomical(a), 3.0).at(t)[0]
-    q = np.concatenate([go, back, robot.q_from_anatomical(a)[None]])
+    return np.concatenate([go, back, robot.q_from_anatomical(a)[None]])
+
+
+def reach_recording(path, robot_id="exo6"):
+    """A 6 s capture of :func:`reach_motion`."""
+    robot = load_robot(robot_id)
+    q = reach_motion(robot)
     synthetic = synthetic_recording(robot, q, 100.0, prefix="Pat:", noise_m=0.0003,
                                     gaps=(("wrist_radial", 2.0, 0.2),))
     write_qualisys_tsv(synthetic.recording, path)

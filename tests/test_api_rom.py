@@ -1,8 +1,8 @@
 """ROM profiles through the server: every PUT is a new version, checked against the device."""
 
-import uuid
-
 import pytest
+
+from tests.api_server import new_patient
 
 ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 10, "max_deg": 95}},
        "max_velocity_deg_s": 15, "max_acceleration_deg_s2": 30}
@@ -10,9 +10,7 @@ ROM = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 10, "max_deg": 9
 
 @pytest.fixture
 def pid(api):
-    reply = api["clinician"].post("/api/v1/patients", json={
-        "mrn": f"ROM-{uuid.uuid4().hex[:12]}", "name": "Rom Patient", "side": "right"})
-    return reply.json()["id"]
+    return new_patient(api["clinician"], "ROM")
 
 
 def test_a_put_saves_version_1_with_the_device_range_for_joints_left_out(api, pid):

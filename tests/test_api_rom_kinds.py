@@ -2,13 +2,12 @@
 motion, active is kept beside it; a ROM assessment's proposal is stored, not applied, until the
 clinician confirms it; a demonstration's samples become a custom exercise."""
 
-import uuid
-
 import numpy as np
 import pytest
 
 from app.kinematics import load_robot
-from app.trajectory import Quintic
+from tests.api_server import new_patient
+from tests.test_api_custom_exercises import reach_motion
 
 PASSIVE = {"robot": "exo6", "joints": {"elbow_flexion": {"min_deg": 10, "max_deg": 95}}}
 ACTIVE = {"robot": "exo6", "kind": "active",
@@ -17,9 +16,7 @@ ACTIVE = {"robot": "exo6", "kind": "active",
 
 @pytest.fixture
 def pid(api):
-    reply = api["clinician"].post("/api/v1/patients", json={
-        "mrn": f"KIND-{uuid.uuid4().hex[:12]}", "name": "Kind Patient", "side": "right"})
-    return reply.json()["id"]
+    return new_patient(api["clinician"], "KIND")
 
 
 def test_active_and_passive_rom_are_stored_apart_and_passive_bounds_motion(api, pid):
@@ -111,16 +108,9 @@ def test_a_viewer_can_read_but_not_propose_or_confirm(api, pid):
 
 
 def demonstrated_motion(robot_id: str = "exo6"):
-    """6 s: shoulder flexion 10 -> 40 deg with the elbow 20 -> 80 deg, and back, at 100 Hz
-    (t_s, q_deg in robot joint coordinates)."""
-    robot = load_robot(robot_id)
-    a = np.zeros(robot.dof)
-    a[[1, 3]] = np.radians([10, 20])
-    b = a.copy()
-    b[[1, 3]] = np.radians([40, 80])
-    t = np.arange(0, 3.0, 0.01)
-    go = Quintic(robot.q_from_anatomical(a), robot.q_from_anatomical(b), 3.0).at(t)[0]
-    q = np.concatenate([go, go[::-1]])
+    """The custom-exercise tests' reach, 6 s at 100 Hz: (t_s, q_deg in robot joint
+    coordinates)."""
+    q = reach_motion(load_robot(robot_id))
     return np.arange(len(q)) * 0.01, np.degrees(q)
 
 

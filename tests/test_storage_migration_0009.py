@@ -2,26 +2,17 @@
 version reads passive (the one that bounded motion), versions stay never-updated, a new version
 of either kind takes the next number, and a proposal is stored apart until it is confirmed."""
 
-import shutil
-
 import pytest
 
 from app.exceptions import Conflict, InvalidInput
 from app.storage import Storage
 from app.storage import patients, rom_proposals
-from app.storage.schema import MIGRATIONS_DIR
-from tests.storage_fixtures import ENGINES, engine_storage, session_in_first_schema
+from tests.storage_fixtures import ENGINES, session_in_first_schema, storage_before
 
 
 @pytest.fixture(params=ENGINES)
 def before_0009(request, tmp_path) -> tuple[Storage, dict]:
-    old = tmp_path / "migrations-before-0009"
-    old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
-        if int(path.name[:4]) < 9:
-            shutil.copy(path, old / path.name)
-    storage = engine_storage(request, tmp_path, request.param, migrated=False)
-    storage.migrate(directory=old)
+    storage = storage_before(request, tmp_path, request.param, 9)
     db = storage.connect()
     session = session_in_first_schema(db, mrn="OLD-9")
     if storage.engine == "sqlite":
