@@ -1,12 +1,27 @@
 """Storage fixtures: a migrated database on each engine (a SQLite file; a PostgreSQL database
 of the session's throw-away cluster), and a stored session with all it points to."""
 
+import shutil
+
 import pytest
 
 from app.storage import Storage
 from app.storage import patients, prescriptions, sessions
+from app.storage.schema import MIGRATIONS_DIR
 
 ENGINES = ("sqlite", "postgresql")
+
+
+def storage_before(request, tmp_path, engine: str, number: int) -> Storage:
+    """A new database on ``engine`` as every migration before ``number`` left it."""
+    old = tmp_path / f"migrations-before-{number:04d}"
+    old.mkdir()
+    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
+        if int(path.name[:4]) < number:
+            shutil.copy(path, old / path.name)
+    storage = engine_storage(request, tmp_path, engine, migrated=False)
+    storage.migrate(directory=old)
+    return storage
 
 
 def engine_storage(request, tmp_path, engine: str, *, migrated: bool = True) -> Storage:
@@ -58,7 +73,8 @@ def new_session(db, *, mrn: str = "S-1") -> dict:
 
 def session_in_first_schema(db, *, mrn: str = "S-1", status: str = "pending") -> dict:
     """A session of a new patient written with 0001's columns only (for a database migrated
-    part-way, which the storage functions of today cannot write): ``{"id", "patient_id"}``."""
+    part-way, which the storage functions of today cannot write): ``{"id", "patient_id",
+    "prescription_id"}``."""
     def add(table: str, row: dict) -> int:
         cursor = db.execute(f"INSERT INTO {table} ({', '.join(row)}) VALUES "
                             f"({', '.join('?' for _ in row)})", tuple(row.values()))
@@ -77,4 +93,4 @@ def session_in_first_schema(db, *, mrn: str = "S-1", status: str = "pending") ->
                            "created_at": "t0"})
     if getattr(db, "dialect", "sqlite") == "sqlite":
         db.conn.commit()
-    return {"id": sid, "patient_id": pid}
+    return {"id": sid, "patient_id": pid, "prescription_id": rx}

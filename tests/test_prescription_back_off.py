@@ -3,7 +3,6 @@ engine, refused out of bounds naming the field, carried to the session, and run 
 process's worker after a resistance stop (recorded as phase back_off); a prescription saved
 before migration 0009 reads as off."""
 
-import shutil
 import uuid
 
 import pytest
@@ -15,10 +14,9 @@ from app.safety import limits_for
 from app.safety.interaction import interaction_limits_nm
 from app.sessions.runs import DriverSpec, RunRequest
 from app.storage import prescriptions
-from app.storage.schema import MIGRATIONS_DIR
 from app.trajectory import RomProfile, plan_exercise
 from tests.api_server import clinician, server, wait_for_session  # noqa: F401  (fixtures)
-from tests.storage_fixtures import ENGINES, engine_storage, new_session
+from tests.storage_fixtures import ENGINES, session_in_first_schema, storage_before
 from tests.test_sessions_no_lost_stop import _finish, _worker
 
 ROBOT = load_robot("exo6")
@@ -112,19 +110,13 @@ def test_the_controller_process_backs_off_after_a_resistance_stop_when_prescribe
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_prescription_saved_before_0009_reads_as_off(request, tmp_path, engine):
-    old = tmp_path / "migrations-before-0009"
-    old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
-        if int(path.name[:4]) < 9:
-            shutil.copy(path, old / path.name)
-    storage = engine_storage(request, tmp_path, engine, migrated=False)
-    storage.migrate(directory=old)
+    storage = storage_before(request, tmp_path, engine, 9)
     db = storage.connect()
-    session = new_session(db, mrn="OLD-BO")
+    session = session_in_first_schema(db, mrn="OLD-BO")
     if storage.engine == "sqlite":
         db.conn.commit()
     db.close()
-    assert storage.migrate() == ["0009_prescription_back_off"]
+    assert storage.migrate()[0] == "0009_prescription_back_off"    # and every one after it
     db = storage.connect()
     assert prescriptions.get_prescription(db, session["prescription_id"])["back_off"] is None
     db.close()

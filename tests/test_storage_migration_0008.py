@@ -2,28 +2,19 @@
 and audit rows read station NULL (the one console's: its recovery still takes them), patients
 start at revision 1, the audit log stays append-only; PostgreSQL gets its BRIN time index."""
 
-import shutil
-
 import pytest
 
 from app.storage import Storage
 from app.storage import patients, sessions
 from app.storage.audit import list_audit, record_audit
-from app.storage.schema import MIGRATIONS_DIR
-from tests.storage_fixtures import ENGINES, engine_storage, session_in_first_schema
+from tests.storage_fixtures import ENGINES, session_in_first_schema, storage_before
 
 
 @pytest.fixture(params=ENGINES)
 def before_0008(request, tmp_path) -> tuple[Storage, dict]:
     """A database as every migration before 0008 left it, with a running session and an audit
     row."""
-    old = tmp_path / "migrations-before-0008"
-    old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
-        if int(path.name[:4]) < 8:
-            shutil.copy(path, old / path.name)
-    storage = engine_storage(request, tmp_path, request.param, migrated=False)
-    storage.migrate(directory=old)
+    storage = storage_before(request, tmp_path, request.param, 8)
     db = storage.connect()
     session = session_in_first_schema(db, mrn="OLD-1", status="running")
     db.execute("INSERT INTO audit_log (at, principal_kind, principal_name, action, method, "
@@ -37,7 +28,7 @@ def before_0008(request, tmp_path) -> tuple[Storage, dict]:
 
 def test_existing_rows_convert_and_the_old_console_still_recovers_its_sessions(before_0008):
     storage, session = before_0008
-    assert storage.migrate()[0] == "0008_stations"                 # and any later ones
+    assert storage.migrate()[0] == "0008_stations"    # and every migration after it
     db = storage.connect()
     [old] = list_audit(db)
     assert (old["action"], old["station"]) == ("patient.create", None)
