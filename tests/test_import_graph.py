@@ -11,9 +11,9 @@ APP = Path(__file__).resolve().parents[1] / "app"
 # or a later one. A new package goes in the lowest layer its imports allow.
 LAYERS = (
     ("exceptions",),
-    ("resources", "model_files", "ports", "motion", "envelope", "accounts"),
+    ("resources", "model_files", "ports", "motion", "envelope"),
     ("kinematics", "storage", "safety", "metrics", "drives"),
-    ("trajectory", "accuracy", "twin"),
+    ("trajectory", "accuracy", "twin", "accounts"),
     ("control", "prescribing", "mocap"),
     ("reports", "viewer", "interaction"),
     ("fhir",),

@@ -55,7 +55,9 @@ def pose_from_dh(q: NDArray[np.float64], table: NDArray[np.float64]
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     """Angles [rad] wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
+    wrapped: NDArray[np.float64] = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float),
+                                                 2.0 * np.pi)
+    return wrapped
 
 
 def pose_deviation(q: NDArray[np.float64], table: NDArray[np.float64], delta: NDArray[np.float64],

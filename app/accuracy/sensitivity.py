@@ -51,8 +51,8 @@ def sensitivity_from_jacobian(J: NDArray[np.float64], budget: NDArray[np.float64
 
 
 def _variance_share(part: NDArray[np.float64]) -> NDArray[np.float64]:
-    per_parameter = np.einsum("nik,nik->k", part, part)
-    total = per_parameter.sum()
+    per_parameter: NDArray[np.float64] = np.einsum("nik,nik->k", part, part)
+    total = float(per_parameter.sum())
     return per_parameter / total if total > 0 else np.zeros_like(per_parameter)
 
 

@@ -15,7 +15,7 @@ import anyio.to_thread
 import sqlite_utils
 from fastapi import Depends, Request
 
-from app.storage.audit import record_audit
+from app.accounts.credentials import Actor
 from app.storage.postgres import PgDatabase
 
 T = TypeVar("T")
@@ -33,9 +33,15 @@ async def in_thread(fn: Callable[..., T], *args, **kwargs) -> T:
     return await anyio.to_thread.run_sync(functools.partial(fn, *args, **kwargs))
 
 
+def actor(request: Request, principal) -> Actor:
+    """The authenticated caller of this request, as the audit log records it."""
+    return Actor(kind=principal.kind, name=principal.name, role=principal.role,
+                 method=request.method, path=request.url.path,
+                 station=request.app.state.settings.station)
+
+
 def audit(request: Request, db, principal, action: str, *, patient_id: int | None = None,
           before: object = None, after: object = None) -> int:
     """The request's one audit row (call inside the write's transaction)."""
-    return record_audit(db, principal=principal, action=action, method=request.method,
-                        path=request.url.path, patient_id=patient_id, before=before,
-                        after=after, station=request.app.state.settings.station)
+    return actor(request, principal).record(db, action, patient_id=patient_id, before=before,
+                                            after=after)

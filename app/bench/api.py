@@ -23,7 +23,7 @@ from pathlib import Path
 import httpx
 
 from app.bench import Timing
-from app.bench.clinician import seed_clinician, signed_in
+from app.bench.clinician import bench_token, seed_clinician, signed_in
 from app.bench.recording import recorder_writes
 from app.storage.scratch_cluster import ClusterUnavailable, start_cluster, stop_cluster
 
@@ -79,9 +79,8 @@ def _engine(wrk: str, db, seconds: int, engine: str, quick: bool,
 def _seed(db_path: Path | str) -> tuple[str, str]:
     """50 patients, a read token for the load and a clinician for the session: (token,
     the clinician's password)."""
-    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.storage import Storage
-    from app.storage import patients, users
+    from app.storage import patients
     storage = Storage(db_path)
     storage.migrate()
     db = storage.connect()
@@ -92,9 +91,7 @@ def _seed(db_path: Path | str) -> tuple[str, str]:
                                          "side": "left" if i % 2 else "right",
                                          "height_m": 1.6 + i / 250, "mass_kg": 60 + i % 30,
                                          "forearm_m": 0.25})
-    token = new_bearer_token()
-    users.create_token(db, name="bench-read", token_hash=secret_hash(token), scopes=["read"],
-                       created_by="bench")
+    token = bench_token(db, name="bench-read")
     password = seed_clinician(db)
     db.close()
     return token, password

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from app.bench import Timing, dry_run
-from app.bench.clinician import seed_clinician, signed_in
+from app.bench.clinician import bench_token, seed_clinician, signed_in
 from app.control.controller import Controller, Heartbeat, Motion
 from app.control.rehearsal import rehearse
 from app.kinematics import load_robot
@@ -160,20 +160,16 @@ def _realtime_under_api_load(*, seconds: float, concurrency: int) -> list[Timing
     p50/p99. A request on a connection the server closed (keep-alive races under this load) is
     counted, not fatal."""
     from app.api.embedded import serve_in_thread
-    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.api.settings import Settings
     from app.storage import Storage
-    from app.storage import users as user_store
 
     with tempfile.TemporaryDirectory() as tmp:
         settings = Settings(db_path=Path(tmp) / "console.db", start_controller=True,
                             start_viewer=False)
         storage = Storage(settings.db_path)
         storage.migrate()
-        token = new_bearer_token()
         db = storage.connect()
-        user_store.create_token(db, name="bench", token_hash=secret_hash(token),
-                                scopes=["write"], created_by="bench")
+        token = bench_token(db, scopes=("write",))
         password = seed_clinician(db)          # no token may start motion
         db.close()
         server = serve_in_thread(settings)

@@ -79,18 +79,15 @@ def _exports(path: Path, rows: int, quick: bool) -> list[Timing]:
     import httpx
 
     from app.api.embedded import serve_in_thread
-    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.api.settings import Settings
+    from app.bench.clinician import bench_token
     from app.storage import Storage
     from app.storage import samples as sample_store
-    from app.storage import users
     storage = Storage(path)
     sid = _session(storage)[0]
     db = storage.connect()
     sample_store.append_blocks(db, sid, list(_blocks(rows, 6_000)))
-    token = new_bearer_token()
-    users.create_token(db, name="bench", token_hash=secret_hash(token), scopes=["read"],
-                       created_by="bench")
+    token = bench_token(db)
     db.conn.commit()
     db.close()
     server = serve_in_thread(Settings(db_path=path, start_controller=False, start_viewer=False))

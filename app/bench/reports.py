@@ -25,7 +25,7 @@ import httpx
 import numpy as np
 
 from app.bench import Timing, best_of
-from app.bench.clinician import seed_clinician, signed_in
+from app.bench.clinician import bench_token, seed_clinician, signed_in
 
 TARGET_PDF_S = 1.5
 TARGET_COLD_S = {20: 1.0, 100: 2.0}
@@ -170,15 +170,11 @@ def _wait_stored(settings, sid: int, timeout_s: float = 120) -> None:
 def _token(settings) -> tuple[str, str]:
     """A console token (scopes write, fhir) and the bench clinician's password (only a person
     signed in may start motion)."""
-    from app.accounts.passwords import new_bearer_token, secret_hash
     from app.storage import Storage
-    from app.storage import users
     storage = Storage(settings.db_path)
     storage.migrate()
-    token = new_bearer_token()
     db = storage.connect()
-    users.create_token(db, name="bench", token_hash=secret_hash(token),
-                       scopes=["write", "fhir"], created_by="bench")
+    token = bench_token(db, scopes=("write", "fhir"))
     password = seed_clinician(db)
     db.commit()
     db.close()

@@ -45,11 +45,10 @@ def _connect(args: argparse.Namespace):
 
 
 def _add(args: argparse.Namespace) -> Result:
-    from app.cli.server import _CommandLine
+    from app.accounts.credentials import command_line
     from app.fhir.service import READABLE
     from app.fhir.smart import register_client
     from app.storage import write_transaction
-    from app.storage.audit import record_audit
     public_key = None
     if args.public_key is not None:
         try:
@@ -57,14 +56,14 @@ def _add(args: argparse.Namespace) -> Result:
         except (OSError, UnicodeDecodeError) as exc:
             raise InvalidInput("--public-key", str(args.public_key),
                                f"a readable PEM or JWK file ({exc.__class__.__name__})") from None
+    actor = command_line("fhir-clients add")
     db = _connect(args)
     try:
         with write_transaction(db):
             client = register_client(db, name=args.name, scopes=args.scopes,
-                                     resource_types=READABLE, created_by="cli:console",
+                                     resource_types=READABLE, created_by=actor.label,
                                      public_key=public_key, jwks_url=args.jwks_url)
-            record_audit(db, principal=_CommandLine(), action="fhir_client.create",
-                         method="CLI", path="rehab fhir-clients add", after=client)
+            actor.record(db, "fhir_client.create", after=client)
     finally:
         db.close()
     return Result(client["client_id"], client)
@@ -83,15 +82,13 @@ def _list(args: argparse.Namespace) -> Result:
 
 
 def _revoke(args: argparse.Namespace) -> Result:
-    from app.cli.server import _CommandLine
+    from app.accounts.credentials import command_line
     from app.storage import fhir_clients, write_transaction
-    from app.storage.audit import record_audit
     db = _connect(args)
     try:
         with write_transaction(db):
             client = fhir_clients.revoke_client(db, args.client_id)
-            record_audit(db, principal=_CommandLine(), action="fhir_client.revoke",
-                         method="CLI", path="rehab fhir-clients revoke", after=client)
+            command_line("fhir-clients revoke").record(db, "fhir_client.revoke", after=client)
     finally:
         db.close()
     return Result(f"revoked {client['name']} ({client['client_id']})", client)

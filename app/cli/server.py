@@ -6,22 +6,12 @@ import argparse
 import getpass
 import os
 import sys
-from dataclasses import dataclass
 
 from app.cli.command import Result, add_command
 from app.exceptions import InvalidInput
 
 ADMIN_PASSWORD_ENV = "REHAB_ADMIN_PASSWORD"
 FIRST_ADMIN = "admin"
-
-
-@dataclass(frozen=True)
-class _CommandLine:
-    """The audit log's principal for changes made on the command line."""
-
-    kind: str = "cli"
-    name: str = "console"
-    role: str | None = None
 
 
 def register(commands) -> None:
@@ -90,9 +80,9 @@ def ensure_first_admin(storage, environ=os.environ) -> str | None:
     """With no enabled admin, create ``admin`` with ``$REHAB_ADMIN_PASSWORD`` or a new one-time
     password; returns the password it generated (None if none was needed or it came from the
     environment)."""
-    from app.accounts.passwords import hash_password, new_one_time_password
-    from app.storage import users, write_transaction
-    from app.storage.audit import record_audit
+    from app.accounts.credentials import command_line, create_user
+    from app.accounts.passwords import new_one_time_password
+    from app.storage import users
     db = storage.connect()
     try:
         if users.count_admins(db):
@@ -102,12 +92,8 @@ def ensure_first_admin(storage, environ=os.environ) -> str | None:
         if users.user_for_login(db, FIRST_ADMIN) is not None:
             raise InvalidInput("users", FIRST_ADMIN, "no enabled admin exists and the name "
                                "'admin' is taken: add one with rehab users add NAME --role admin")
-        password_hash = hash_password(password)
-        with write_transaction(db):
-            user = users.create_user(db, username=FIRST_ADMIN, password_hash=password_hash,
-                                     role="admin")
-            record_audit(db, principal=_CommandLine(), action="user.create", method="CLI",
-                         path="rehab serve", after=user)
+        create_user(db, username=FIRST_ADMIN, password=password, role="admin",
+                    actor=command_line("serve"))
         return None if given else password
     finally:
         db.close()
@@ -163,34 +149,23 @@ def _read_password() -> str:
 
 
 def _add_user(args: argparse.Namespace) -> Result:
-    from app.accounts.passwords import hash_password
-    from app.storage import users, write_transaction
-    from app.storage.audit import record_audit
-    password_hash = hash_password(_read_password())
+    from app.accounts.credentials import command_line, create_user
+    password = _read_password()
     db = _storage(args).connect()
     try:
-        with write_transaction(db):
-            user = users.create_user(db, username=args.name, password_hash=password_hash,
-                                     role=args.role)
-            record_audit(db, principal=_CommandLine(), action="user.create", method="CLI",
-                         path="rehab users add", after=user)
+        user = create_user(db, username=args.name, password=password, role=args.role,
+                           actor=command_line("users add"))
     finally:
         db.close()
     return Result(f"added user {user['username']} ({user['role']})", user)
 
 
 def _add_token(args: argparse.Namespace) -> Result:
-    from app.accounts.passwords import new_bearer_token, secret_hash
-    from app.storage import users, write_transaction
-    from app.storage.audit import record_audit
-    secret = new_bearer_token()
+    from app.accounts.credentials import command_line, issue_token
     db = _storage(args).connect()
     try:
-        with write_transaction(db):
-            token = users.create_token(db, name=args.name, token_hash=secret_hash(secret),
-                                       scopes=args.scopes, created_by="cli:console")
-            record_audit(db, principal=_CommandLine(), action="token.create", method="CLI",
-                         path="rehab tokens add", after=token)
+        issued = issue_token(db, name=args.name, scopes=args.scopes,
+                             actor=command_line("tokens add"))
     finally:
         db.close()
-    return Result(secret, {**token, "token": secret})
+    return Result(issued["token"], issued)

@@ -141,7 +141,9 @@ def arc_points(lo: float, hi: float, radius: float, *, steps: int = 24) -> NDArr
     """Points (steps, 3) of the xy-plane arc from angle ``lo`` to ``hi`` [rad]: a joint's range
     about its axis z, drawn in the frame the joint turns in."""
     theta = np.linspace(lo, hi, max(2, steps))
-    return radius * np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], -1)
+    points: NDArray[np.float64] = radius * np.stack(
+        [np.cos(theta), np.sin(theta), np.zeros_like(theta)], -1)
+    return points
 
 
 def wxyz_about_z(angle: float) -> NDArray[np.float64]:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from app.api.context import Db, audit, in_thread
-from app.accounts.passwords import hash_password, new_bearer_token, secret_hash
+from app.accounts import credentials
+from app.api.context import Db, actor, audit, in_thread
+from app.accounts.passwords import hash_password
 from app.api.responses import json_response
 from app.api.schemas.common import PathId
 from app.api.schemas.users import (TokenCreate, TokenCreated, TokenList, TokenOut, UserCreate,
@@ -27,11 +28,10 @@ async def list_users(db: Db, principal: Admin):
 
 @router.post("/users", status_code=201, response_model=UserOut, summary="Add a user")
 async def create_user(body: UserCreate, request: Request, db: Db, principal: Admin):
-    password_hash = await in_thread(hash_password, body.password)
-    with write_transaction(db):
-        user = store.create_user(db, username=body.username, password_hash=password_hash,
-                                 role=body.role)
-        audit(request, db, principal, "user.create", after=user)
+    # in a worker thread on its own connection: argon2 must not hold up the event loop
+    user = await in_thread(lambda: credentials.create_user(
+        request.app.state.storage.thread_db(), username=body.username, password=body.password,
+        role=body.role, actor=actor(request, principal)))
     return json_response(user, 201)
 
 
@@ -64,12 +64,9 @@ async def list_tokens(db: Db, principal: Admin):
 @router.post("/tokens", status_code=201, response_model=TokenCreated,
              summary="Issue an API token: the only time its secret is shown")
 async def create_token(body: TokenCreate, request: Request, db: Db, principal: Admin):
-    secret = new_bearer_token()
-    with write_transaction(db):
-        token = store.create_token(db, name=body.name, token_hash=secret_hash(secret),
-                                   scopes=list(body.scopes), created_by=principal.label)
-        audit(request, db, principal, "token.create", after=token)
-    return json_response({**token, "token": secret}, 201)
+    issued = credentials.issue_token(db, name=body.name, scopes=body.scopes,
+                                     actor=actor(request, principal))
+    return json_response(issued, 201)
 
 
 @router.delete("/tokens/{tid}", response_model=TokenOut, summary="Revoke an API token")
