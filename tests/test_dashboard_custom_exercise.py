@@ -44,7 +44,8 @@ def test_a_captured_exercise_is_imported_previewed_saved_prescribed_run_and_repo
     page.get_by_text("Preview: not saved.").wait_for()
     chart = page.locator("#capture-chart")
     assert chart.locator("canvas").count() >= 1
-    assert int(chart.get_attribute("data-series")) >= 4            # planned + captured ghosts
+    # planned + captured ghosts: the legend's rows, less the time axis's
+    assert chart.locator(".u-legend .u-series").count() - 1 >= 4
     assert page.get_by_text("shoulder_flexion captured").count() >= 1
     screenshot(page, "11-capture-preview")
 

@@ -20,6 +20,20 @@ KEEP_SOCKETS = """(() => { const Native = window.WebSocket; window.__sockets = [
     constructor(...args) { super(...args); window.__sockets.push(this); } }; })()"""
 TICKS_HZ = """() => new Promise(done => { let n = 0; const id = setInterval(() => { n += 1; }, 40);
   setTimeout(() => { clearInterval(id); done(n); }, 1000); })"""
+# Measured from outside the page's code: a canvas is redrawn when it is cleared whole (uPlot clears
+# its canvas once a draw, and nothing else clears it whole), and the Stop press is timed by a
+# capture listener that runs before the button's own handler.
+COUNT_DRAWS = """(() => { const clear = CanvasRenderingContext2D.prototype.clearRect;
+  const draws = new WeakMap(); window.__draws = (canvas) => draws.get(canvas) || 0;
+  CanvasRenderingContext2D.prototype.clearRect = function (x, y, w, h) {
+    if (x === 0 && y === 0 && w === this.canvas.width && h === this.canvas.height)
+      draws.set(this.canvas, (draws.get(this.canvas) || 0) + 1);
+    return clear.call(this, x, y, w, h); }; })()"""
+TIME_STOP_PRESS = """document.addEventListener("click", (event) => {
+  if (event.target.closest("#stop")) window.__stopPressedAt ??= Date.now(); }, true)"""
+LIVE_DRAWS = "window.__draws(document.querySelector('#live-chart canvas'))"
+SHOWN_RATE = ("Number(/Live data: (\\d+) samples\\/s/.exec("
+              "document.querySelector('#connection')?.textContent)?.[1] ?? 0)")
 RAF_HZ = """() => new Promise(done => { let n = 0; const t0 = performance.now();
   const f = (now) => { n += 1; if (now - t0 < 1000) requestAnimationFrame(f); else done(n); };
   requestAnimationFrame(f); })"""
@@ -79,7 +93,8 @@ def _epoch(iso: str) -> float:
 
 def test_clinician_runs_the_elbow_lift_on_the_twin_and_stops_it(console, page):
     viewer = console.server.config.app.state.viewer
-    page.add_init_script(KEEP_SOCKETS)
+    for script in (KEEP_SOCKETS, COUNT_DRAWS, TIME_STOP_PRESS):
+        page.add_init_script(script)
     load_s = sign_in(page, console.url, "clinician")
     timing = page.evaluate("performance.getEntriesByType('navigation')[0].toJSON()")
     screenshot(page, "1-patients")
@@ -102,14 +117,12 @@ def test_clinician_runs_the_elbow_lift_on_the_twin_and_stops_it(console, page):
     status = page.locator("#session-status")
     _wait_status(page, "running", 30)
     sid = int(page.url.rsplit("/", 1)[1])
-    page.wait_for_function("Number(document.querySelector('#connection')?.dataset.rate) >= 20",
-                           timeout=10_000)
-    redraws_0 = int(page.locator("#live-chart").get_attribute("data-redraws"))
+    page.wait_for_function(f"{SHOWN_RATE} >= 20", timeout=10_000)
+    redraws_0 = page.evaluate(LIVE_DRAWS)
     t0 = time.monotonic()
     page.wait_for_timeout(2000)
-    redraw_hz = (int(page.locator("#live-chart").get_attribute("data-redraws")) - redraws_0) / \
-        (time.monotonic() - t0)
-    message_hz = float(page.locator("#connection").get_attribute("data-rate"))
+    redraw_hz = (page.evaluate(LIVE_DRAWS) - redraws_0) / (time.monotonic() - t0)
+    message_hz = page.evaluate(SHOWN_RATE)
     view_hz = _wait(page, lambda: viewer.live_rate_hz(sid) >= 30 and viewer.live_rate_hz(sid), 10,
                     "the live 3D view at 30 Hz")
     ticks_hz, frames_hz = page.evaluate(TICKS_HZ), page.evaluate(RAF_HZ)
@@ -123,9 +136,8 @@ def test_clinician_runs_the_elbow_lift_on_the_twin_and_stops_it(console, page):
     state = "document.querySelector('#connection')?.dataset.state === '{}'"
     page.wait_for_function(state.format("reconnecting"), timeout=5_000)
     page.wait_for_function(state.format("live"), timeout=10_000)
-    redraws_1 = int(page.locator("#live-chart").get_attribute("data-redraws"))
-    page.wait_for_function(f"Number(document.querySelector('#live-chart').dataset.redraws) > "
-                           f"{redraws_1 + 10}", timeout=5_000)
+    redraws_1 = page.evaluate(LIVE_DRAWS)
+    page.wait_for_function(f"{LIVE_DRAWS} > {redraws_1 + 10}", timeout=5_000)
     assert page.evaluate("window.__sockets.filter((ws) => ws.url.endsWith('/live')).length") >= 2
 
     page.get_by_role("button", name="STOP", exact=True).click()
@@ -137,7 +149,7 @@ def test_clinician_runs_the_elbow_lift_on_the_twin_and_stops_it(console, page):
         print(f"\nafter STOP {time.monotonic() - clicked:.1f} s: stored {stored['status']!r} "
               f"({stored['stop_reason']!r}); controller {console.server.config.app.state.sessions.active!r}")
     assert "Reason: Stop pressed on the dashboard by clinician" in status.inner_text()
-    clicked_s = int(page.locator("#stop").get_attribute("data-clicked-at")) / 1000
+    clicked_s = page.evaluate("window.__stopPressedAt") / 1000
     page.get_by_role("heading", name="Results").wait_for()
     _wait(page, lambda: ("replay", sid) in viewer.clients().values(), 20, "the replay view")
     screenshot(page, "6-session-stopped")

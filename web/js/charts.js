@@ -52,7 +52,6 @@ export class LivePlot {
     this.columns = active.flatMap(() => [[], []]);
     this.pending = null;
     this.lastDraw = 0;
-    this.redraws = 0;
     const series = [{ label: "t (s)" }];
     active.forEach((j, k) => {
       const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
@@ -87,8 +86,6 @@ export class LivePlot {
     this.pending = null;
     this.lastDraw = performance.now();
     this.plot.setData([this.t, ...this.columns]);
-    this.redraws += 1;
-    this.el.dataset.redraws = String(this.redraws);
   }
 
   destroy() {

@@ -152,7 +152,6 @@ export async function render(main, [pid]) {
         const series = moving.flatMap((j, k) => [
           { label: `${shown.plan.joints[j]} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
           { label: `${shown.plan.joints[j]} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
-        chartBox.dataset.series = String(series.length);
         if (!preview) await loadExercises(shown.exercise);     // selected before it is said
         clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.exercise} (version ${shown.version}). `,
           `${shown.keyframes.length} keyframes; the planned motion takes ${shown.plan.duration_s.toFixed(1)} s.`,

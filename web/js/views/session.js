@@ -95,8 +95,7 @@ export async function render(main, [sid], ctx) {
   function showRate() {
     if (connection.dataset.state !== "live" || arrivals.length < 2) return;
     const rate = (arrivals.length - 1) / ((arrivals.at(-1) - arrivals[0]) / 1000);
-    connection.textContent = `Live data: ${rate.toFixed(0)} samples/s, plot ${plot.redraws} redraws so far.`;
-    connection.dataset.rate = rate.toFixed(1);
+    connection.textContent = `Live data: ${rate.toFixed(0)} samples/s.`;
   }
 
   function showStatus(status, reason) {
@@ -107,7 +106,6 @@ export async function render(main, [sid], ctx) {
   }
 
   async function stop() {
-    stopButton.dataset.clickedAt = String(Date.now());
     stopButton.textContent = "STOPPING…";
     try {
       await api.post(`/sessions/${sid}/stop`, { reason: `Stop pressed on the dashboard by ${ctx.me?.name}` });
