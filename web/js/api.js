@@ -1,3 +1,4 @@
+// @ts-check
 // The console's REST API, as the signed-in user: the session cookie travels by itself (HttpOnly),
 // the CSRF token from the log-in goes in X-CSRF-Token on every write. Errors become ApiError,
 // whose .body is the API's {detail, field, value, allowed, t_s, ...}.
@@ -5,9 +6,12 @@
 const BASE = "/api/v1";
 const CSRF_KEY = "rehab.csrf";
 const WRITES = new Set(["POST", "PUT", "PATCH", "DELETE"]);
+/** @type {(error: ApiError) => void} */
 let unauthorisedHandler = () => {};
 
 export class ApiError extends Error {
+  /** @param {number} status the HTTP status, 0 when the console did not answer
+   *  @param {any} body the API's JSON answer (any JSON: an error body names what it can) */
   constructor(status, body) {
     super(typeof body?.detail === "string" ? body.detail : `request failed (${status})`);
     this.status = status;
@@ -29,7 +33,16 @@ export function onUnauthorised(handler) {
   unauthorisedHandler = handler;
 }
 
+/**
+ * @typedef {object} RequestOptions
+ * @property {AbortSignal} [signal] aborts the fetch (leaving the page)
+ * @property {boolean} [quiet401] a 401 is the caller's to handle, not the sign-out handler's
+ */
+
+/** @param {string} method @param {string} path @param {unknown} [body]
+ *  @param {RequestOptions} [options] */
 export async function request(method, path, body, { signal, quiet401 = false } = {}) {
+  /** @type {Record<string, string>} */
   const headers = { Accept: "application/json" };
   if (body !== undefined) headers["Content-Type"] = "application/json";
   if (WRITES.has(method)) headers["X-CSRF-Token"] = sessionStorage.getItem(CSRF_KEY) || "";

@@ -1,3 +1,4 @@
+// @ts-check
 // Joint plots on uPlot (vendored, global window.uPlot): the planned curves of a prescription,
 // and the live plot of a session, which keeps the last seconds in a ring buffer and redraws when
 // data comes, at most REDRAW_HZ times a second, so a 50 Hz stream never blocks the page. A timer,
@@ -8,22 +9,35 @@ import { JOINT_COLOURS, jointLabel } from "./labels.js";
 const LIVE_WINDOW_S = 20;
 const REDRAW_HZ = 30;
 
+/** @param {HTMLElement} el */
 function size(el) {
   return { width: Math.max(320, el.clientWidth || 600), height: 300 };
 }
 
+/** @param {string} yLabel @returns {import("uplot").Axis[]} */
 function axes(yLabel) {
   return [{ label: "time (s)", stroke: "#111", grid: { stroke: "#e3e6ea" } },
     { label: yLabel, stroke: "#111", grid: { stroke: "#e3e6ea" }, size: 60 }];
 }
 
+/** Keeps ``plot`` the width of ``el``; returns what removes both.
+ * @param {HTMLElement} el @param {import("uplot")} plot */
 function follow(el, plot) {
   const observer = new ResizeObserver(() => plot.setSize(size(el)));
   observer.observe(el);
   return () => { observer.disconnect(); plot.destroy(); };
 }
 
-/** A static chart: t (n,), series [{label, values (n,), colour, dash}] -> cleanup function. */
+/**
+ * A static chart; returns its cleanup.
+ * @param {HTMLElement} el
+ * @param {object} chart
+ * @param {number[]} chart.t (n,) [s]
+ * @param {Series[]} chart.series
+ * @param {string} [chart.yLabel]
+ * @param {string} [chart.title]
+ * @returns {() => void}
+ */
 export function curveChart(el, { t, series, yLabel = "angle (°)", title }) {
   const options = {
     ...size(el), title, axes: axes(yLabel), legend: { live: true }, scales: { x: { time: false } },
@@ -33,7 +47,13 @@ export function curveChart(el, { t, series, yLabel = "angle (°)", title }) {
   return follow(el, plot);
 }
 
-/** The joints' anatomical angles of a trajectory document (rehab plan JSON). */
+/**
+ * The joints' anatomical angles of a trajectory document (rehab plan JSON).
+ * @param {{anatomical_deg: number[][]}} trajectory
+ * @param {string[]} joints the robot's joint ids
+ * @param {number[]} active the indices of the joints to draw
+ * @returns {Series[]}
+ */
 export function plannedSeries(trajectory, joints, active) {
   return active.map((j, k) => ({
     label: jointLabel(joints[j]), colour: JOINT_COLOURS[k % JOINT_COLOURS.length],
@@ -43,15 +63,26 @@ export function plannedSeries(trajectory, joints, active) {
 
 /** Commanded (dashed) and measured (solid) angles of the active joints, as they arrive. */
 export class LivePlot {
+  /**
+   * @param {HTMLElement} el
+   * @param {object} plot
+   * @param {string[]} plot.joints the robot's joint ids
+   * @param {number[]} plot.active the indices of the joints to draw
+   * @param {(q_deg: number[]) => number[]} plot.toAnatomical
+   */
   constructor(el, { joints, active, toAnatomical }) {
     this.el = el;
     this.active = active;
     this.toAnatomical = toAnatomical;
     this.capacity = LIVE_WINDOW_S * 60;
+    /** @type {number[]} */
     this.t = [];
+    /** @type {number[][]} per active joint: measured, then commanded */
     this.columns = active.flatMap(() => [[], []]);
+    /** @type {ReturnType<typeof setTimeout> | null} */
     this.pending = null;
     this.lastDraw = 0;
+    /** @type {import("uplot").Series[]} */
     const series = [{ label: "t (s)" }];
     active.forEach((j, k) => {
       const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
@@ -63,7 +94,8 @@ export class LivePlot {
     this.release = follow(el, this.plot);
   }
 
-  /** One live message {t_s, q_deg, q_cmd_deg}. */
+  /** One live message.
+   * @param {{t_s: number, q_deg: number[], q_cmd_deg: number[]}} message */
   push(message) {
     const q = this.toAnatomical(message.q_deg);
     const cmd = this.toAnatomical(message.q_cmd_deg);
@@ -89,7 +121,7 @@ export class LivePlot {
   }
 
   destroy() {
-    clearTimeout(this.pending);
+    clearTimeout(this.pending ?? undefined);
     this.release();
   }
 }

@@ -1,3 +1,4 @@
+// @ts-check
 // Small DOM helpers: build elements, label fields, announce to screen readers, format numbers.
 
 /** h("button", {class: "big", onclick: f}, "Stop") -> HTMLElement. Children: nodes, text, arrays. */
@@ -47,6 +48,14 @@ export function field(label, control, hint) {
 export function select(name, options, value) {
   return h("select", { name }, options.map(([v, text]) =>
     h("option", { value: v, selected: String(v) === String(value) }, text)));
+}
+
+/** The page's element ``#id``, which index.html has (an error naming it if not).
+ * @param {string} id @returns {HTMLElement} */
+export function byId(id) {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`the dashboard page has no element #${id}: index.html and web/js disagree`);
+  return el;
 }
 
 /** Say it to screen readers (the page's assertive live region). */

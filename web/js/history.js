@@ -1,3 +1,4 @@
+// @ts-check
 // A patient's sessions: when, what, how it ended, the headline metrics, and the exports.
 
 import { exportLinks } from "./api.js";

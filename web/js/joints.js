@@ -1,3 +1,4 @@
+// @ts-check
 // Joint angles as the views show them: which joints an exercise moves, and the robot's mapping
 // from joint coordinates to anatomical degrees (GET /robots/{robot}).
 

@@ -1,3 +1,4 @@
+// @ts-check
 // Words for ids: joints, statuses, and an API refusal said plainly.
 
 export const JOINTS = {

@@ -1,3 +1,4 @@
+// @ts-check
 // A session's live stream (WS /api/v1/sessions/{sid}/live): JSON messages {t_s, q_deg,
 // q_cmd_deg, status} while it runs, then its final status. When the connection drops or goes
 // silent, it reconnects with back-off, asking the REST API first whether the session has ended.
@@ -9,9 +10,22 @@ const SILENT_MS = 3000;
 const BACKOFF_MS = [250, 500, 1000, 2000, 4000];
 
 export class LiveStream {
-  /** onMessage(message); onState("connecting" | "live" | "reconnecting" | "ended", detail). */
+  /**
+   * @param {number | string} sid
+   * @param {object} handlers
+   * @param {(message: any) => void} handlers.onMessage each JSON message as it comes
+   * @param {(state: "connecting" | "live" | "reconnecting" | "ended", detail?: any) => void} handlers.onState
+   */
   constructor(sid, { onMessage, onState }) {
-    Object.assign(this, { sid, onMessage, onState });
+    this.sid = sid;
+    this.onMessage = onMessage;
+    this.onState = onState;
+    /** @type {WebSocket | undefined} */
+    this.ws = undefined;
+    /** @type {ReturnType<typeof setTimeout> | undefined} */
+    this.silence = undefined;
+    /** @type {ReturnType<typeof setTimeout> | undefined} */
+    this.timer = undefined;
     this.attempt = 0;
     this.closed = false;
     this.messages = 0;

@@ -1,10 +1,11 @@
+// @ts-check
 // The dashboard: sign-in check, the hash router, the header (who, controller state, global stop).
 // Each view is render(main, params, ctx) and may return a cleanup function, called on leaving.
 // ctx.signal (an AbortSignal) aborts when the page is left, even while it is still rendering:
 // views pass it to their fetches and start nothing (streams, key handlers) once it has aborted.
 
 import { api, ApiError, hasCsrf, onUnauthorised, setCsrf } from "./api.js";
-import { announce, clear, h, notice } from "./dom.js";
+import { announce, byId, clear, h, notice } from "./dom.js";
 import { plainRefusal } from "./labels.js";
 import * as admin from "./views/admin.js";
 import * as login from "./views/login.js";
@@ -15,6 +16,7 @@ import * as prescription from "./views/prescription.js";
 import * as rom from "./views/rom.js";
 import * as session from "./views/session.js";
 
+/** @type {[RegExp, View | ImmediateView][]} */
 const ROUTES = [
   [/^#\/login$/, login.render],
   [/^#\/patients$/, patients.render],
@@ -27,8 +29,9 @@ const ROUTES = [
 ];
 const CONTROLLER_POLL_MS = 2000;
 
-const ctx = { me: null, refreshController };
-const main = document.getElementById("main");
+/** @type {Omit<ViewContext, "signal">} */
+const ctx = { me: null, refreshController, signedIn: signedInWith };
+const main = byId("main");
 let cleanup = null;
 let shown = null;                      // the AbortController of the page shown
 
@@ -85,26 +88,29 @@ async function signedIn() {
   return true;
 }
 
-/** Called by the login view once the user is in. */
-ctx.signedIn = async (answer) => {
+/** Called by the login view (as ctx.signedIn) once the user is in.
+ * @param {{csrf_token: string}} answer the log-in's reply */
+async function signedInWith(answer) {
   setCsrf(answer.csrf_token);
   ctx.me = await api.get("/auth/me");
   showBar(true);
-};
+}
 
+/** @param {boolean} visible */
 function showBar(visible) {
-  const bar = document.getElementById("bar");
+  const bar = byId("bar");
+  const me = ctx.me;
   bar.hidden = !visible;
-  if (!visible) return;
-  document.getElementById("who").textContent = `${ctx.me.name} (${ctx.me.role})`;
-  for (const link of bar.querySelectorAll("[data-role=admin]")) link.hidden = ctx.me.role !== "admin";
+  if (!visible || !me) return;
+  byId("who").textContent = `${me.name} (${me.role})`;
+  for (const link of bar.querySelectorAll("[data-role=admin]")) /** @type {HTMLElement} */ (link).hidden = me.role !== "admin";
   refreshController();
 }
 
 let shownState = null;                 // the controller state drawn, as JSON
 
 async function refreshController() {
-  const box = document.getElementById("controller");
+  const box = byId("controller");
   if (!ctx.me) return;
   try {
     const state = await api.get("/controller");
@@ -143,7 +149,7 @@ async function resume() {
 
 async function globalStop(event) {
   const button = event.currentTarget;
-  const status = document.getElementById("estop-status");
+  const status = byId("estop-status");
   button.setAttribute("aria-pressed", "true");
   try {
     await api.post("/estop", { reason: `global stop by ${ctx.me?.name ?? "the dashboard"}` });
@@ -156,8 +162,8 @@ async function globalStop(event) {
   refreshController();
 }
 
-document.getElementById("estop").addEventListener("click", globalStop);
-document.getElementById("logout").addEventListener("click", async () => {
+byId("estop").addEventListener("click", globalStop);
+byId("logout").addEventListener("click", async () => {
   try { await api.post("/auth/logout"); } catch { /* signed out either way */ }
   ctx.me = null;
   setCsrf(null);

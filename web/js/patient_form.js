@@ -1,3 +1,4 @@
+// @ts-check
 // The patient record's fields (new patient and edit): identity, side, body and segment lengths.
 
 import { field, formValues, h, select } from "./dom.js";

@@ -1,3 +1,4 @@
+// @ts-check
 // The live 3D view in an iframe: the API says where the viewer listens and gives the ticketed
 // websocket path of the scene (a prescription's preview, a session live or replayed).
 

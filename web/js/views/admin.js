@@ -1,3 +1,4 @@
+// @ts-check
 // Administration (admin role): users (add, role, disable, new password) and API tokens for
 // hospital systems (issue: the secret is shown once; revoke).
 
@@ -8,8 +9,9 @@ import { plainRefusal } from "../labels.js";
 const ROLES = [["clinician", "Clinician"], ["viewer", "Viewer (read only)"], ["admin", "Administrator"]];
 const SCOPES = [["read", "read"], ["write", "write (and read)"], ["fhir", "fhir"]];
 
+/** @type {View} */
 export async function render(main, [page], ctx) {
-  if (ctx.me.role !== "admin") {
+  if (ctx.me?.role !== "admin") {
     main.append(notice("error", "Administration needs the admin role."));
     return;
   }

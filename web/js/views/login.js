@@ -1,8 +1,10 @@
+// @ts-check
 // Sign in: username and password; the console sets its session cookie and gives a CSRF token.
 
 import { request } from "../api.js";
 import { busy, field, formValues, h, notice } from "../dom.js";
 
+/** @type {ImmediateView} */
 export function render(main, params, ctx) {
   if (ctx.me) {
     location.hash = "#/patients";

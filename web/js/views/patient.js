@@ -1,3 +1,4 @@
+// @ts-check
 // A patient: details (side, segment lengths), edit, ROM and prescribing, prescriptions, history.
 
 import { api } from "../api.js";
@@ -6,6 +7,7 @@ import { plainRefusal } from "../labels.js";
 import { sessionsTable } from "../history.js";
 import { patientFields, patientValues, segmentRows } from "../patient_form.js";
 
+/** @type {View} */
 export async function render(main, [pid]) {
   const [patient, prescriptions, history] = await Promise.all([
     api.get(`/patients/${pid}`),

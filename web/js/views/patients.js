@@ -1,3 +1,4 @@
+// @ts-check
 // Patients: search by name or MRN, the list, and registering a new patient.
 
 import { api, query } from "../api.js";
@@ -7,6 +8,7 @@ import { patientFields, patientValues } from "../patient_form.js";
 
 const SEARCH_DELAY_MS = 250;
 
+/** @type {View} */
 export async function render(main) {
   const results = h("div", { "aria-live": "polite" });
   const search = h("input", { type: "search", name: "q", placeholder: "Name or MRN",

@@ -1,3 +1,4 @@
+// @ts-check
 // Prescribe an exercise from the library or one of the patient's own (custom exercises, from a
 // motion capture imported here: previewed with the captured motion as a ghost beside the planned
 // one, then saved): its parameters (defaults shown), the planning options; a refusal (the motion
@@ -19,6 +20,7 @@ const PARAMETER_LABELS = {
   hold_s: "Rest at each end (s)", fraction: "Part of the range used (0 to 1)",
 };
 
+/** @type {View} */
 export async function render(main, [pid]) {
   const [patient, robots] = await Promise.all([api.get(`/patients/${pid}`), api.get("/robots")]);
   let rom = null;

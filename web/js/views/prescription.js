@@ -1,3 +1,4 @@
+// @ts-check
 // A prescription: what was planned (joint curves, keyframes, adjustments), its 3D preview, and
 // starting it as a session on the twin.
 
@@ -10,6 +11,7 @@ import { viewerFrame } from "../viewer.js";
 
 const PLOT_RATE_HZ = 20;
 
+/** @type {View} */
 export async function render(main, [id]) {
   const rx = await api.get(`/prescriptions/${id}`);
   const [robot, trajectory, patient] = await Promise.all([api.get(`/robots/${rx.robot}`),

@@ -1,3 +1,4 @@
+// @ts-check
 // The patient's range of motion per joint, on one robot: the device's limits beside each joint,
 // the patient's range as numbers and a bar, the speed caps; every save is a new version.
 
@@ -5,6 +6,7 @@ import { api, query } from "../api.js";
 import { busy, clear, deg, field, h, notice, select, when } from "../dom.js";
 import { jointLabel, plainRefusal, robotLabel } from "../labels.js";
 
+/** @type {View} */
 export async function render(main, [pid]) {
   const [patient, robots] = await Promise.all([api.get(`/patients/${pid}`), api.get("/robots")]);
   const latest = await currentRom(pid, null);

@@ -1,3 +1,4 @@
+// @ts-check
 // A session: its status, the large Stop, the live joint plot (commanded vs measured) and the live
 // 3D view while it runs; when it has ended, why, its metrics, its exports and the 3D replay.
 
@@ -13,6 +14,7 @@ import { activeJoints, anatomicalFrom } from "../joints.js";
 const RATE_WINDOW_MS = 2000;
 const REPLAY_PLOT_HZ = 20;
 
+/** @type {View} */
 export async function render(main, [sid], ctx) {
   const { signal } = ctx;               // aborts when the page is left, even mid-render
   const get = (path) => api.get(path, { signal });
