@@ -132,3 +132,17 @@ def test_a_trajectory_too_large_to_serve_is_422_naming_rate_hz(api):
 def test_an_unknown_prescription_is_404(api):
     for path in ("/api/v1/prescriptions/999999", "/api/v1/prescriptions/999999/trajectory"):
         assert api["viewer"].get(path).status_code == 404
+
+
+@pytest.mark.parametrize("exercise, name", [("elbow_lift", "Elbow lift"),
+                                            ("elbow_flexion", "Elbow flexion range of motion")])
+def test_a_prescription_names_its_exercise_as_a_person_reads_it(api, exercise, name):
+    pid = _new_patient(api)
+    made = _prescribe(api, pid, exercise=exercise)
+    assert made.status_code == 201, made.text
+    read = api["read_token"].get(f"/api/v1/prescriptions/{made.json()['id']}").json()
+    [listed] = api["read_token"].get(f"/api/v1/patients/{pid}/prescriptions").json()[
+        "prescriptions"]
+    assert (made.json()["exercise_name"], read["exercise_name"], listed["exercise_name"]) == (
+        name, name, name)
+    assert (read["exercise"], listed["exercise"]) == (exercise, exercise)

@@ -46,15 +46,16 @@ def test_a_captured_exercise_is_imported_previewed_saved_prescribed_run_and_repo
     assert chart.locator("canvas").count() >= 1
     # planned + captured ghosts: the legend's rows, less the time axis's
     assert chart.locator(".u-legend .u-series").count() - 1 >= 4
-    assert page.get_by_text("shoulder_flexion captured").count() >= 1
+    assert page.get_by_text("Shoulder flexion captured").count() >= 1
     screenshot(page, "11-capture-preview")
 
     page.get_by_role("button", name="Save as the patient's exercise").click()
-    page.get_by_text("Saved as custom-").wait_for()
+    page.get_by_text("Saved as reach and back (version 1).").wait_for()
     chosen = page.get_by_label("Exercise", exact=True).input_value()
     assert chosen.startswith("custom-")
     page.get_by_role("button", name="Plan and save the prescription").click()
     page.get_by_role("heading", name="Planned joint angles").wait_for()
+    page.get_by_role("heading", name="reach and back (v1) · Casey Capture").wait_for()
     page.get_by_role("button", name="Start the session").click()
     status = page.locator("#session-status")
     deadline = time.monotonic() + 90

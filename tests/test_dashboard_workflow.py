@@ -200,6 +200,32 @@ def test_a_refused_prescription_says_why_in_plain_words(console, page):
     screenshot(page, "8-refused-prescription")
 
 
+def test_planner_adjustments_read_in_clinical_words_with_the_detail_behind_a_disclosure(console,
+                                                                                      page):
+    sign_in(page, console.url, "clinician")
+    _register_patient(page, "Fran Fitted")
+    _set_elbow_range(page, 0, 60)
+    page.get_by_role("link", name="Back to the patient").click()
+    page.get_by_role("link", name="Prescribe an exercise").click()
+    page.get_by_text("Planning options").click()
+    page.get_by_label("Fit into the central part of the range (0 to 1)").fill("0.9")
+    page.get_by_label("Warm-up cycles").fill("2")
+    page.get_by_role("button", name="Plan and save the prescription").click()
+    page.get_by_role("heading", name="Elbow lift · Fran Fitted").wait_for()
+    fitted = page.locator("li", has_text="Elbow flexion: the postures were")
+    assert "fit inside this patient's range" in fitted.inner_text()
+    warm_up = page.locator("li", has_text="The first repetitions stop short of the full range")
+    for item in (fitted, warm_up):
+        detail = item.locator("details .detail")
+        assert "deg" in detail.text_content() and not detail.is_visible()
+    fitted.get_by_text("Details").click()
+    assert fitted.locator("details .detail").is_visible()
+    assert fitted.locator("details .detail").inner_text().startswith("fit: elbow flexion keyframes")
+    screenshot(page, "8b-adjustments")
+    page.get_by_role("link", name="Back to the patient").click()
+    page.get_by_role("link", name="Elbow lift on exo6").first.wait_for()
+
+
 def test_an_admin_adds_a_user_and_issues_and_revokes_a_token(console, page):
     sign_in(page, console.url, "admin")
     page.get_by_role("link", name="Users").click()

@@ -67,7 +67,7 @@ def build_content(db, record: SessionRecord, history: list[SessionRecord]) -> Re
                      ("Clinician", clinician["label"]), ("Created", s["created_at"]),
                      ("Started", fmt(s.get("started_at"))), ("Ended", fmt(s.get("ended_at")))]),
         ("Prescription", [("Prescription", str(rx["id"])), ("Robot", rx["robot"]),
-                          ("Exercise", rx["exercise"]),
+                          ("Exercise", f"{record.exercise_name} ({rx['exercise']})"),
                           ("Exercise source", fmt(rx["plan"].get("exercise_source"))),
                           ("Parameters", ", ".join(f"{k}={v}" for k, v in
                                                    sorted(rx["parameters"].items()))),
@@ -185,7 +185,7 @@ def _progress(db, history: list[SessionRecord]) -> dict:
     for r in done:
         m = metrics[r.id]
         table.append([str(r.id), report_date(r.session).date().isoformat(),
-                      r.prescription["exercise"], r.session["status"], fmt(m["hand"]["sparc"], 3),
+                      r.exercise_name, r.session["status"], fmt(m["hand"]["sparc"], 3),
                       fmt(m["tracking"]["rms_deg"], 3), *[fmt(span(m, n), 1) for n in joints]])
     return {"table": table, "sessions": [r.id for r in done],
             "rom_span_deg": {n: [span(metrics[r.id], n) for r in done] for n in joints},

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from app.metrics import METRICS_VERSION, SessionSignals, session_outcomes
+from app.prescribing.exercise_names import exercise_name
 from app.prescribing.robots import fitted_robot
 from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
@@ -24,13 +25,15 @@ FINISHED = ("completed", "stopped", "aborted", "interrupted")
 
 @dataclass(frozen=True)
 class SessionRecord:
-    """A stored session (row dicts as the storage returns them) and its fitted robot."""
+    """A stored session (row dicts as the storage returns them), its fitted robot and the name
+    of its exercise."""
 
     session: dict
     prescription: dict
     patient: dict
     events: list[dict]
     robot: object
+    exercise_name: str
 
     @property
     def id(self) -> int:
@@ -52,7 +55,8 @@ def load_record(db, sid: int) -> SessionRecord:
     return SessionRecord(session=session, prescription=prescription,
                          patient=patient_store.require_patient(db, session["patient_id"]),
                          events=session_store.safety_events(db, sid),
-                         robot=fitted_robot(prescription["robot"], prescription["segments_m"]))
+                         robot=fitted_robot(prescription["robot"], prescription["segments_m"]),
+                         exercise_name=exercise_name(db, prescription["exercise"]))
 
 
 def compute_outcomes(db, record: SessionRecord) -> dict:
@@ -84,7 +88,7 @@ def patient_records(db, patient_id: int, *, up_to: int | None = None) -> list[Se
     """The patient's sessions in id order (up to session ``up_to`` when given), each loaded."""
     sessions = sorted(session_store.list_sessions(db, patient_id=patient_id),
                       key=lambda s: s["id"])
-    prescriptions: dict[int, tuple[dict, object]] = {}
+    prescriptions: dict[int, tuple[dict, object, str]] = {}
     patient = patient_store.require_patient(db, patient_id)
     records = []
     for session in sessions:
@@ -93,11 +97,12 @@ def patient_records(db, patient_id: int, *, up_to: int | None = None) -> list[Se
         rx_id = session["prescription_id"]
         if rx_id not in prescriptions:
             rx = prescription_store.require_prescription(db, rx_id)
-            prescriptions[rx_id] = rx, fitted_robot(rx["robot"], rx["segments_m"])
-        rx, robot = prescriptions[rx_id]
+            prescriptions[rx_id] = (rx, fitted_robot(rx["robot"], rx["segments_m"]),
+                                    exercise_name(db, rx["exercise"]))
+        rx, robot, name = prescriptions[rx_id]
         records.append(SessionRecord(session=session, prescription=rx, patient=patient,
                                      events=session_store.safety_events(db, session["id"]),
-                                     robot=robot))
+                                     robot=robot, exercise_name=name))
     return records
 
 

@@ -186,9 +186,14 @@ def _parse(path: Path) -> list[ExerciseTemplate]:
         override = _posture(held, joint)
         templates.append(ExerciseTemplate(
             id=joint, joint=joint, held_deg={**base, **override},
-            **{**common, "name": common["name"].format(joint=joint.replace("_", " ")),
+            **{**common, "name": _sentence(common["name"].format(joint=joint.replace("_", " "))),
                "description": common["description"].format(joint=joint.replace("_", " "))}))
     return templates
+
+
+def _sentence(text: str) -> str:
+    """``text`` with a capital first letter (a name that starts with ``{joint}``)."""
+    return text[:1].upper() + text[1:]
 
 
 def _parameters(table: Fields) -> dict[str, float | int]:

@@ -21,7 +21,7 @@ function row(session, prescription) {
   return h("tr", { dataset: { session: session.id } },
     h("td", {}, h("a", { href: `#/sessions/${session.id}` }, `Session ${session.id}`)),
     h("td", {}, when(session.started_at || session.created_at)),
-    h("td", {}, prescription ? prescription.exercise.replaceAll("_", " ") : `prescription ${session.prescription_id}`),
+    h("td", {}, prescription ? prescription.exercise_name : `prescription ${session.prescription_id}`),
     h("td", {}, h("strong", {}, STATUS[session.status] || session.status),
       session.stop_reason ? h("div", { class: "hint" }, withJointNames(session.stop_reason)) : null),
     h("td", { class: "num" }, m.tracking_rms_deg === undefined ? "—"

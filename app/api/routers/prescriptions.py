@@ -16,6 +16,7 @@ from app.api.security import ClinicianWriter, Reader
 from app.exceptions import InvalidInput
 from app.interaction import ModeSettings
 from app.prescribing import plan_record, trajectory_json
+from app.prescribing.exercise_names import exercise_name
 from app.prescribing.robots import check_side, robot_by_id
 from app.mocap.custom_exercise import template_from_record
 from app.storage import custom_exercises as custom_store
@@ -29,11 +30,12 @@ PatientId = PathId("patient")
 PrescriptionId = PathId("prescription")
 
 
-def prescription_document(record: dict) -> dict:
+def prescription_document(db, record: dict) -> dict:
     """The stored prescription as the API shows it (the plan's coefficients stay inside)."""
     plan, parameters = record["plan"], record["parameters"]
     return {"id": record["id"], "patient_id": record["patient_id"], "robot": record["robot"],
-            "exercise": record["exercise"], "repetitions": parameters["repetitions"],
+            "exercise": record["exercise"],
+            "exercise_name": exercise_name(db, record["exercise"]), "repetitions": parameters["repetitions"],
             "duration_s": parameters["duration_s"], "parameters": parameters,
             "planned_duration_s": plan["duration_s"],
             "rom_profile_id": record["rom_profile_id"], "rom_version": record["rom"]["version"],
@@ -79,7 +81,7 @@ async def create_prescription(pid: PatientId, body: PrescriptionCreate, request:
         saved = store.create_prescription(db, patient_id=pid, rom_profile_id=rom_row["id"],
                                           notes=body.notes, created_by=principal.label,
                                           interaction=interaction, **record)
-        document = prescription_document(saved)
+        document = prescription_document(db, saved)
         audit(request, db, principal, "prescription.create", patient_id=pid, after=document)
     return json_response(document, 201)
 
@@ -101,13 +103,16 @@ def _interaction(body: PrescriptionCreate) -> dict | None:
             summary="The patient's prescriptions, newest first")
 async def list_prescriptions(pid: PatientId, db: Db, principal: Reader):
     patient_store.require_patient(db, pid)
-    return json_response({"prescriptions": store.list_prescriptions(db, patient_id=pid)})
+    rows = store.list_prescriptions(db, patient_id=pid)
+    return json_response({"prescriptions": [
+        {**row, "exercise_name": exercise_name(db, row["exercise"])} for row in rows]})
 
 
 @router.get("/prescriptions/{prescription_id}", response_model=PrescriptionOut,
             summary="Read a prescription")
 async def get_prescription(prescription_id: PrescriptionId, db: Db, principal: Reader):
-    return json_response(prescription_document(store.require_prescription(db, prescription_id)))
+    return json_response(prescription_document(db, store.require_prescription(db,
+                                                                              prescription_id)))
 
 
 @router.get("/prescriptions/{prescription_id}/trajectory", response_model=TrajectoryOut,

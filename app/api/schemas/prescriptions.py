@@ -62,6 +62,8 @@ class PrescriptionOut(BaseModel):
     patient_id: int
     robot: str
     exercise: str
+    exercise_name: str = Field(description="what a person reads: the template's or the custom "
+                                           "exercise's name")
     repetitions: int
     duration_s: float = Field(description="moving time of one repetition, as asked")
     parameters: dict[str, float]
@@ -83,6 +85,8 @@ class PrescriptionSummary(BaseModel):
     patient_id: int
     robot: str
     exercise: str
+    exercise_name: str = Field(description="what a person reads: the template's or the custom "
+                                           "exercise's name")
     parameters: dict[str, float]
     rom_profile_id: int
     notes: str | None

@@ -61,6 +61,6 @@ function prescriptionList(list) {
   if (!list.length) return notice("info", "No prescription yet.");
   return h("ul", {}, list.map((p) => h("li", {},
     h("a", { href: `#/prescriptions/${p.id}` },
-      `${p.exercise.replaceAll("_", " ")} on ${p.robot}`),
+      `${p.exercise_name} on ${p.robot}`),
     ` · ${p.parameters.repetitions ?? "?"} repetitions · ${when(p.created_at)}`)));
 }

@@ -7,7 +7,8 @@
 import { api, query, upload } from "../api.js";
 import { curveChart } from "../charts.js";
 import { busy, clear, field, h, notice, select } from "../dom.js";
-import { plainRefusal, robotLabel, withJointNames } from "../labels.js";
+import { adjustmentItem } from "../adjustments.js";
+import { jointLabel, plainRefusal, robotLabel, withJointNames } from "../labels.js";
 
 // The interaction mode's fields: sent as the prescription's `interaction` object.
 const INTERACTION_FIELDS = ["mode", "assist_max", "resist_damping_nm_s_rad", "weight_support"];
@@ -152,12 +153,12 @@ export async function render(main, [pid]) {
           return shown.captured.anatomical_deg[i][j];
         });
         const series = moving.flatMap((j, k) => [
-          { label: `${shown.plan.joints[j]} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
-          { label: `${shown.plan.joints[j]} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
+          { label: `${jointLabel(shown.plan.joints[j])} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
+          { label: `${jointLabel(shown.plan.joints[j])} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
         if (!preview) await loadExercises(shown.exercise);     // selected before it is said
-        clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.exercise} (version ${shown.version}). `,
+        clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.name} (version ${shown.version}). `,
           `${shown.keyframes.length} keyframes; the planned motion takes ${shown.plan.duration_s.toFixed(1)} s.`,
-          h("ul", {}, [...(shown.fit || []), ...shown.plan.adjustments].map((a) => h("li", {}, withJointNames(a))))), chartBox);
+          h("ul", {}, [...(shown.fit || []), ...shown.plan.adjustments].map(adjustmentItem))), chartBox);
         release = curveChart(chartBox, { t: shown.plan.t_s, series, yLabel: "anatomical angle (°)" });
       } catch (error) {
         clear(result, notice("error", h("strong", {}, plainRefusal(error.body, error.status)),

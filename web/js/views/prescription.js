@@ -2,11 +2,12 @@
 // A prescription: what was planned (joint curves, keyframes, adjustments), its 3D preview, and
 // starting it as a session on the twin.
 
+import { adjustmentItem } from "../adjustments.js";
 import { api, query } from "../api.js";
 import { curveChart, plannedSeries } from "../charts.js";
 import { busy, clear, deg, field, h, notice, num, select, when } from "../dom.js";
 import { activeJoints, anatomicalFrom } from "../joints.js";
-import { jointLabel, plainRefusal, withJointNames } from "../labels.js";
+import { jointLabel, plainRefusal } from "../labels.js";
 import { viewerFrame } from "../viewer.js";
 
 const PLOT_RATE_HZ = 20;
@@ -31,7 +32,7 @@ export async function render(main, [id]) {
     message,
     h("div", { class: "actions" }, h("button", { type: "submit", class: "start" }, "Start the session")));
   main.append(
-    h("h1", {}, `${rx.exercise.replaceAll("_", " ")} · ${patient.name}`),
+    h("h1", {}, `${rx.exercise_name} · ${patient.name}`),
     h("p", {}, h("a", { href: `#/patients/${rx.patient_id}` }, "Back to the patient")),
     h("p", {}, `${rx.repetitions} repetitions of ${num(rx.duration_s, 1, " s")} on ${rx.robot}; the whole motion takes `,
       h("strong", {}, num(rx.planned_duration_s, 1, " s")),
@@ -40,7 +41,7 @@ export async function render(main, [id]) {
       rx.interaction && rx.interaction.mode !== "passive"
         ? " (sessions run passive in this version: starting it is refused; rehearse it with rehab simulate --mode)" : ""),
     h("div", {}, rx.adjustments.length ? notice("info", h("strong", {}, "The planner adjusted: "),
-      h("ul", {}, rx.adjustments.map((a) => h("li", {}, withJointNames(a))))) : null),
+      h("ul", {}, rx.adjustments.map(adjustmentItem))) : null),
     h("section", { "aria-labelledby": "start-title" }, h("h2", { id: "start-title" }, "Run it"), startForm),
     h("div", { class: "columns" },
       h("section", { "aria-labelledby": "curves-title" }, h("h2", { id: "curves-title" }, "Planned joint angles"), chartBox),

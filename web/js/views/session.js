@@ -34,7 +34,7 @@ export async function render(main, [sid], ctx) {
   const viewBox = h("div");
   const endBox = h("div");
   main.append(
-    h("h1", {}, `Session ${sid} · ${rx.exercise.replaceAll("_", " ")} · ${patient.name}`),
+    h("h1", {}, `Session ${sid} · ${rx.exercise_name} · ${patient.name}`),
     h("p", {}, h("a", { href: `#/patients/${patient.id}` }, "Patient and session history"), " · ",
       h("a", { href: `#/prescriptions/${rx.id}` }, "The prescription")),
     banner, h("div", { class: "actions" }, stopButton), stopNote, connection,
