@@ -59,6 +59,10 @@ class ExerciseFileError(ModelFileError):
 class TrajectoryRefused(ConsoleError):
     """A planned trajectory failed its safety check; nothing may move along it."""
 
+    # The refused trajectory (an app.trajectory PiecewiseQuintic), set by the validation that
+    # refused it, for display and review; None where no trajectory was planned.
+    trajectory: object = None
+
 
 class MotionRefused(ConsoleError):
     """A motion was not started: it leaves the limits, or the robot is not ready."""

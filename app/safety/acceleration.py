@@ -23,7 +23,8 @@ _FILTER_SIG = types.void(types.float64[::1], types.float64[:, ::1], types.float6
 
 
 @numba.njit(_FILTER_SIG, cache=True)
-def _filter(t_s, qd, tau, t_last, qd_last, a, out):  # pragma: no cover - compiled
+def _filter(t_s: np.ndarray, qd: np.ndarray, tau: float, t_last: np.ndarray,
+            qd_last: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
     # t_last[0]: the last accepted sample's time, -inf before the first (which only starts
     # the filter: f = 0, yet a non-finite velocity spoils it as any later one would)
     last = t_last[0]

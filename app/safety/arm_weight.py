@@ -22,7 +22,7 @@ WEIGHT_GRID_S = 0.004
 
 @numba.njit(types.float64(types.float64[::1], types.float64, types.float64, types.boolean[::1]),
             cache=True)
-def _fresh(t_s, grid_s, cell, fresh):                 # pragma: no cover - compiled
+def _fresh(t_s: np.ndarray, grid_s: float, cell: float, fresh: np.ndarray) -> float:                 # pragma: no cover - compiled
     # fresh[i]: sample i starts a new grid cell (a NaN cell, before or now: always); returns
     # the last sample's cell
     for i in range(t_s.shape[0]):
@@ -35,7 +35,7 @@ def _fresh(t_s, grid_s, cell, fresh):                 # pragma: no cover - compi
 @numba.njit([types.void(types.float64[::1], types.Array(types.float64, 2, "C", readonly=ro),
                         types.boolean[::1], types.float64[:, ::1]) for ro in (False, True)],
             cache=True)
-def _hold(held, evaluated, fresh, out):               # pragma: no cover - compiled
+def _hold(held: np.ndarray, evaluated: np.ndarray, fresh: np.ndarray, out: np.ndarray) -> None:               # pragma: no cover - compiled
     # out[i]: the weight evaluated at the latest fresh sample up to i (``held`` before any)
     k = -1
     for i in range(fresh.shape[0]):

@@ -13,12 +13,16 @@ comparison is written so that NaN fails it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
+from app.motion.drivers import JointState
 from app.safety.limits import SafetyLimits
 
 PREFIX = "while braking: "
+# A trip: (kind, message, joint, value, limit), the fields of a SafetyEvent after its time.
+Trip = tuple[str, str, str | None, float | None, float | None]
 
 
 class BrakingCheck:
@@ -31,10 +35,13 @@ class BrakingCheck:
         self.limits, self.period_s = limits, period_s
         self.stale_ticks, self.frozen_ticks = stale_ticks, frozen_ticks
         # Channels: measured angle, measured velocity (must be finite), resistance.
-        self.lo = np.concatenate((limits.q_lo - limits.braking_margin, np.full(n, -np.inf),
-                                  -limits.interaction_emergency))
-        self.hi = np.concatenate((limits.q_hi + limits.braking_margin, np.full(n, np.inf),
-                                  limits.interaction_emergency))
+        emergency = limits.interaction_emergency
+        if emergency is None or limits.braking_margin is None:    # SafetyLimits fills both
+            raise ValueError("SafetyLimits without interaction_emergency or braking_margin")
+        self.lo: np.ndarray = np.concatenate((limits.q_lo - limits.braking_margin,
+                                              np.full(n, -np.inf), -emergency))
+        self.hi: np.ndarray = np.concatenate((limits.q_hi + limits.braking_margin,
+                                              np.full(n, np.inf), emergency))
         self.n = n
         self.start(None)
 
@@ -45,7 +52,8 @@ class BrakingCheck:
         self.last_q: np.ndarray | None = None
         self.same_q = 0
 
-    def check(self, state, qd_cmd: np.ndarray, heartbeat_age_s: float, weight, joint_names):
+    def check(self, state: JointState, qd_cmd: np.ndarray, heartbeat_age_s: float,
+              weight: np.ndarray | None, joint_names: Sequence[str]) -> Trip | None:
         """``state`` measured this tick, ``qd_cmd`` the set-point about to be sent, the
         console's heartbeat age [s], the arm's weight at each joint [N·m] (None: none)."""
         t = float(state.t_s)

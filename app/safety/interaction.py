@@ -37,7 +37,8 @@ DEFAULT_INTERACTION_MAX_NM = {
 INTERACTION_CEILING_NM = {joint: 2.0 * nm for joint, nm in DEFAULT_INTERACTION_MAX_NM.items()}
 
 
-def interaction_limits_nm(joint_names, given: float | Mapping | Sequence | None = None
+def interaction_limits_nm(joint_names: Sequence[str],
+                          given: float | Mapping[str, float] | Sequence[float] | None = None
                           ) -> list[float]:
     """Per-joint thresholds [N·m] for ``joint_names``: ``given`` (one number for every joint, a
     mapping joint id -> N·m over the defaults, or one number per joint) or the defaults.

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -71,7 +72,7 @@ class SafetyLimits:
     anatomical: tuple[np.ndarray, np.ndarray] | None = None
     anatomical_range: tuple[np.ndarray, np.ndarray] | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         arrays = {}
         for name in ("q_lo", "q_hi", "qd_max", "qdd_max", "interaction_max"):
             value = np.array(getattr(self, name), dtype=float)
@@ -146,15 +147,74 @@ class SafetyLimits:
         return envelope
 
 
-def limits_for(robot, rom, *, interaction_max_nm, **options) -> SafetyLimits:
+class _JointStops(Protocol):
+    @property
+    def stop_decel_deg_s2(self) -> float: ...
+    @property
+    def emergency_decel_deg_s2(self) -> float: ...
+
+
+class _StopCategory(Protocol):
+    @property
+    def emergency_category(self) -> int: ...
+
+
+class _RobotModel(Protocol):
+    @property
+    def joints(self) -> Sequence[_JointStops]: ...
+    @property
+    def stops(self) -> _StopCategory: ...
+
+
+class LimitedRobot(Protocol):
+    """What :func:`limits_for` reads of a robot: an :class:`app.kinematics.Robot`, described
+    here because kinematics sits in the safety's own layer (no import between them)."""
+
+    @property
+    def joint_names(self) -> Sequence[str]: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def q_limits(self) -> np.ndarray: ...
+    @property
+    def model(self) -> _RobotModel: ...
+    @property
+    def humerus_twist(self) -> Callable[[np.ndarray], np.ndarray]: ...
+    def q_from_anatomical(self, anatomical: np.ndarray) -> np.ndarray: ...
+    def anatomical_from_q(self, q: np.ndarray) -> np.ndarray: ...
+
+
+class LimitedRom(Protocol):
+    """What :func:`limits_for` reads of a ROM profile (an :class:`app.trajectory.RomProfile`,
+    a layer above)."""
+
+    @property
+    def lo(self) -> np.ndarray: ...
+    @property
+    def hi(self) -> np.ndarray: ...
+    @property
+    def max_velocity(self) -> float: ...
+    @property
+    def max_acceleration(self) -> float: ...
+    @property
+    def twist_lo(self) -> float: ...
+    @property
+    def twist_hi(self) -> float: ...
+
+
+def limits_for(robot: LimitedRobot, rom: LimitedRom, *,
+               interaction_max_nm: float | Mapping[str, float] | Sequence[float] | np.ndarray
+               | None,
+               **options: Any) -> SafetyLimits:
     """Limits for ``robot`` under a ROM profile (anatomical ``lo``/``hi`` [rad],
     ``max_velocity`` [rad/s], ``max_acceleration`` [rad/s²], the humerus twist range),
     intersected with the device limits; ``interaction_max_nm`` a number, a mapping or per-joint,
     each within its joint's ceiling (:func:`app.safety.interaction.interaction_limits_nm`); the
-    stop decelerations and category are the robot model's; ``options`` override the defaults."""
-    if isinstance(interaction_max_nm, np.ndarray):
-        interaction_max_nm = interaction_max_nm.tolist()
-    interaction_max_nm = interaction_limits_nm(robot.joint_names, interaction_max_nm)
+    stop decelerations and category are the robot model's; ``options`` override the defaults
+    (any field of :class:`SafetyLimits`, which checks them: hence ``Any``)."""
+    given = interaction_max_nm.tolist() if isinstance(interaction_max_nm, np.ndarray) \
+        else interaction_max_nm
+    per_joint_nm = interaction_limits_nm(robot.joint_names, given)
     q = robot.q_from_anatomical(np.stack([np.asarray(rom.lo, float), np.asarray(rom.hi, float)]))
     q_lo = np.maximum(q.min(axis=0), robot.q_limits[0])
     q_hi = np.minimum(q.max(axis=0), robot.q_limits[1])
@@ -168,7 +228,7 @@ def limits_for(robot, rom, *, interaction_max_nm, **options) -> SafetyLimits:
     options = {**stops, **options}
     return SafetyLimits(q_lo=q_lo, q_hi=q_hi, qd_max=np.full(dof, float(rom.max_velocity)),
                         qdd_max=np.full(dof, float(rom.max_acceleration)),
-                        interaction_max=np.broadcast_to(np.asarray(interaction_max_nm, float),
+                        interaction_max=np.broadcast_to(np.asarray(per_joint_nm, float),
                                                         (dof,)).copy(),
                         twist=robot.humerus_twist, twist_lo=float(rom.twist_lo),
                         twist_hi=float(rom.twist_hi), anatomical=anatomical,

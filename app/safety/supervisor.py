@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from app.motion.drivers import JointState, JointStates
 from app.envelope.checker import first_row_outside, one_layout as _one_layout
-from app.exceptions import ConsoleError
+from app.exceptions import ConsoleError, LimitViolation
 from app.safety.acceleration import MeasuredAcceleration
 from app.safety.arm_weight import HeldArmWeight
 from app.safety.braking_check import BrakingCheck
@@ -65,7 +65,7 @@ class ResumeRefused(ConsoleError):
         super().__init__(message)
 
 
-def check_resume(state: JointState, limits: SafetyLimits, joint_names) -> None:
+def check_resume(state: JointState, limits: SafetyLimits, joint_names: Sequence[str]) -> None:
     """The resume rules: no driver fault, the measured pose finite and inside the limits with
     the supervisor's margin, angles and humerus twist (the measured envelope, the same check the
     supervisor makes every tick); else :class:`ResumeRefused` naming the joint or the twist."""
@@ -85,7 +85,7 @@ def check_resume(state: JointState, limits: SafetyLimits, joint_names) -> None:
     raise ResumeRefused(f"{what} is at {violation.value:.2f}°, outside "
                         f"{violation.lo:.2f}°..{violation.hi:.2f}° ({envelope.label}); move it "
                         "back by hand first", field=violation.field,
-                        value=round(violation.value, 3), allowed=violation.allowed)
+                        value=round(float(violation.value), 3), allowed=violation.allowed)
 
 
 class Supervisor:
@@ -172,7 +172,9 @@ class Supervisor:
             self._event = hit[1]
         return hit
 
-    def _first_trip(self, states, q_cmd, qd_cmd, qdd_cmd, heartbeat_age_s):
+    def _first_trip(self, states: JointStates, q_cmd: np.ndarray, qd_cmd: np.ndarray,
+                    qdd_cmd: np.ndarray, heartbeat_age_s: np.ndarray
+                    ) -> tuple[int, SafetyEvent] | None:
         n, t, seq, q = states.n, states.t_s, states.seq, states.q
         # Stale data: the sample counter repeats for stale_ticks ticks.
         same_seq = seq == np.concatenate(((self._last_seq,), seq[:-1]))
@@ -217,10 +219,10 @@ class Supervisor:
             inside = (x >= self._lo) & (x <= self._hi)
         if k == firsts[0]:
             return k, SafetyEvent(tk, "driver_fault", f"driver fault: {states.fault}")
-        if k == firsts[1]:
+        if seq_runs is not None and k == firsts[1]:       # no runs: firsts[1] is n
             return k, SafetyEvent(tk, "stale_data", f"no new measurement for {seq_runs[k]} "
                                   f"control periods (sample {seq[k]})")
-        if k == firsts[2]:
+        if q_runs is not None and k == firsts[2]:
             return k, SafetyEvent(tk, "frozen_encoder", f"encoders repeat the same angles for "
                                   f"{q_runs[k] * self.period_s * 1e3:.0f} ms while commanded "
                                   "to move")
@@ -229,7 +231,7 @@ class Supervisor:
             return k, SafetyEvent(tk, "heartbeat", f"console heartbeat missed for "
                                   f"{age * 1e3:.0f} ms (timeout {timeout * 1e3:.0f} ms)",
                                   value=age, limit=timeout)
-        if k == firsts[4]:
+        if measured is not None and k == measured[0]:           # firsts[4]
             return k, _envelope_event("measured", measured[1])
         if commanded is not None and k == commanded[0] and commanded[1].quantity == "finite":
             return k, _envelope_event("commanded", commanded[1])
@@ -290,8 +292,10 @@ class Supervisor:
         self.reset()
 
 
-def _envelope_event(which: str, violation) -> SafetyEvent:
+def _envelope_event(which: str, violation: LimitViolation) -> SafetyEvent:
     """A supervisor event from the envelope's violation (values in SI units)."""
+    if violation.si is None or violation.t_s is None:  # the supervisor's checks give both
+        raise ValueError(f"an envelope violation without its time or SI values: {violation}")
     value, lo, hi = violation.si
     limit = None if violation.quantity == "finite" else (hi if value > hi else lo)
     joint = None if violation.field == "humerus_twist" else violation.field
@@ -299,7 +303,8 @@ def _envelope_event(which: str, violation) -> SafetyEvent:
                        f"{which} {violation}", joint=joint, value=value, limit=limit)
 
 
-def _runs(condition: np.ndarray, carried: int, limit: int):
+def _runs(condition: np.ndarray, carried: int, limit: int
+          ) -> tuple[int, int, np.ndarray | None]:
     """Runs of consecutive samples meeting ``condition`` (``carried``: the run at the end of
     the previous block): (the run at the last sample, the first sample whose run reaches
     ``limit`` or len(condition), the run at each sample or None when no sample meets it)."""

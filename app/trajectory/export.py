@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import numpy as np
 
 from app.exceptions import InvalidInput
+from app.trajectory.piecewise import Samples
 from app.trajectory.planner import ExercisePlan
 
 MAX_OUTPUT_RATE_HZ = 10_000.0
 
 
-def trajectory_document(plan: ExercisePlan, rate_hz: float) -> dict:
+def trajectory_document(plan: ExercisePlan, rate_hz: float) -> dict[str, Any]:
     """``{"t_s", "q_deg", "qd_deg_s", "qdd_deg_s2", "anatomical_deg", ...}`` at ``rate_hz``,
     with the keyframes, every adjustment made and what the validation saw."""
     samples = _samples(plan, rate_hz)
@@ -62,7 +64,7 @@ def trajectory_csv(plan: ExercisePlan, rate_hz: float) -> str:
     return out.getvalue().rstrip("\n")
 
 
-def _samples(plan: ExercisePlan, rate_hz: float):
+def _samples(plan: ExercisePlan, rate_hz: float) -> Samples:
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) \
             or not np.isfinite(rate_hz) or not 0 < rate_hz <= MAX_OUTPUT_RATE_HZ:
         raise InvalidInput("rate_hz", rate_hz, f"> 0 and <= {MAX_OUTPUT_RATE_HZ:g} Hz")

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.trajectory.rom import RomProfile
+from app.kinematics import Robot
 from app.envelope import MotionEnvelope
 from app.trajectory.extrema import polynomial_range
 from app.trajectory.piecewise import PiecewiseQuintic, sample_count, sample_window
@@ -23,8 +25,11 @@ from app.trajectory.piecewise import PiecewiseQuintic, sample_count, sample_wind
 _WINDOW = 65536           # samples of flagged segments checked at a time
 
 
-def check_by_extremes(trajectory: PiecewiseQuintic, robot, rom, rate_hz: float
-                      ) -> tuple[tuple, int]:
+Extremes = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]
+
+
+def check_by_extremes(trajectory: PiecewiseQuintic, robot: Robot, rom: RomProfile,
+                      rate_hz: float) -> tuple[Extremes, int]:
     """Raise the first :class:`LimitViolation` of ``trajectory`` sampled at ``rate_hz``
     against ``rom`` on ``robot``; else ((anatomical min, max, speed, acceleration (dof,),
     twist min, max): the exact extremes reached, samples checked)."""
@@ -44,7 +49,7 @@ def check_by_extremes(trajectory: PiecewiseQuintic, robot, rom, rate_hz: float
     return reached, checked
 
 
-def _twist_range(trajectory: PiecewiseQuintic, robot) -> tuple[np.ndarray, np.ndarray]:
+def _twist_range(trajectory: PiecewiseQuintic, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Per segment (S,): the exact min and max of the humerus twist [rad]."""
     weights, bias = robot.humerus_twist.linear_form
     c = trajectory.coefficients @ weights                   # (S, 6) in normalised time
@@ -52,7 +57,8 @@ def _twist_range(trajectory: PiecewiseQuintic, robot) -> tuple[np.ndarray, np.nd
     return polynomial_range(c)
 
 
-def _check_segments(trajectory, envelope, segments: np.ndarray, rate_hz: float) -> int:
+def _check_segments(trajectory: PiecewiseQuintic, envelope: MotionEnvelope, segments: np.ndarray,
+                    rate_hz: float) -> int:
     """Check the control-rate samples of ``segments`` (ascending), with a sample either side;
     how many were checked."""
     n = sample_count(trajectory.duration_s, rate_hz)

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from app.kinematics import Robot
 from app.exceptions import InvalidInput
 from app.trajectory.rom import RomProfile
 
@@ -41,7 +42,7 @@ def check_fraction(fraction: object, field: str = "fit_fraction") -> float:
     return float(fraction)
 
 
-def fit_keyframes(robot, rom: RomProfile, q: np.ndarray, fraction: float
+def fit_keyframes(robot: Robot, rom: RomProfile, q: np.ndarray, fraction: float
                   ) -> tuple[np.ndarray, list[FitChange]]:
     """Keyframes q (K, dof) [rad] -> fitted keyframes (K, dof) and the changes made."""
     fraction = check_fraction(fraction)

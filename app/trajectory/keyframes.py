@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.exceptions import InvalidInput
 from app.trajectory.extrema import quintic_extremes
@@ -39,7 +40,7 @@ class Keyframe:
     name: str = ""
     note: str = field(default="", compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         q = np.asarray(self.q, dtype=float)
         if q.ndim != 1 or not np.all(np.isfinite(q)):
             raise InvalidInput(f"keyframe {self.name or ''}.q".strip(), q.tolist(),
@@ -85,7 +86,8 @@ def through_values(q: np.ndarray, moving_s: np.ndarray, stop: np.ndarray
     return v, a
 
 
-def segment_coefficients(q, moving_s, v, a) -> np.ndarray:
+def segment_coefficients(q: np.ndarray, moving_s: np.ndarray, v: np.ndarray, a: np.ndarray
+                         ) -> np.ndarray:
     """(S, 6, dof) coefficients of the moves between consecutive keyframes."""
     return quintic_coefficients(q[:-1], q[1:], moving_s[:, None], v[:-1], v[1:], a[:-1], a[1:])
 
@@ -140,8 +142,9 @@ def join(q: np.ndarray, moving_s: np.ndarray, stop: np.ndarray, dwell_s: np.ndar
     return PiecewiseQuintic(durations, coefficients), arrival
 
 
-def keyframe_motion(keyframes: list[Keyframe] | tuple[Keyframe, ...], moving_s, *,
-                    velocities=None, accelerations=None) -> KeyframeMotion:
+def keyframe_motion(keyframes: list[Keyframe] | tuple[Keyframe, ...], moving_s: ArrayLike, *,
+                    velocities: ArrayLike | None = None, accelerations: ArrayLike | None = None
+                    ) -> KeyframeMotion:
     """Join keyframes by moves of the given durations (K-1,) [s], C2 throughout.
 
     ``velocities``/``accelerations`` (K, dof) override the planner's through values (for

@@ -19,7 +19,9 @@ import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
+from app.kinematics import Robot
 from app.exceptions import ExerciseFileError, InvalidInput, UnknownExercise, UnknownRobot
 from app.kinematics import JOINT_ORDER
 from app.kinematics.model import MODELS_DIR, load_model
@@ -51,7 +53,8 @@ class Parameter:
         low_ok = value > self.minimum if self.exclusive_minimum else value >= self.minimum
         if not (low_ok and value <= self.maximum):
             raise InvalidInput(name, value, self.bounds_text())
-        return self.kind(value)
+        checked: float | int = self.kind(value)
+        return checked
 
     def bounds_text(self) -> str:
         low = ">" if self.exclusive_minimum else ">="
@@ -95,17 +98,17 @@ class ExerciseTemplate:
     held_deg: dict[str, float] = field(default_factory=dict)
     path: str = ""
 
-    def available_on(self, robot) -> bool:
+    def available_on(self, robot: Robot) -> bool:
         return robot.id in self.robots and (self.joint is None or self.joint in robot.joint_names)
 
-    def parameters(self) -> list[dict]:
+    def parameters(self) -> list[dict[str, Any]]:
         """Parameters with defaults, bounds and units (for listings)."""
         return [{"name": n, "default": v, "unit": PARAMETERS[n].unit,
                  "allowed": PARAMETERS[n].bounds_text(), "help": PARAMETERS[n].help}
                 for n, v in self.defaults.items()]
 
 
-def exercise_catalogue(robot=None) -> list[dict]:
+def exercise_catalogue(robot: Robot | None = None) -> list[dict[str, Any]]:
     """The templates (available on ``robot`` when given) as plain data, sorted by id: id, name,
     description, source, kind, joint, robots, keyframe names, parameters (for listings)."""
     rows = []
@@ -136,7 +139,7 @@ def exercise_templates(directory: Path = EXERCISES_DIR) -> dict[str, ExerciseTem
     return dict(_load_all(str(directory)))
 
 
-def exercise_template(exercise_id: str, robot=None) -> ExerciseTemplate:
+def exercise_template(exercise_id: str, robot: Robot | None = None) -> ExerciseTemplate:
     """The template ``exercise_id`` (available on ``robot`` when given)."""
     templates = exercise_templates()
     template = templates.get(exercise_id)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.exceptions import InvalidInput
 from app.trajectory.extrema import quintic_extremes
@@ -67,7 +68,7 @@ class PiecewiseQuintic:
         """The S + 1 segment boundaries [s]."""
         return np.append(self.start_s, self.duration_s)
 
-    def at(self, t) -> Samples:
+    def at(self, t: ArrayLike) -> Samples:
         """(q, qd, qdd), each (n, dof), at times t (n,) in [0, duration_s] [s]."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if t.ndim != 1 or not np.all(np.isfinite(t)):

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from app.kinematics import Robot
 from app.exceptions import InvalidInput, TwistViolation
 from app.trajectory.fit import FitChange, check_fraction, fit_keyframes
 from app.trajectory.keyframes import join
@@ -50,7 +52,7 @@ class ExercisePlan:
 
     exercise: str
     robot_id: str
-    parameters: dict
+    parameters: dict[str, float | int]
     validated: ValidatedTrajectory
     keyframes: tuple[PlannedKeyframe, ...]
     adjustments: tuple[str, ...]
@@ -71,11 +73,12 @@ class ExercisePlan:
         return self.validated.sample(rate_hz)
 
 
-def plan_exercise(robot, exercise_id: str | ExerciseTemplate, *, rom: RomProfile | None = None,
+def plan_exercise(robot: Robot, exercise_id: str | ExerciseTemplate, *, rom: RomProfile | None = None,
                   duration_s: float | None = None, repetitions: int | None = None,
                   hold_s: float | None = None, fraction: float | None = None,
                   fit_fraction: float | None = None, warm_up_cycles: int = 0,
-                  warm_up_start_deg: float = 10.0, start_q=None) -> ExercisePlan:
+                  warm_up_start_deg: float = 10.0, start_q: ArrayLike | None = None
+                  ) -> ExercisePlan:
     """Plan ``exercise_id`` on ``robot`` (fitted to the patient's segments) within ``rom``
     (default: the device limits and the default caps). Template parameters left as None take
     the template's defaults. ``start_q`` (dof,) [rad] is the measured pose to start from.
@@ -102,7 +105,8 @@ def plan_exercise(robot, exercise_id: str | ExerciseTemplate, *, rom: RomProfile
     if margins:
         adjustments.append("warm-up: " + ", ".join(f"{m:.1f}" for m in margins)
                            + " deg short of the full excursion, then the full range")
-    cycles = [warm_up_cycle(q_cycle, m) for m in margins] + [q_cycle] * params["repetitions"]
+    repetitions = int(params["repetitions"])              # a whole number, as PARAMETERS checks
+    cycles = [warm_up_cycle(q_cycle, m) for m in margins] + [q_cycle] * repetitions
     seq = _sequence(template, params, cycles, sources)
     if start_q is not None:
         start = _start_pose(robot, start_q)
@@ -118,8 +122,7 @@ def plan_exercise(robot, exercise_id: str | ExerciseTemplate, *, rom: RomProfile
         adjustments.append(f"time scaling: moves stretched from {before:.2f} s to {after:.2f} s "
                            f"to hold {math.degrees(rom.max_velocity):g} deg/s and "
                            f"{math.degrees(rom.max_acceleration):g} deg/s²")
-    _check_total(template.id, timing.moving_s.sum() + dwell.sum(), len(cycles),
-                  params["repetitions"])
+    _check_total(template.id, timing.moving_s.sum() + dwell.sum(), len(cycles), repetitions)
     trajectory, arrival = join(q, timing.moving_s, stop, dwell, v=timing.v, a=timing.a)
     try:
         validated = validate(trajectory, robot, rom)
@@ -165,7 +168,7 @@ class _Sequence(NamedTuple):
     sources: list[str]
 
 
-def _sequence(template: ExerciseTemplate, params: dict, cycles: list[np.ndarray],
+def _sequence(template: ExerciseTemplate, params: dict[str, float | int], cycles: list[np.ndarray],
               sources: list[str]) -> _Sequence:
     """The cycles one after the other, back to the first keyframe at the end."""
     keys, count = template.keyframes, len(cycles)
@@ -189,7 +192,7 @@ def _from(start: np.ndarray, seq: _Sequence) -> _Sequence:
                      ["start"] + seq.names, [-1] + seq.cycle_of, ["measured"] + seq.sources)
 
 
-def _parameters(template: ExerciseTemplate, **given) -> dict:
+def _parameters(template: ExerciseTemplate, **given: object) -> dict[str, float | int]:
     params = dict(template.defaults)
     for name, value in given.items():
         if value is None:
@@ -201,7 +204,7 @@ def _parameters(template: ExerciseTemplate, **given) -> dict:
     return params
 
 
-def _cycle(robot, rom: RomProfile, template: ExerciseTemplate, params: dict,
+def _cycle(robot: Robot, rom: RomProfile, template: ExerciseTemplate, params: dict[str, float | int],
            adjustments: list[str]) -> tuple[np.ndarray, list[str]]:
     """One repetition's keyframes q (n, dof) for this patient, and where each came from."""
     if template.joint is not None:
@@ -218,7 +221,9 @@ def _cycle(robot, rom: RomProfile, template: ExerciseTemplate, params: dict,
     return np.stack(out), sources
 
 
-def _single_joint_cycle(robot, rom, template, params, adjustments):
+def _single_joint_cycle(robot: Robot, rom: RomProfile, template: ExerciseTemplate,
+                        params: dict[str, float | int], adjustments: list[str]
+                        ) -> tuple[np.ndarray, list[str]]:
     j = robot.joint_names.index(template.joint)
     held = np.radians([template.held_deg.get(name, 0.0) for name in robot.joint_names])
     clamped = np.clip(held, rom.lo, rom.hi)
@@ -233,12 +238,13 @@ def _single_joint_cycle(robot, rom, template, params, adjustments):
     rows = []
     for key in template.keyframes:
         anatomical = clamped.copy()
-        anatomical[j] = band[key.exercised]
+        # every keyframe of a single-joint template names its band point (the library checks)
+        anatomical[j] = band[str(key.exercised)]
         rows.append(robot.q_from_anatomical(anatomical))
     return np.stack(rows), ["band"] * len(rows)
 
 
-def _start_pose(robot, start_q) -> np.ndarray:
+def _start_pose(robot: Robot, start_q: ArrayLike) -> np.ndarray:
     q = np.asarray(start_q, dtype=float)
     if q.shape != (robot.dof,) or not np.all(np.isfinite(q)):
         raise InvalidInput("start_q", q.tolist() if q.ndim else start_q,

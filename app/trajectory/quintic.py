@@ -16,6 +16,7 @@ m3 = b3/T³, ...). Rest to rest (v = a = 0) gives b = Δ·(0, 0, 0, 10, -15, 6):
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.exceptions import InvalidInput
 
@@ -24,7 +25,9 @@ _D1 = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
 _D2 = np.array([2.0, 6.0, 12.0, 20.0])
 
 
-def quintic_coefficients(q0, q1, duration, v0=0.0, v1=0.0, a0=0.0, a1=0.0) -> np.ndarray:
+def quintic_coefficients(q0: ArrayLike, q1: ArrayLike, duration: ArrayLike, v0: ArrayLike = 0.0,
+                         v1: ArrayLike = 0.0, a0: ArrayLike = 0.0, a1: ArrayLike = 0.0
+                         ) -> np.ndarray:
     """Coefficients in normalised time s = t/T: arrays broadcast to (..., dof) -> (..., 6, dof).
 
     ``duration`` broadcasts against the leading axes (a scalar, or (..., 1)) and must be > 0.
@@ -60,7 +63,8 @@ class Quintic:
     (t outside is refused: the polynomial is not the motion there).
     """
 
-    def __init__(self, q0, q1, duration, v0=0.0, v1=0.0, a0=0.0, a1=0.0):
+    def __init__(self, q0: ArrayLike, q1: ArrayLike, duration: float, v0: ArrayLike = 0.0,
+                 v1: ArrayLike = 0.0, a0: ArrayLike = 0.0, a1: ArrayLike = 0.0) -> None:
         values = {name: np.atleast_1d(np.asarray(x, dtype=float))
                   for name, x in (("q0", q0), ("q1", q1), ("v0", v0), ("v1", v1), ("a0", a0),
                                   ("a1", a1))}
@@ -80,15 +84,14 @@ class Quintic:
             raise InvalidInput("duration", duration, "a finite number of seconds > 0")
         self.duration = float(duration)
         self.dof = shape[0]
-        self.coefficients = quintic_coefficients(*(np.broadcast_to(values[k], shape) for k in
-                                                   ("q0", "q1")), self.duration,
-                                                 *(np.broadcast_to(values[k], shape) for k in
-                                                   ("v0", "v1", "a0", "a1")))
+        q0_, q1_, v0_, v1_, a0_, a1_ = (np.broadcast_to(values[k], shape) for k in
+                                        ("q0", "q1", "v0", "v1", "a0", "a1"))
+        self.coefficients = quintic_coefficients(q0_, q1_, self.duration, v0_, v1_, a0_, a1_)
 
     def __repr__(self) -> str:
         return f"Quintic(dof={self.dof}, duration={self.duration})"
 
-    def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def at(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if t.ndim != 1 or not np.all(np.isfinite(t)):
             raise InvalidInput("t", f"shape {t.shape}", "a finite scalar or vector (n,) [s]")

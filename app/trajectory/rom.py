@@ -11,9 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
+from app.kinematics import Robot
 from app.exceptions import InvalidInput
 
 DEFAULT_MAX_VELOCITY_DEG_S = 20.0       # BRIEF §5: passive ROM training runs at 10-20 deg/s
@@ -42,7 +44,7 @@ class RomProfile:
     twist_hi: float = math.inf
 
     @classmethod
-    def for_robot(cls, robot, joints_deg: Mapping[str, object] | None = None, *,
+    def for_robot(cls, robot: Robot, joints_deg: Mapping[str, object] | None = None, *,
                   max_velocity_deg_s: float = DEFAULT_MAX_VELOCITY_DEG_S,
                   max_acceleration_deg_s2: float = DEFAULT_MAX_ACCELERATION_DEG_S2,
                   humerus_twist_deg: object = None) -> RomProfile:
@@ -91,7 +93,7 @@ class RomProfile:
                    math.radians(a), tuple(given), math.radians(t_lo), math.radians(t_hi))
 
     @classmethod
-    def from_document(cls, robot, document: Mapping[str, object]) -> RomProfile:
+    def from_document(cls, robot: Robot, document: Mapping[str, object]) -> RomProfile:
         """The REST shape ``{robot?, joints: {id: {min_deg, max_deg}}, max_velocity_deg_s?,
         max_acceleration_deg_s2?}``."""
         if not isinstance(document, Mapping):
@@ -106,24 +108,28 @@ class RomProfile:
         joints = document.get("joints") or {}
         if not isinstance(joints, Mapping):
             raise InvalidInput("rom.joints", type(joints).__name__, "an object of joint ids")
-        options = {k: document[k] for k in ("max_velocity_deg_s", "max_acceleration_deg_s2")
-                   if k in document}
+        # for_robot checks the caps (finite, > 0, under the ceiling) whatever the document holds
+        velocity = document.get("max_velocity_deg_s", DEFAULT_MAX_VELOCITY_DEG_S)
+        acceleration = document.get("max_acceleration_deg_s2", DEFAULT_MAX_ACCELERATION_DEG_S2)
         return cls.for_robot(robot, joints, humerus_twist_deg=document.get("humerus_twist"),
-                             **options)
+                             max_velocity_deg_s=velocity,  # type: ignore[arg-type]
+                             max_acceleration_deg_s2=acceleration)  # type: ignore[arg-type]
 
     @property
     def lo_deg(self) -> np.ndarray:
-        return np.degrees(self.lo)
+        lo: np.ndarray = np.degrees(self.lo)
+        return lo
 
     @property
     def hi_deg(self) -> np.ndarray:
-        return np.degrees(self.hi)
+        hi: np.ndarray = np.degrees(self.hi)
+        return hi
 
-    def q_bounds(self, robot) -> np.ndarray:
+    def q_bounds(self, robot: Robot) -> np.ndarray:
         """(2, dof) the same ranges in joint coordinates [rad], row 0 min, row 1 max."""
         return np.sort(robot.q_from_anatomical(np.stack([self.lo, self.hi])), axis=0)
 
-    def to_document(self) -> dict:
+    def to_document(self) -> dict[str, Any]:
         """The REST/JSON shape, degrees."""
         return {"robot": self.robot_id,
                 "joints": {j: {"min_deg": float(lo), "max_deg": float(hi)}

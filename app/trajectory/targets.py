@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from app.kinematics import load_robot
+from app.kinematics import Robot, load_robot
 from app.trajectory.rom import RomProfile
 
 _REACH_TOL_M = 1e-6
@@ -35,21 +35,22 @@ class KeyframePose(NamedTuple):
     note: str
 
 
-def q_from_posture(robot, posture_deg: dict[str, float]) -> np.ndarray:
+def q_from_posture(robot: Robot, posture_deg: dict[str, float]) -> np.ndarray:
     """Anatomical degrees per joint id (left out: 0, neutral) -> q (dof,) [rad]."""
     anatomical = np.radians([posture_deg.get(j, 0.0) for j in robot.joint_names])
-    return robot.q_from_anatomical(anatomical)
+    q: np.ndarray = robot.q_from_anatomical(anatomical)
+    return q
 
 
-def shoulder_centre_m(robot) -> np.ndarray:
+def shoulder_centre_m(robot: Robot) -> np.ndarray:
     """The shoulder centre in the base frame [m]: where joint axes 1-3 meet, the origin of
     frame 1, (a1, 0, d1) (both arms' IK requires a1 = 0, so joint 1 does not move it)."""
     first = robot.model.links[0]
     return np.array([first.a, 0.0, first.d])
 
 
-def arm_length_m(robot) -> float:
-    return robot.model.segments_m["upper_arm"] + robot.model.segments_m["forearm"]
+def arm_length_m(robot: Robot) -> float:
+    return float(robot.model.segments_m["upper_arm"] + robot.model.segments_m["forearm"])
 
 
 class ReferenceHand(NamedTuple):
@@ -67,10 +68,10 @@ def reference_hand(robot_id: str, posture: tuple[tuple[str, float], ...]) -> Ref
     q = q_from_posture(reference, dict(posture))
     relative = (reference.fk(q)[:3, 3] - shoulder_centre_m(reference)) / arm_length_m(reference)
     relative.setflags(write=False)
-    return ReferenceHand(relative, reference.swivel(q) if reference.dof == 7 else None)
+    return ReferenceHand(relative, float(reference.swivel(q)) if reference.dof == 7 else None)
 
 
-def hand_target(robot, posture_deg: dict[str, float]) -> tuple[np.ndarray, ReferenceHand]:
+def hand_target(robot: Robot, posture_deg: dict[str, float]) -> tuple[np.ndarray, ReferenceHand]:
     """T_base_hand (4, 4) for the patient's ``robot``: the posture's hand point on the reference
     arm, scaled to this arm; the rotation the posture gives this arm's hand."""
     reference = reference_hand(robot.id, tuple(sorted(posture_deg.items())))
@@ -79,7 +80,7 @@ def hand_target(robot, posture_deg: dict[str, float]) -> tuple[np.ndarray, Refer
     return T, reference
 
 
-def solve_pose(robot, rom: RomProfile, name: str, posture_deg: dict[str, float], *,
+def solve_pose(robot: Robot, rom: RomProfile, name: str, posture_deg: dict[str, float], *,
                hand: bool, q_ref: np.ndarray | None) -> KeyframePose:
     """The keyframe's q: IK for its hand target when ``hand`` and a solution qualifies (see the
     module docstring), else the posture. ``q_ref``: the previous keyframe (None: the posture)."""
@@ -102,7 +103,7 @@ def solve_pose(robot, rom: RomProfile, name: str, posture_deg: dict[str, float],
                         "template posture is used")
 
 
-def _reaches(robot, q: np.ndarray, T: np.ndarray) -> bool:
+def _reaches(robot: Robot, q: np.ndarray, T: np.ndarray) -> bool:
     reached = robot.fk(q)
     position_error = float(np.linalg.norm(reached[:3, 3] - T[:3, 3]))
     rotation_error = float(np.abs(reached[:3, :3] - T[:3, :3]).max())

@@ -50,7 +50,8 @@ def fit_to_caps(q: np.ndarray, nominal_s: np.ndarray, stop: np.ndarray, *,
     return TimeScaling(np.asarray(nominal_s, float), moving, v, a)
 
 
-def _through(q, moving, stop, max_velocity, max_acceleration):
+def _through(q: np.ndarray, moving: np.ndarray, stop: np.ndarray, max_velocity: float,
+             max_acceleration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Through values for these durations, and per move (K-1,) the stretch that would bring
     its own peaks to the caps."""
     v, a, (speed, acceleration) = remove_overshoot(q, moving, *through_values(q, moving, stop))

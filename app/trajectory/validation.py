@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.kinematics import Robot
 from app.envelope import MotionEnvelope
 from app.exceptions import TrajectoryRefused
 from app.trajectory.extremes_check import check_by_extremes
@@ -46,7 +47,7 @@ class ValidatedTrajectory:
     """A trajectory proven inside ``rom`` at ``rate_hz``; made only by :func:`validate`."""
 
     trajectory: PiecewiseQuintic
-    robot: object
+    robot: Robot
     rom: RomProfile
     rate_hz: float
     samples_checked: int
@@ -69,7 +70,7 @@ class ValidatedTrajectory:
         return Samples(t, *(block.T for block in channels))
 
 
-def validate(trajectory: PiecewiseQuintic, robot, rom: RomProfile, *,
+def validate(trajectory: PiecewiseQuintic, robot: Robot, rom: RomProfile, *,
              rate_hz: float = CONTROL_RATE_HZ, by_extremes: bool = False
              ) -> ValidatedTrajectory:
     """Check ``trajectory`` sampled at ``rate_hz``, and at every segment boundary (a planned
@@ -85,7 +86,8 @@ def validate(trajectory: PiecewiseQuintic, robot, rom: RomProfile, *,
         raise
 
 
-def _validate(trajectory, robot, rom, rate_hz, by_extremes) -> ValidatedTrajectory:
+def _validate(trajectory: PiecewiseQuintic, robot: Robot, rom: RomProfile, rate_hz: float,
+              by_extremes: bool) -> ValidatedTrajectory:
     if rom.robot_id != robot.id or trajectory.dof != robot.dof:
         raise TrajectoryRefused(f"the ROM profile is for {rom.robot_id} and the trajectory has "
                                 f"{trajectory.dof} joints; the robot is {robot.id} "
@@ -118,14 +120,14 @@ def _validate(trajectory, robot, rom, rate_hz, by_extremes) -> ValidatedTrajecto
     return ValidatedTrajectory(trajectory, robot, rom, float(rate_hz), checked, peaks)
 
 
-def check_samples(samples: Samples, robot, rom: RomProfile) -> Peaks:
+def check_samples(samples: Samples, robot: Robot, rom: RomProfile) -> Peaks:
     """Raise at the first sample outside the ROM limits, the humerus twist range or the caps;
     else what was reached."""
     channels = np.stack([np.asarray(x, dtype=float).T for x in samples[1:]])
     return check_channels(np.asarray(samples.t_s, dtype=float), channels, robot, rom)
 
 
-def check_channels(t: np.ndarray, channels: np.ndarray, robot, rom: RomProfile) -> Peaks:
+def check_channels(t: np.ndarray, channels: np.ndarray, robot: Robot, rom: RomProfile) -> Peaks:
     """The check of :func:`check_samples` on q, qd, qdd as one array (3, dof, n), by the one
     limit checker (:class:`app.envelope.MotionEnvelope`)."""
     MotionEnvelope.for_rom(robot, rom).check(t, channels[0].T, channels[1].T, channels[2].T)
@@ -137,6 +139,6 @@ def check_channels(t: np.ndarray, channels: np.ndarray, robot, rom: RomProfile) 
                  float(twist.min()), float(twist.max()))
 
 
-def _check_positions(t: np.ndarray, q: np.ndarray, robot, rom: RomProfile) -> None:
+def _check_positions(t: np.ndarray, q: np.ndarray, robot: Robot, rom: RomProfile) -> None:
     """Raise at the first of q (dof, n) at times t outside the ROM limits or the twist range."""
     MotionEnvelope.for_rom(robot, rom).check(t, q.T)

@@ -42,4 +42,5 @@ def warm_up_cycle(q_cycle: np.ndarray, margin_deg: float) -> np.ndarray:
     margin = math.radians(margin_deg)
     scale = np.divide(np.maximum(excursion - margin, 0.0), excursion,
                       out=np.ones_like(excursion), where=excursion > 0)
-    return home + deviation * scale
+    cycle: np.ndarray = home + deviation * scale
+    return cycle
