@@ -71,6 +71,10 @@ class TrajectoryRefused(ConsoleError):
         super().__init__(message)
         self.field, self.value, self.allowed, self.t_s = field, value, allowed, t_s
 
+    # The refused trajectory (an app.trajectory PiecewiseQuintic), set by the validation that
+    # refused it, for display and review; None where no trajectory was planned.
+    trajectory: object = None
+
 
 class MotionRefused(ConsoleError):
     """A motion was not started: it leaves the limits, or the robot is not ready."""

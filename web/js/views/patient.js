@@ -1,3 +1,4 @@
+// @ts-check
 // A patient: details (side, segment lengths), edit, ROM and prescribing, prescriptions, history.
 
 import { api } from "../api.js";
@@ -6,6 +7,7 @@ import { plainRefusal } from "../labels.js";
 import { sessionsTable } from "../history.js";
 import { patientFields, patientValues, segmentRows } from "../patient_form.js";
 
+/** @type {View} */
 export async function render(main, [pid]) {
   const [patient, prescriptions, history] = await Promise.all([
     api.get(`/patients/${pid}`),
@@ -59,6 +61,6 @@ function prescriptionList(list) {
   if (!list.length) return notice("info", "No prescription yet.");
   return h("ul", {}, list.map((p) => h("li", {},
     h("a", { href: `#/prescriptions/${p.id}` },
-      `${p.exercise.replaceAll("_", " ")} on ${p.robot}`),
+      `${p.exercise_name} on ${p.robot}`),
     ` · ${p.parameters.repetitions ?? "?"} repetitions · ${when(p.created_at)}`)));
 }

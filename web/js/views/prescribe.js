@@ -1,3 +1,4 @@
+// @ts-check
 // Prescribe an exercise from the library or one of the patient's own (custom exercises, from a
 // motion capture imported here: previewed with the captured motion as a ghost beside the planned
 // one, then saved; or composed from postures, views/compose.js): its parameters (defaults shown),
@@ -6,7 +7,8 @@
 import { api, query, upload } from "../api.js";
 import { curveChart } from "../charts.js";
 import { busy, clear, field, h, notice, select } from "../dom.js";
-import { plainRefusal, robotLabel, withJointNames } from "../labels.js";
+import { adjustmentItem } from "../adjustments.js";
+import { jointLabel, plainRefusal, robotLabel, withJointNames } from "../labels.js";
 import { composeSection } from "./compose.js";
 
 // The interaction mode's fields: sent as the prescription's `interaction` object.
@@ -20,6 +22,7 @@ const PARAMETER_LABELS = {
   hold_s: "Rest at each end (s)", fraction: "Part of the range used (0 to 1)",
 };
 
+/** @type {View} */
 export async function render(main, [pid]) {
   const [patient, robots] = await Promise.all([api.get(`/patients/${pid}`), api.get("/robots")]);
   let rom = null;
@@ -154,13 +157,12 @@ export async function render(main, [pid]) {
           return shown.captured.anatomical_deg[i][j];
         });
         const series = moving.flatMap((j, k) => [
-          { label: `${shown.plan.joints[j]} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
-          { label: `${shown.plan.joints[j]} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
-        chartBox.dataset.series = String(series.length);
+          { label: `${jointLabel(shown.plan.joints[j])} planned`, colour: COLOURS[k % COLOURS.length], values: shown.plan.anatomical_deg.map((r) => r[j]) },
+          { label: `${jointLabel(shown.plan.joints[j])} captured`, colour: COLOURS[k % COLOURS.length], dash: [6, 4], values: ghost(j) }]);
         if (!preview) await loadExercises(shown.exercise);     // selected before it is said
-        clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.exercise} (version ${shown.version}). `,
+        clear(result, notice("info", preview ? "Preview: not saved. " : `Saved as ${shown.name} (version ${shown.version}). `,
           `${shown.keyframes.length} keyframes; the planned motion takes ${shown.plan.duration_s.toFixed(1)} s.`,
-          h("ul", {}, [...(shown.fit || []), ...shown.plan.adjustments].map((a) => h("li", {}, withJointNames(a))))), chartBox);
+          h("ul", {}, [...(shown.fit || []), ...shown.plan.adjustments].map(adjustmentItem))), chartBox);
         release = curveChart(chartBox, { t: shown.plan.t_s, series, yLabel: "anatomical angle (°)" });
       } catch (error) {
         clear(result, notice("error", h("strong", {}, plainRefusal(error.body, error.status)),

@@ -1,3 +1,4 @@
+// @ts-check
 // A session: its status, the large Stop, the live joint plot (commanded vs measured) and the live
 // 3D view while it runs; when it has ended, why, its metrics, its exports and the 3D replay.
 
@@ -13,6 +14,7 @@ import { activeJoints, anatomicalFrom } from "../joints.js";
 const RATE_WINDOW_MS = 2000;
 const REPLAY_PLOT_HZ = 20;
 
+/** @type {View} */
 export async function render(main, [sid], ctx) {
   const { signal } = ctx;               // aborts when the page is left, even mid-render
   const get = (path) => api.get(path, { signal });
@@ -32,7 +34,7 @@ export async function render(main, [sid], ctx) {
   const viewBox = h("div");
   const endBox = h("div");
   main.append(
-    h("h1", {}, `Session ${sid} · ${rx.exercise.replaceAll("_", " ")} · ${patient.name}`),
+    h("h1", {}, `Session ${sid} · ${rx.exercise_name} · ${patient.name}`),
     h("p", {}, h("a", { href: `#/patients/${patient.id}` }, "Patient and session history"), " · ",
       h("a", { href: `#/prescriptions/${rx.id}` }, "The prescription")),
     banner, h("div", { class: "actions" }, stopButton), stopNote, connection,
@@ -95,8 +97,7 @@ export async function render(main, [sid], ctx) {
   function showRate() {
     if (connection.dataset.state !== "live" || arrivals.length < 2) return;
     const rate = (arrivals.length - 1) / ((arrivals.at(-1) - arrivals[0]) / 1000);
-    connection.textContent = `Live data: ${rate.toFixed(0)} samples/s, plot ${plot.redraws} redraws so far.`;
-    connection.dataset.rate = rate.toFixed(1);
+    connection.textContent = `Live data: ${rate.toFixed(0)} samples/s.`;
   }
 
   function showStatus(status, reason) {
@@ -107,7 +108,6 @@ export async function render(main, [sid], ctx) {
   }
 
   async function stop() {
-    stopButton.dataset.clickedAt = String(Date.now());
     stopButton.textContent = "STOPPING…";
     try {
       await api.post(`/sessions/${sid}/stop`, { reason: `Stop pressed on the dashboard by ${ctx.me?.name}` });
