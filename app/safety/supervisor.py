@@ -60,7 +60,8 @@ class ResumeRefused(ConsoleError):
     or the driver is faulted. ``field`` (a joint id, or ``driver``), ``value`` (the measured
     angle [deg], or the fault) and ``allowed`` reach the 409 body."""
 
-    def __init__(self, message: str, *, field: str, value: object, allowed: str):
+    def __init__(self, message: str, *, field: str | None, value: object,
+                 allowed: str | None):
         self.field, self.value, self.allowed = field, value, allowed
         super().__init__(message)
 

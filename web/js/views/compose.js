@@ -1,3 +1,4 @@
+// @ts-check
 // Compose a custom exercise from postures, without a file: one slider per joint in anatomical
 // degrees, bounded by the patient's range on the robot (the device's limits where none is set);
 // the current posture added as a keyframe with its move time and rest; keyframes reordered,
