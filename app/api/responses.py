@@ -28,9 +28,11 @@ class ResponseCache:
 
     An entry is keyed by the request's parameters, this process's write counter (bumped by
     :meth:`invalidate` in every route that writes the data) and the connection's
-    data version (SQLite's ``PRAGMA data_version``, PostgreSQL's current snapshot), which
-    changes whenever another connection (any thread, process or console) commits. So a hit is always what the query would return now. Use it from one connection
-    (the event loop's); entries of another connection are never served.
+    data version (:func:`app.storage.data_version`: SQLite's ``PRAGMA data_version``; on
+    PostgreSQL the change notices the event loop's connection has received), which changes
+    whenever another connection (any thread, process or console) commits: on SQLite at once,
+    on PostgreSQL when that commit's notice arrives (:mod:`app.storage.change_notices`). Use
+    it from one connection (the event loop's); entries of another connection are never served.
     """
 
     def __init__(self, max_entries: int = 256):
@@ -58,8 +60,8 @@ class ResponseCache:
 
 
 def request_data_version(connection, db):
-    """The database's data version as this request first read it (read once per request: on
-    PostgreSQL each read is a round trip to the server)."""
+    """The database's data version as this request first read it (read once per request, so
+    the request's cached reads agree with each other)."""
     state = connection.state
     if getattr(state, "data_version", None) is None:
         state.data_version = data_version(db)

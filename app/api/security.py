@@ -108,9 +108,11 @@ def authenticate_connection(connection: HTTPConnection) -> Principal | None:
 
 def _active_token(connection: HTTPConnection, db, token_hash: str) -> dict | None:
     """The unrevoked token with that hash. On PostgreSQL from a cache keyed by the data version
-    (any commit, this console's own included, changes it, so a revocation counts at once) that
-    the request reads once for its other cached reads too: one round trip instead of two. On
-    SQLite a lookup: there the data version ignores this process's own commits."""
+    that the request reads once for its other cached reads too: the event loop's change notices
+    (no round trip), so a revocation at this console counts at once (its route also empties the
+    cache) and one at another station or process as soon as its notice arrives
+    (:mod:`app.storage.change_notices`). On SQLite a lookup: there the data version ignores
+    this process's own commits."""
     if connection.app.state.storage.engine != "postgresql":
         return user_store.active_token(db, token_hash)
     cache, version = connection.app.state.tokens, request_data_version(connection, db)

@@ -22,7 +22,7 @@ from pathlib import Path
 import sqlite_utils
 
 from app.exceptions import ConsoleError
-from app.storage import postgres
+from app.storage import change_notices, postgres
 from app.storage.schema import MIGRATIONS_DIR, applied_migrations, check_known, migration_set
 
 BUSY_TIMEOUT_MS = 5000
@@ -89,8 +89,14 @@ def write_transaction(db: sqlite_utils.Database):
 
 def data_version(db) -> object:
     """A value that changes whenever any connection commits a change (SQLite's
-    ``PRAGMA data_version``; PostgreSQL's current snapshot: a commit always changes it)."""
+    ``PRAGMA data_version``). PostgreSQL: the event loop's connection counts the change notices
+    it has received (no round trip; :mod:`app.storage.change_notices`: a commit elsewhere counts
+    once its notice arrives); any other connection, or one without notices, reads the current
+    snapshot (a commit always changes it)."""
     if getattr(db, "dialect", None) == "postgresql":
+        version = db.change_version()
+        if version is not None:
+            return version
         return db.execute(postgres.DATA_VERSION).fetchone()[0]
     return db.conn.execute("PRAGMA data_version").fetchone()[0]
 
@@ -184,18 +190,22 @@ class PostgresStorage(Storage):
         except sqlite3.OperationalError as exc:
             raise StorageUnavailable(self.display, exc.__cause__ or exc) from None
 
-    def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS) -> postgres.PgDatabase:
+    def connect(self, *, lock_timeout_ms: int = BUSY_TIMEOUT_MS,
+                listen: bool = False) -> postgres.PgDatabase:
         """A connection of its own, opened again on the first statement after it broke (the
-        server restarted; the statement that met the break failed)."""
+        server restarted; the statement that met the break failed); ``listen``: it receives
+        the change notices (its data version costs no round trip)."""
         return postgres.PgDatabase(connection=self._open(lock_timeout_ms),
-                                   reconnect=lambda: self._open(lock_timeout_ms))
+                                   reconnect=lambda: self._open(lock_timeout_ms),
+                                   notices=change_notices.ChangeNotices() if listen else None)
 
     def thread_db(self) -> postgres.PgDatabase:
         """The event loop's thread: a connection of its own (it runs every request's short
-        queries, one at a time); any other thread: statements on the shared pool."""
+        queries, one at a time) that receives the change notices; any other thread: statements
+        on the shared pool."""
         db = getattr(self._local, "db", None)
         if db is None and _in_event_loop():
-            db = self._local.db = self.connect()
+            db = self._local.db = self.connect(listen=True)
         if db is None:
             with self._pool_lock:
                 if self._pool is None:

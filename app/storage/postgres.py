@@ -39,6 +39,8 @@ import psycopg
 import psycopg.errors
 from psycopg_pool import ConnectionPool
 
+from app.storage import change_notices
+
 URL_PREFIXES = ("postgresql://", "postgres://")
 WRITE_LOCK = 20_000_020                # the advisory lock key of "the database's write lock"
 LOCK_TIMEOUT_MS = 5000                 # as SQLite's busy timeout (database.BUSY_TIMEOUT_MS)
@@ -50,7 +52,8 @@ LOCK_TIMEOUT_MS = 5000                 # as SQLite's busy timeout (database.BUSY
 POOL_MAX = 8
 
 # Any transaction's commit changes the snapshot (its xid leaves the in-progress list or moves
-# xmax); the response cache takes it as its "data version".
+# xmax): the response cache's "data version" where the connection has no change notices
+# (app.storage.change_notices), one round trip.
 DATA_VERSION = "SELECT pg_current_snapshot()::text"
 
 BOOTSTRAP = (
@@ -176,10 +179,13 @@ class PgDatabase:
 
     def __init__(self, *, connection: psycopg.Connection | None = None,
                  connection_pool: ConnectionPool | None = None, identity_tables=None,
-                 reconnect=None):
+                 reconnect=None, notices: change_notices.ChangeNotices | None = None):
         self._own, self._pool, self._reconnect = connection, connection_pool, reconnect
         self._held: psycopg.Connection | None = None
         self._identity = identity_tables
+        self._notices = notices
+        if notices is not None:
+            self._listen(connection)
 
     @property
     def conn(self) -> PgDatabase:
@@ -192,7 +198,22 @@ class PgDatabase:
     def _own_connection(self) -> psycopg.Connection:
         if self._own.broken and self._reconnect is not None:    # the server restarted
             self._own = self._reconnect()
+            if self._notices is not None:
+                self._listen(self._own)
         return self._own
+
+    def _listen(self, conn: psycopg.Connection) -> None:
+        try:
+            self._notices.attach(conn)
+        except psycopg.Error as exc:
+            raise _db_api_error(exc) from exc
+
+    def change_version(self) -> tuple[int, int] | None:
+        """The connection's data version from its change notices, read without a round trip
+        (:mod:`app.storage.change_notices`); None without notices: read the snapshot."""
+        if self._notices is None or self._own is None:
+            return None
+        return self._notices.version(self._own)
 
     @contextlib.contextmanager
     def _connection(self):
@@ -308,4 +329,6 @@ def migrate(db: PgDatabase, where: str, directory) -> list[str]:
                        "to_char(now() AT TIME ZONE 'UTC', 'YYYY-MM-DD HH24:MI:SS.US+00:00'))",
                        (name,))
             done.append(name)
+    with db.transaction(exclusive=True):
+        change_notices.install(db)             # every table, those a migration just added too
     return done

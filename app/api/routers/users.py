@@ -78,6 +78,7 @@ async def revoke_token(tid: TokenId, request: Request, db: Db, principal: Admin)
         before = store.get_token(db, tid)
         after = store.revoke_token(db, tid)
         audit(request, db, principal, "token.revoke", before=before, after=after)
+    request.app.state.tokens.invalidate()     # at once here, whatever the notices (PostgreSQL)
     return json_response(after)
 
 
