@@ -135,3 +135,43 @@ def test_a_stale_patient_edit_is_refused_and_an_unconditional_one_applies(clinic
     assert a.get(f"/api/v1/patients/{pid}").json()["name"] == "Edited at B"
     plain = a.patch(f"/api/v1/patients/{pid}", json={"mass_kg": 71})   # no If-Match: as today
     assert plain.status_code == 200 and plain.json()["revision"] == 3
+
+
+def _within_notice_delay(check, timeout_s: float = 5.0) -> float:
+    """Seconds until ``check()`` holds (a change at the other station reaches this one's
+    cache with its change notice); fails after ``timeout_s``."""
+    start = time.monotonic()
+    while not check():
+        if time.monotonic() - start > timeout_s:
+            pytest.fail(f"not seen within {timeout_s} s")
+        time.sleep(0.002)
+    return time.monotonic() - start
+
+
+def test_a_change_at_one_station_reaches_the_others_cached_reads(stations, clinicians):
+    """B's cached patient list and token lookup follow A's writes: a patient A registers is
+    listed at B, a token A revokes is refused at B (at A on its very next request)."""
+    admin_a = client_for(stations["A"], "admin")
+    issued = admin_a.post("/api/v1/tokens", json={"name": "two-station", "scopes": ["read"]})
+    assert issued.status_code == 201, issued.text
+    bearer = {"Authorization": f"Bearer {issued.json()['token']}"}
+    at = {name: client_for(server, "anonymous") for name, server in stations.items()}
+    mrn = f"NT-{uuid.uuid4().hex[:8]}"
+
+    def listed_at_b() -> bool:
+        reply = at["B"].get("/api/v1/patients", params={"q": mrn}, headers=bearer)
+        assert reply.status_code == 200, reply.text
+        return reply.json()["total"] == 1
+
+    _within_notice_delay(lambda: at["B"].get("/api/v1/patients", headers=bearer)
+                         .status_code == 200)
+    assert not listed_at_b() and not listed_at_b()          # cached at B now
+    assert clinicians["A"].post("/api/v1/patients", json={
+        "mrn": mrn, "name": "Noticed", "side": "left"}).status_code == 201
+    _within_notice_delay(listed_at_b)
+    assert admin_a.delete(f"/api/v1/tokens/{issued.json()['id']}").status_code == 200
+    assert at["A"].get("/api/v1/patients", headers=bearer).status_code == 401
+    _within_notice_delay(lambda: at["B"].get("/api/v1/patients", headers=bearer)
+                         .status_code == 401)
+    for client in (*at.values(), admin_a):
+        client.close()

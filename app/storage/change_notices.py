@@ -13,16 +13,19 @@ proved the response cache current was one round trip, 0.3-4 ms on a loaded machi
 So a commit on this connection (a route's write: a token revoked, a patient registered)
 changes the version at once; a commit anywhere else (this console's worker threads and
 recorder, another station) changes it as soon as its notice reaches this connection: the
-server's delivery, measured in ``tests/test_change_notices.py`` and in the README. It fails
-closed: without the trigger on every table, or once the connection broke, there is no version
-here and :func:`app.storage.data_version` reads the snapshot, one round trip, as before; a new
-connection is a new generation, so nothing cached before a break is served after it.
+server's delivery (measured in the README). It fails closed: without the trigger on every
+table, or once the connection broke (the server's FATAL between statements, an error reading,
+or the round trip that proves the link every :data:`PROOF_EVERY_S` while requests come), there
+is no version here and :func:`app.storage.data_version` reads the snapshot, one round trip, as
+before; a new connection is a new generation, so nothing cached before a break is served after
+it.
 """
 
 from __future__ import annotations
 
 import itertools
 import logging
+import time
 
 import psycopg
 
@@ -38,6 +41,9 @@ _TABLES = ("SELECT c.relname FROM pg_class c JOIN pg_namespace n ON n.oid = c.re
 _WITHOUT_TRIGGER = _TABLES + (" AND NOT EXISTS (SELECT 1 FROM pg_trigger t WHERE t.tgrelid ="
                               f" c.oid AND t.tgname = '{TRIGGER}' AND t.tgenabled <> 'D')"
                               " ORDER BY 1")
+# A connection can break without telling (a cable pulled): at most this long after the last
+# proof, a round trip proves it still up, so a silent break is seen within it.
+PROOF_EVERY_S = 1.0
 _generations = itertools.count(1)
 
 
@@ -58,13 +64,20 @@ def tables_without_notices(conn: psycopg.Connection) -> list[str]:
 class ChangeNotices:
     """The notices one connection (the latest it was attached to) has received."""
 
-    def __init__(self):
+    def __init__(self, *, proof_every_s: float = PROOF_EVERY_S):
         self._conn: psycopg.Connection | None = None
         self._generation = 0
         self._received = 0
+        self._proof_every_s = proof_every_s
+        self._proved_at = 0.0
 
     def _count(self, _notify) -> None:
         self._received += 1
+
+    def _server_said(self, diagnostic) -> None:
+        """A FATAL that arrives between statements: the server is ending this connection."""
+        if diagnostic.severity_nonlocalized in ("FATAL", "PANIC"):
+            self._conn = None
 
     def attach(self, conn: psycopg.Connection) -> None:
         """LISTEN on ``conn`` (a new connection: a new generation). Not when a table lacks the
@@ -77,8 +90,10 @@ class ChangeNotices:
                         TRIGGER)
             return
         conn.add_notify_handler(self._count)       # notices read while a statement runs
+        conn.add_notice_handler(self._server_said)
         conn.execute(f"LISTEN {CHANNEL}")
         self._generation, self._received = next(_generations), 0
+        self._proved_at = time.monotonic()
         self._conn = conn
 
     def version(self, conn: psycopg.Connection) -> tuple[int, int] | None:
@@ -89,9 +104,14 @@ class ChangeNotices:
         pgconn = conn.pgconn
         try:
             pgconn.consume_input()
-        except psycopg.OperationalError:
-            self._conn = None                       # the next statement reconnects
+            while pgconn.notifies() is not None:      # (a FATAL goes to _server_said)
+                self._received += 1
+            now = time.monotonic()
+            if now - self._proved_at > self._proof_every_s:
+                conn.execute("SELECT 1")              # the link is up: the notices flow
+                self._proved_at = now
+        except psycopg.Error:
+            self._conn = None                         # the next statement reconnects
+        if self._conn is None:
             return None
-        while pgconn.notifies() is not None:
-            self._received += 1
         return self._generation, self._received

@@ -213,7 +213,7 @@ class PgDatabase:
         (:mod:`app.storage.change_notices`); None without notices: read the snapshot."""
         if self._notices is None or self._own is None:
             return None
-        return self._notices.version(self._own)
+        return self._notices.version(self._own_connection())
 
     @contextlib.contextmanager
     def _connection(self):
