@@ -22,7 +22,7 @@ from pathlib import Path
 import sqlite_utils
 
 from app.exceptions import ConsoleError
-from app.storage import change_notices, postgres
+from app.storage import change_notices, pg_migrations, postgres
 from app.storage.schema import MIGRATIONS_DIR, applied_migrations, check_known, migration_set
 
 BUSY_TIMEOUT_MS = 5000
@@ -219,7 +219,7 @@ class PostgresStorage(Storage):
     def migrate(self, *, directory: Path = MIGRATIONS_DIR) -> list[str]:
         db = self.connect()
         try:
-            return postgres.migrate(db, self.display, directory)
+            return pg_migrations.migrate(db, self.display, directory)
         finally:
             db.close()
 

@@ -43,7 +43,7 @@ def check_known(applied: list[str], where: str, directory: Path = MIGRATIONS_DIR
 def applied_migrations(db) -> list[str]:
     """The names of the migrations applied to ``db``, in the order applied (either engine)."""
     if getattr(db, "dialect", None) == "postgresql":
-        from app.storage.postgres import applied
+        from app.storage.pg_migrations import applied
         return applied(db)
     return [m.name for m in migration_set().applied(db)]
 
