@@ -4,9 +4,12 @@ The console runs as ``rehab serve`` in a subprocess on a fresh database (a SQLit
 temporary folder; then a database of a throw-away PostgreSQL cluster, when PostgreSQL's server
 programs are installed) with 50 patients and a read token; Debian's ``wrk`` (``apt-get install
 -y wrk``) loads it at 50 and at 5 connections, idle and again while a real-time twin session
-runs. Targets (issue 7): >= 1500 requests/s at 50 connections with p99 <= 100 ms; p99 <= 10 ms
-at 5 connections; on PostgreSQL (issue 20), at least 0.7x SQLite's requests/s at 50
-connections. Each engine also reports the recorder's samples written per second.
+runs. Targets (issue 7), on each engine, idle and beside the session: >= 1500 requests/s at 50
+connections with p99 <= 100 ms; p99 <= 10 ms at 5 connections (each row says whether it met
+its target; none fails the run). On PostgreSQL (issue 20): at least 0.7x the requests/s SQLite
+served at 50 connections in the same run, idle and beside the session (the PostgreSQL rows'
+target is 1 / (0.7 x SQLite's idle requests/s)). Each engine also reports the recorder's
+samples written per second.
 """
 
 from __future__ import annotations
