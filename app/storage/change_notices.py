@@ -7,7 +7,7 @@ PostgreSQL delivers a notification to every listening session when the writing t
 commits (one per transaction, whatever and however much it wrote), and to the writing session
 itself before its COMMIT returns. The event loop's connection LISTENs (:class:`ChangeNotices`);
 its data version is ``(listening generation, notices received)``: reading it is libpq's
-non-blocking read of what the server has already sent (about 3 µs, where the snapshot that
+non-blocking read of what the server has already sent (2-8 µs, where the snapshot that
 proved the response cache current was one round trip, 0.3-4 ms on a loaded machine).
 
 So a commit on this connection (a route's write: a token revoked, a patient registered)
