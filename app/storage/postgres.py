@@ -10,8 +10,8 @@ share; :func:`postgres_sql` rewrites the few places where SQLite's text differs:
   ``LIKE``;
 - a ``BEFORE UPDATE/DELETE ... SELECT RAISE(ABORT, msg)`` trigger calls the PL/pgSQL function
   ``rehab_refuse(msg)``, so append-only tables stay append-only;
-- ``json_valid`` and the ``nocase`` collation (ICU, case-insensitive) are created by
-  :data:`BOOTSTRAP` before the first migration.
+- ``json_valid`` and the ``nocase`` collation (ICU, case-insensitive) are created before the
+  first migration (:mod:`app.storage.pg_migrations`).
 
 :class:`PgDatabase` gives the storage functions what they use of a ``sqlite_utils.Database``
 (``execute``, ``executemany``, ``atomic``, ``conn``, ``close``, ``table_names``); an INSERT into
@@ -39,6 +39,8 @@ import psycopg
 import psycopg.errors
 from psycopg_pool import ConnectionPool
 
+from app.storage import change_notices
+
 URL_PREFIXES = ("postgresql://", "postgres://")
 WRITE_LOCK = 20_000_020                # the advisory lock key of "the database's write lock"
 LOCK_TIMEOUT_MS = 5000                 # as SQLite's busy timeout (database.BUSY_TIMEOUT_MS)
@@ -50,21 +52,9 @@ LOCK_TIMEOUT_MS = 5000                 # as SQLite's busy timeout (database.BUSY
 POOL_MAX = 8
 
 # Any transaction's commit changes the snapshot (its xid leaves the in-progress list or moves
-# xmax); the response cache takes it as its "data version".
+# xmax): the response cache's "data version" where the connection has no change notices
+# (app.storage.change_notices), one round trip.
 DATA_VERSION = "SELECT pg_current_snapshot()::text"
-
-BOOTSTRAP = (
-    """CREATE OR REPLACE FUNCTION json_valid(value text) RETURNS boolean
-       LANGUAGE plpgsql IMMUTABLE AS $$
-       BEGIN PERFORM value::json; RETURN true; EXCEPTION WHEN others THEN RETURN false; END $$""",
-    """CREATE OR REPLACE FUNCTION rehab_refuse() RETURNS trigger LANGUAGE plpgsql AS $$
-       BEGIN RAISE EXCEPTION '%', TG_ARGV[0] USING ERRCODE = 'integrity_constraint_violation';
-       END $$""",
-    """DO $$ BEGIN
-         CREATE COLLATION nocase (provider = icu, locale = 'und-u-ks-level2',
-                                  deterministic = false);
-       EXCEPTION WHEN duplicate_object THEN NULL; END $$""",
-)
 
 _LITERAL = re.compile(r"('(?:[^']|'')*')")
 _TRIGGER = re.compile(r"CREATE\s+TRIGGER\s+(\w+)\s+BEFORE\s+(UPDATE|DELETE)\s+ON\s+(\w+)\s+"
@@ -176,10 +166,13 @@ class PgDatabase:
 
     def __init__(self, *, connection: psycopg.Connection | None = None,
                  connection_pool: ConnectionPool | None = None, identity_tables=None,
-                 reconnect=None):
+                 reconnect=None, notices: change_notices.ChangeNotices | None = None):
         self._own, self._pool, self._reconnect = connection, connection_pool, reconnect
         self._held: psycopg.Connection | None = None
         self._identity = identity_tables
+        self._notices = notices
+        if notices is not None:
+            self._listen(connection)
 
     @property
     def conn(self) -> PgDatabase:
@@ -192,7 +185,22 @@ class PgDatabase:
     def _own_connection(self) -> psycopg.Connection:
         if self._own.broken and self._reconnect is not None:    # the server restarted
             self._own = self._reconnect()
+            if self._notices is not None:
+                self._listen(self._own)
         return self._own
+
+    def _listen(self, conn: psycopg.Connection) -> None:
+        try:
+            self._notices.attach(conn)
+        except psycopg.Error as exc:
+            raise _db_api_error(exc) from exc
+
+    def change_version(self) -> tuple[int, int] | None:
+        """The connection's data version from its change notices, read without a round trip
+        (:mod:`app.storage.change_notices`); None without notices: read the snapshot."""
+        if self._notices is None or self._own is None:
+            return None
+        return self._notices.version(self._own_connection())
 
     @contextlib.contextmanager
     def _connection(self):
@@ -274,38 +282,3 @@ class PgDatabase:
     def close(self) -> None:
         if self._own is not None:
             self._own.close()
-
-
-# -- migrations ------------------------------------------------------------------------------------
-MIGRATIONS_TABLE = "schema_migrations"
-
-
-def applied(db: PgDatabase) -> list[str]:
-    if MIGRATIONS_TABLE not in db.table_names():
-        return []
-    return [r[0] for r in db.execute(f"SELECT name FROM {MIGRATIONS_TABLE} ORDER BY id")]
-
-
-def migrate(db: PgDatabase, where: str, directory) -> list[str]:
-    """Apply the pending numbered migrations (the functions SQLite runs), each in its own
-    transaction under the write lock: consoles starting together migrate once. Returns the
-    names applied."""
-    from app.storage.schema import check_known, migration_functions
-    with db.transaction(exclusive=True):
-        for statement in BOOTSTRAP:
-            db.execute(statement)
-        db.execute(f"CREATE TABLE IF NOT EXISTS {MIGRATIONS_TABLE} (id INTEGER PRIMARY KEY, "
-                   "name TEXT NOT NULL UNIQUE, applied_at TEXT NOT NULL)")
-    done = []
-    for name, fn in migration_functions(directory):
-        with db.transaction(exclusive=True):
-            names = applied(db)
-            check_known(names, where, directory)
-            if name in names:
-                continue
-            fn(db)
-            db.execute(f"INSERT INTO {MIGRATIONS_TABLE} (name, applied_at) VALUES (?, "
-                       "to_char(now() AT TIME ZONE 'UTC', 'YYYY-MM-DD HH24:MI:SS.US+00:00'))",
-                       (name,))
-            done.append(name)
-    return done
