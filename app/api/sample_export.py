@@ -13,10 +13,11 @@ Numbers are formatted by Arrow's CSV writer (C++, shortest round-trip text, abou
 replacement; a batch holding a non-finite value is formatted in Python (it becomes null).
 
 The documents (column names from :data:`app.motion.samples.CHANNELS`, the one converter to
-degrees): JSON ``{session_id, joints, window, k, t_s, phase, q_deg, q_cmd_deg, qd_deg_s,
-qd_cmd_deg_s, tau_motor_nm, tau_interaction_nm, anatomical_deg}``; CSV and Parquet with the
-columns ``k, t_s, phase`` and one per channel and joint, ``q_deg[<joint>]``; a non-finite value
-is JSON null, an empty CSV field, a Parquet null. The window: samples with start_s <= t_s <=
+degrees): JSON ``{session_id, joints, window, k, t_s, phase, mode, q_deg, q_cmd_deg, qd_deg_s,
+qd_cmd_deg_s, tau_motor_nm, tau_interaction_nm, tau_cmd_nm, assistance, tau_patient_nm,
+anatomical_deg}``; CSV and Parquet with the columns ``k, t_s, phase``, one per channel and
+joint, ``q_deg[<joint>]``, then ``mode`` (last, so the older columns keep their places); a
+non-finite value is JSON null, an empty CSV field, a Parquet null. The window: samples with start_s <= t_s <=
 end_s, then every n-th of them (the first included).
 """
 
@@ -145,7 +146,8 @@ def write_json(batches, sid: int, robot, window: Window, write: Callable[[str], 
                       "window": window._asdict()}, separators=(",", ":"))[:-1])
     columns = [("k", lambda k, b: ",".join(map(str, k.tolist()))),
                ("t_s", lambda k, b: _json_rows(b.t_s)),
-               ("phase", lambda k, b: json.dumps(b.phase_names().tolist())[1:-1])]
+               ("phase", lambda k, b: json.dumps(b.phase_names().tolist())[1:-1]),
+               ("mode", lambda k, b: json.dumps(b.mode_names().tolist())[1:-1])]
     for channel in CHANNELS:
         columns.append((channel.edge, lambda k, b, c=channel: _json_rows(
             edge_values(c, b.values[c.name]))))
@@ -174,7 +176,8 @@ def write_json(batches, sid: int, robot, window: Window, write: Callable[[str], 
 
 def table_names(robot) -> list[str]:
     """The CSV's and Parquet's columns."""
-    return ["k", "t_s", "phase"] + [f"{c.edge}[{j}]" for c in CHANNELS for j in robot.joint_names]
+    return (["k", "t_s", "phase"] + [f"{c.edge}[{j}]" for c in CHANNELS
+                                     for j in robot.joint_names] + ["mode"])
 
 
 def _table(k, block: SampleBlock, names: list[str]):
@@ -186,6 +189,7 @@ def _table(k, block: SampleBlock, names: list[str]):
         for j in range(values.shape[1]):
             column = values[:, j]
             arrays.append(pa.array(column, type=pa.float64(), mask=~np.isfinite(column)))
+    arrays.append(pa.array(block.mode_names().tolist(), type=pa.string()))
     return pa.Table.from_arrays(arrays, names=names)
 
 
@@ -253,7 +257,7 @@ def write_parquet(batches, robot, out) -> None:
     import pyarrow.parquet as pq
     names = table_names(robot)
     schema = pa.schema([("k", pa.int64()), ("t_s", pa.float64()), ("phase", pa.string())]
-                       + [(n, pa.float64()) for n in names[3:]])
+                       + [(n, pa.float64()) for n in names[3:-1]] + [("mode", pa.string())])
     sink = pa.PythonFile(_Sink(out), mode="w")
     with pq.ParquetWriter(sink, schema) as writer:    # a row group per batch
         for k, block in batches:

@@ -33,7 +33,7 @@ from app.control.motion_source import (PlannedMotion, first_set_point, motion_ch
                                        motion_length)
 from app.motion.drivers import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
-from app.motion.samples import Sample, channel_values
+from app.motion.samples import MODES, Sample, channel_values
 from app.exceptions import MotionRefused
 from app.safety import SafetyEvent, Supervisor
 from app.trajectory.quintic import Quintic
@@ -229,15 +229,18 @@ class Controller:
                     if event is not None or stopped():
                         return self._protective_stop(event, *self._last_command(recording),
                                                      recording, tick)
+                    sent = None
                     if schedule is None:
                         command(q_cmd, qd_cmd)
                     else:
                         if i in schedule.boundaries:
                             self._begin_repetition(i, recording)
-                        driver.command_interaction(schedule.command(i, i + 1).row(0))
+                        sent = schedule.command(i, i + 1).row(0)
+                        driver.command_interaction(sent)
                     append(state.t_s, phase, state, q_cmd, qd_cmd)
                     if publish is not None and tick % every == 0:
-                        publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
+                        publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running",
+                                          schedule=schedule, sent=sent))
                     sync()
                     tick += 1
                     i += 1
@@ -268,19 +271,20 @@ class Controller:
                     if stopped():
                         return self._protective_stop(None, *self._last_command(recording),
                                                      recording, tick)
+                    sent = None
                     if schedule is None:
                         states = driver.run_block(q_cmd, qd_cmd)
                     else:
                         if offset + first in schedule.boundaries:
                             self._begin_repetition(offset + first, recording)
-                        states = driver.run_block_interaction(
-                            schedule.command(offset + first, offset + start))
+                        sent = schedule.command(offset + first, offset + start)
+                        states = driver.run_block_interaction(sent)
                     n = states.n
                     hit = check(states, q_cmd[:n], qd_cmd[:n], qdd_cmd[:n], ages(states.t_s))
                     done = n if hit is None else hit[0]
                     recording.extend(phase, states.head(done), q_cmd[:done].copy(),
                                      qd_cmd[:done].copy())
-                    self._publish_block(tick, phase, states, q_cmd, qd_cmd, done)
+                    self._publish_block(tick, phase, states, q_cmd, qd_cmd, done, sent)
                     tick += done
                     if hit is not None:
                         driver.rewind(done)
@@ -306,12 +310,14 @@ class Controller:
         rows = slice(self._motion_row + previous, self._motion_row + i)
         schedule.begin_repetition(i, recording.q_cmd[rows], recording.q[rows])
 
-    def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done) -> None:
+    def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done, sent) -> None:
         if self.publish is None:
             return
+        schedule = None if sent is None else self._schedule
         for i in range(-tick % self.publish_every, done, self.publish_every):
             self.publish(_snapshot(tick + i, phase, states.row(i), q_cmd[i], qd_cmd[i],
-                                   "running"))
+                                   "running", schedule=schedule,
+                                   sent=None if sent is None else sent.row(i)))
 
     def _last_command(self, recording: Recording):
         """Where a stop brakes from: the last set-point; in an interaction mode the measured
@@ -375,7 +381,14 @@ def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:
 
 
 def _snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
-              reason: str | None = None) -> Sample:
-    """What subscribers get: one sample (SI units, arrays copied) and the run's status."""
-    return Sample(tick, float(state.t_s), phase, channel_values(state, q_cmd, qd_cmd), status,
-                  reason)
+              reason: str | None = None, *, schedule=None, sent=None) -> Sample:
+    """What subscribers get: one sample (SI units, arrays copied) and the run's status; with
+    the interaction ``schedule`` and the command ``sent`` at that tick, its mode, assistance
+    and commanded torque (else position control: passive)."""
+    if sent is None:
+        return Sample(tick, float(state.t_s), phase, channel_values(state, q_cmd, qd_cmd),
+                      status, reason)
+    mode = schedule.settings.mode
+    values = channel_values(state, q_cmd, qd_cmd, command=sent,
+                            assistance=schedule.assistance if mode == "assist" else None)
+    return Sample(tick, float(state.t_s), phase, values, status, reason, MODES.index(mode))

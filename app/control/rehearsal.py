@@ -34,10 +34,7 @@ def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
     heartbeat = _ConsoleInTheLoop(driver, console_lost_at_s)
     supervisor = Supervisor(limits, robot.joint_names, driver.period_s, arm_weight=arm_weight)
     if interaction is not None:
-        settings = interaction.settings
-        supervisor.set_mode(settings.mode, power_max_w=settings.power_max_w,
-                            weight_share=1.0 if settings.mode == "assist"
-                            else settings.weight_support)
+        interaction.settings.supervise(supervisor)
     controller = Controller(driver, supervisor, heartbeat=heartbeat, block_ticks=block_ticks,
                             back_off=back_off, publish=publish, publish_every=publish_every)
     try:

@@ -192,6 +192,12 @@ class CanopenDriver:
         self._loop_gains = (omega ** 2 * inertia, 2.0 * omega * inertia)
         self._law = law.table()
 
+    @property
+    def torque_limits_nm(self) -> np.ndarray:
+        """Each joint's torque limit [N·m] (dof,): the motor's rated torque through its reducer,
+        the drives' max torque (0x6072) at its default 1000 ‰, where CST saturates."""
+        return np.array([j.nm_per_per_mille * 1000.0 for j in self.units.joints])
+
     def compensation(self) -> tuple[np.ndarray, np.ndarray]:
         """The friction the law compensates [N·m], [N·m·s/rad] (dof,): none here (the site file
         has no friction model of the drives)."""

@@ -25,8 +25,8 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from app.exceptions import InvalidInput
+from app.motion.samples import MODES
 
-MODES = ("passive", "transparent", "assist", "resist")
 FULL_ASSIST_ERROR_RAD = math.radians(10.0)   # full stiffness: the torque limit at this error
 _DAMPING_RATIO = 0.7
 
@@ -80,6 +80,13 @@ class ModeSettings:
     @property
     def interactive(self) -> bool:
         return self.mode != "passive"
+
+    def supervise(self, supervisor) -> None:
+        """Set ``supervisor`` (an :class:`app.safety.Supervisor`) to this mode: in assist the
+        robot may carry the arm's whole weight, in transparent and resist ``weight_support``
+        of it."""
+        supervisor.set_mode(self.mode, power_max_w=self.power_max_w,
+                            weight_share=1.0 if self.mode == "assist" else self.weight_support)
 
     def check_resistance(self, limits, joint_names) -> None:
         """Resist mode: the viscous resistance at the velocity cap, plus the elastic one across

@@ -59,20 +59,25 @@ def configure_driver(driver, limits, settings: ModeSettings) -> None:
 
 
 def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
-                 assistance=None) -> InteractionSchedule:
-    """The run's interaction schedule, repetitions from the plan's cycles."""
-    return InteractionSchedule(settings, motion,
-                               boundaries=repetition_ticks(plan, driver.period_s),
+                 assistance=None, repetitions=None) -> InteractionSchedule:
+    """The run's interaction schedule, repetitions from the plan's cycles (or the ticks
+    ``repetitions`` where they start, when no plan is at hand)."""
+    if repetitions is None:
+        repetitions = repetition_ticks(plan, driver.period_s)
+    return InteractionSchedule(settings, motion, boundaries=repetitions,
                                torque_limit_nm=driver.torque_limits_nm,
                                inertia_kg_m2=joint_inertia(driver),
                                arm_weight=arm_weight, period_s=driver.period_s,
                                assistance=assistance)
 
 
-def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
-    """An active simulated patient in the twin, following the plan from now; its internal
-    model of the arm is the twin's own (``driver.arm``)."""
-    rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s),
+def bind_patient(driver, plan, motion, patient: ActivePatient, *, keyframes=None) -> None:
+    """An active simulated patient in the twin, following the plan from now (its keyframes,
+    or their ticks ``keyframes`` when no plan is at hand); its internal model of the arm is
+    the twin's own (``driver.arm``)."""
+    if keyframes is None:
+        keyframes = keyframe_ticks(plan, driver.period_s)
+    rows = intent_rows(motion.q, motion.qd, keyframes,
                        driver.arm.inverse_rows,
                        overshoot_rad=float(np.radians(patient.overshoot_deg)),
                        delay_ticks=round(patient.reaction_delay_s / driver.period_s),
@@ -81,13 +86,15 @@ def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
 
 
 def prepare_interaction(driver, plan, motion, limits, settings: ModeSettings | None,
-                        patient: ActivePatient | None, arm_weight
-                        ) -> InteractionSchedule | None:
-    """Everything an interactive dry run needs on an enabled twin at the motion's start: the
-    active patient bound (when given), the law configured and the schedule (None: passive)."""
+                        patient: ActivePatient | None, arm_weight, *, keyframes=None,
+                        repetitions=None) -> InteractionSchedule | None:
+    """Everything an interactive run needs on an enabled driver at the motion's start: the
+    active patient bound (when given: the twin), the law configured and the schedule (None:
+    passive). ``keyframes``, ``repetitions``: the plan's ticks, where ``plan`` is None (a
+    session's controller process has the trajectory, not the plan)."""
     if patient is not None:
-        bind_patient(driver, plan, motion, patient)
+        bind_patient(driver, plan, motion, patient, keyframes=keyframes)
     if settings is None or not settings.interactive:
         return None
     configure_driver(driver, limits, settings)
-    return schedule_for(driver, plan, motion, settings, arm_weight)
+    return schedule_for(driver, plan, motion, settings, arm_weight, repetitions=repetitions)

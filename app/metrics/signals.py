@@ -8,16 +8,19 @@ from collections.abc import Iterable
 import numpy as np
 
 from app.exceptions import InvalidInput
+from app.motion.samples import CHANNEL, MODES, SampleBlock
 from app.motion.samples import CHANNEL_NAMES as CHANNELS
-from app.motion.samples import SampleBlock
 
 
 @dataclass(frozen=True)
 class SessionSignals:
     """Recorded samples in SI units, in ``k`` order: ``t_s`` (n,) [s]; ``phase`` (n,) str
     ('approach', 'motion', 'stop'); ``q``, ``q_cmd`` (n, dof) [rad]; ``qd``, ``qd_cmd``
-    (n, dof) [rad/s]; ``tau_motor``, ``tau_interaction`` (n, dof) [N·m]. A value the recorder
-    stored as null (non-finite) is NaN."""
+    (n, dof) [rad/s]; ``tau_motor``, ``tau_interaction``, ``tau_cmd``, ``tau_patient`` (n, dof)
+    [N·m]; ``assistance`` (n, dof) 0..1; ``mode`` (n,) str (passive, transparent, assist,
+    resist). A value the recorder stored as null (non-finite) is NaN; a channel left out (a
+    caller's arrays, an older recording) is at its fill (:data:`app.motion.samples.CHANNELS`),
+    the mode passive."""
 
     t_s: np.ndarray
     phase: np.ndarray
@@ -27,6 +30,18 @@ class SessionSignals:
     qd_cmd: np.ndarray
     tau_motor: np.ndarray
     tau_interaction: np.ndarray
+    tau_cmd: np.ndarray | None = None
+    assistance: np.ndarray | None = None
+    tau_patient: np.ndarray | None = None
+    mode: np.ndarray | None = None
+
+    def __post_init__(self):
+        n, dof = self.q.shape[0], (self.q.shape[1] if self.q.ndim == 2 else 0)
+        for name in CHANNELS:
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full((n, dof), CHANNEL[name].fill))
+        if self.mode is None:
+            object.__setattr__(self, "mode", np.full(n, MODES[0]))
 
     @classmethod
     def from_samples(cls, rows: Iterable[dict], *, dof: int) -> SessionSignals:
@@ -35,13 +50,14 @@ class SessionSignals:
         arrays = {name: np.array([r[name] for r in rows], dtype=float).reshape(len(rows), dof)
                   for name in CHANNELS}
         return cls(t_s=np.array([r["t_s"] for r in rows], dtype=float),
-                   phase=np.array([r["phase"] for r in rows], dtype=str), **arrays)
+                   phase=np.array([r["phase"] for r in rows], dtype=str),
+                   mode=np.array([r.get("mode", MODES[0]) for r in rows], dtype=str), **arrays)
 
     @classmethod
     def from_block(cls, block: SampleBlock) -> SessionSignals:
         """From the stored samples (:func:`app.storage.samples.read_samples`)."""
         return cls(t_s=np.asarray(block.t_s, dtype=float),
-                   phase=block.phase_names().astype(str),
+                   phase=block.phase_names().astype(str), mode=block.mode_names().astype(str),
                    **{name: np.asarray(block.values[name], dtype=float) for name in CHANNELS})
 
     @classmethod
@@ -50,8 +66,9 @@ class SessionSignals:
         n = len(columns["t_s"])
         return cls(t_s=np.array(columns["t_s"], dtype=float),
                    phase=np.array(columns["phase"], dtype=str),
+                   mode=np.array(columns["mode"], dtype=str) if "mode" in columns else None,
                    **{name: np.array(columns[name], dtype=float).reshape(n, dof)
-                      for name in CHANNELS})
+                      for name in CHANNELS if name in columns})
 
     @property
     def n(self) -> int:
@@ -70,7 +87,7 @@ class SessionSignals:
         if mask.shape != (self.n,):
             raise InvalidInput("mask", f"shape {mask.shape}", f"shape ({self.n},)")
         return SessionSignals(**{name: getattr(self, name)[mask]
-                                 for name in ("t_s", "phase", *CHANNELS)})
+                                 for name in ("t_s", "phase", "mode", *CHANNELS)})
 
     def motion(self) -> SessionSignals:
         """The exercise itself: the 'motion' phase (without the approach to the start pose)."""

@@ -4,10 +4,10 @@ of the application, so control, safety, twin, drives, sessions and storage can a
 
 from app.motion.drivers import (BlockDriver, Driver, DriverFault, InteractionBlockDriver,
                                 InteractionDriver, JointState, JointStates)
-from app.motion.samples import (CHANNEL_NAMES, CHANNELS, PHASES, Channel, Sample, SampleBlock,
-                                channel_values, edge_values)
+from app.motion.samples import (CHANNEL_NAMES, CHANNELS, MODES, PHASES, Channel, Sample,
+                                SampleBlock, channel_values, edge_values, filled)
 
 __all__ = ["BlockDriver", "CHANNELS", "CHANNEL_NAMES", "Channel", "Driver", "DriverFault",
            "InteractionBlockDriver", "InteractionDriver",
-           "JointState", "JointStates", "PHASES", "Sample", "SampleBlock", "channel_values",
-           "edge_values"]
+           "JointState", "JointStates", "MODES", "PHASES", "Sample", "SampleBlock", "channel_values",
+           "edge_values", "filled"]

@@ -52,6 +52,24 @@ class DriverSpec:
 
 
 @dataclass(frozen=True)
+class InteractionRun:
+    """A session's interaction for the controller process: ``settings`` (an
+    :class:`app.interaction.ModeSettings`), the twin's simulated ``patient`` (an
+    :class:`app.twin.active_patient.ActivePatient`, None: the arm's tone alone), and the
+    plan's ``keyframe_ticks`` and ``repetition_ticks`` at the control period (the controller
+    process has the trajectory, not the plan)."""
+
+    settings: object
+    patient: object | None
+    keyframe_ticks: tuple[int, ...]
+    repetition_ticks: tuple[int, ...]
+
+    @property
+    def mode(self) -> str:
+        return self.settings.mode
+
+
+@dataclass(frozen=True)
 class RunRequest:
     """One session's motion for the controller process.
 
@@ -59,7 +77,8 @@ class RunRequest:
     trajectory's segments, sampled by each process as its loop reaches them: kilobytes however
     long the session) or a ``Motion`` of arrays (n, dof) [rad, rad/s, rad/s²]; limits: the
     SafetyLimits to enforce; dry_run: the twin spec for the fast-mode rehearsal that runs ahead
-    of the real run (None: no rehearsal); record_every: control ticks per recorded sample.
+    of the real run (None: no rehearsal); record_every: control ticks per recorded sample;
+    interaction: the mode and the twin's active patient (None: passive, the arm's tone alone).
     """
 
     session_id: int
@@ -68,6 +87,7 @@ class RunRequest:
     driver: DriverSpec
     dry_run: DriverSpec | None
     record_every: int = 10
+    interaction: InteractionRun | None = None
 
     @property
     def q0(self) -> np.ndarray:

@@ -12,33 +12,28 @@ run still in transit on the other pipe): it is remembered, and every run is chec
 against the e-stop latch and against shutdown before the rehearsal, while it builds its lead and
 at the hand-over to the controller (under one lock, so a stop either finds the controller or is
 found by the run). The rehearsal runs ahead of the real run in a process of its own
-(:mod:`app.sessions.rehearsal_ahead`); a stop of the real run ends it too.
+(:mod:`app.sessions.rehearsal_ahead`); a stop of the real run ends it too. One run, its
+interaction mode included, is :func:`app.sessions.session_run.run_session`.
 An e-stop latches until the explicit resume and cancels every queued run. The server gone (a pipe
 at EOF) latches for good and drains the queue: nothing starts after it.
 """
 
 from __future__ import annotations
 
-import contextlib
 import queue
 import threading
 import time
 import traceback
-from dataclasses import replace
 
-from app.control.controller import Controller, Heartbeat, MotionRefused
+from app.control.controller import Controller, Heartbeat
 from app.motion.drivers import DriverFault
-from app.motion.messages import Report, SamplesMessage
-from app.motion.samples import SampleBlock
-from app.control.summary import run_summary
-from app.safety import Supervisor
+from app.motion.messages import Report
 from app.safety.supervisor import ResumeRefused, check_resume
 from app.sessions.rehearsal_ahead import AheadRehearsal
 from app.sessions.rehearsal_process import RehearsalProcess
 from app.sessions.runs import DriverSpec, RunRequest
-from app.twin.pacing import realtime_priority
+from app.sessions.session_run import run_session
 
-SAMPLE_BLOCK = 2           # recorded samples per message: 20 ms at 100 Hz (live at 50 Hz)
 CANCELLED_KEPT = 256       # stops remembered for sessions not (yet) seen; the oldest go first
 
 
@@ -53,25 +48,6 @@ class SharedHeartbeat(Heartbeat):
 
     def age_s(self) -> float:
         return time.monotonic() - self._value.value
-
-
-class _Publisher:
-    """Collects the controller's published samples into blocks and ships them: every published
-    sample (the braking of every stop too) is a recorded one, k counting from 0."""
-
-    def __init__(self, events, session_id: int):
-        self.events, self.session_id, self.samples, self.k = events, session_id, [], 0
-
-    def __call__(self, sample) -> None:
-        self.samples.append(replace(sample, k=self.k))
-        self.k += 1
-        if len(self.samples) >= SAMPLE_BLOCK:
-            self.flush()
-
-    def flush(self) -> None:
-        if self.samples:
-            self.events.put(SamplesMessage(self.session_id, SampleBlock.of(self.samples)))
-            self.samples = []
 
 
 class ControllerWorker:
@@ -256,7 +232,7 @@ class ControllerWorker:
             self.driver.close()
         self.rehearsals.close()
 
-    def _driver_for(self, request: RunRequest):
+    def driver_for(self, request: RunRequest):
         """The twin is built per session (the patient's arm is in it); a real robot persists."""
         spec = request.driver
         if self.driver is not None and spec == self.driver_spec and spec.kind != "twin":
@@ -267,7 +243,7 @@ class ControllerWorker:
         self.driver.enable()
         return self.driver
 
-    def _take_up(self, sid: int, controller: Controller | None = None, *,
+    def take_up(self, sid: int, controller: Controller | None = None, *,
                  ahead: AheadRehearsal | None = None) -> bool:
         """The checkpoint before each step towards motion: False (and the session reported) when
         a stop, the e-stop latch or shutdown forbids it. With ``controller``, a pass also hands
@@ -284,80 +260,23 @@ class ControllerWorker:
                                                  "stop_reason": refusal[1]}))
         return refusal is None
 
+    def refused(self, sid: int) -> bool:
+        """Whether a stop, the e-stop latch or shutdown now forbids session ``sid`` to move."""
+        with self._lock:
+            return self._refusal(sid) is not None
+
+    def latch(self, reason: str) -> None:
+        """A supervisor stop latches until the explicit resume (the first reason stays)."""
+        with self._lock:
+            self.latched = self.latched or reason
+
     def _run(self, request: RunRequest) -> None:
         sid = request.session_id
         with self._lock:
             self.pending.discard(sid)
             self.current, self.controller = sid, None
-        if not self._take_up(sid):
-            return
-        motion = request.motion
-        self.robot, self.limits = request.driver.robot(), request.limits
-        self.arm_weight = request.driver.arm_weight()
-        names = self.robot.joint_names
-        driver = self._driver_for(request)
-        ahead = None                    # the rehearsal ahead of motion (rehearsal_ahead.py)
-        if request.dry_run is not None:
-            ahead = self._rehearse(request, motion)
-            if ahead.lead_after_s is None:      # ended before it had the lead, or a stop came
-                dry_run = ahead.finish()
-                if self._take_up(sid):
-                    self.events.put(Report("done", sid, {
-                        "status": "aborted",
-                        "stop_reason": f"refused by the twin dry run: {dry_run['stop_reason']}"}))
-                return
-            if not self._take_up(sid, ahead=ahead):
-                return
-        driver.enable()                 # holds the pose and restarts real-time pacing
-        supervisor = Supervisor(request.limits, names, driver.period_s,
-                                arm_weight=self.arm_weight)
-        publisher = _Publisher(self.events, sid)
-        controller = Controller(driver, supervisor, heartbeat=self.heartbeat,
-                                publish=publisher, publish_every=request.record_every)
-        gate = None if ahead is None else ahead.gate_for(controller, driver.read().q,
-                                                         realtime=driver.realtime)
-        if not self._take_up(sid, controller, ahead=ahead):
-            return
-        self.events.put(Report("status", sid, {"status": "running", "started_at": time.time()}))
-        try:
-            with realtime_priority() if driver.realtime else contextlib.nullcontext():
-                result = controller.run(motion, on_tick=gate)
-        except MotionRefused as exc:
-            self.events.put(Report("done", sid, {"status": "aborted", "stop_reason": str(exc)}))
-            return
-        finally:
-            publisher.flush()
-            dry_run = None if ahead is None else ahead.finish()
-        summary = run_summary(result, self.robot)
-        if ahead is not None:
-            ahead.explain(summary, dry_run)
-        pacing = getattr(driver, "pacing_stats", lambda: None)()
-        if pacing is not None:
-            summary["pacing"] = {"periods": pacing.n, "overruns": pacing.overruns,
-                                 "period_error_p50_ms": pacing.period_error_p50_s * 1e3,
-                                 "period_error_p99_ms": pacing.period_error_p99_s * 1e3,
-                                 "period_error_max_ms": pacing.period_error_max_s * 1e3}
-        if result.event is not None:
-            with self._lock:
-                self.latched = self.latched or result.event.message
-            self.events.put(Report("event", sid, summary["event"]))
-        self.events.put(Report("done", sid, summary))
-
-    def _rehearse(self, request: RunRequest, motion) -> AheadRehearsal:
-        """The same motion on a fast twin from the arm's measured pose, with a virtual console,
-        in the rehearsal process; returns once it is a stop's lead ahead (``lead_after_s``
-        set), has ended short of that, or a stop, the e-stop or shutdown came meanwhile."""
-        sid = request.session_id
-        def report(summary: dict) -> None:
-            self.events.put(Report("dry_run", sid, summary))
-        ahead = AheadRehearsal.start(self.rehearsals, request, motion, self.driver.read().q,
-                                     on_result=report)
-
-        def refused() -> bool:
-            with self._lock:
-                return self._refusal(sid) is not None
-        ahead.await_lead(refused)
-        return ahead
+        if self.take_up(sid):
+            run_session(self, request)
 
 
 def listen(connection, worker: ControllerWorker) -> None:

@@ -7,6 +7,10 @@ One row per block of consecutive samples ``k0 .. k0 + n - 1``: ``t_s`` (n float6
 before migration 0005). Blocks of a session never overlap; a block that could not be saved
 leaves a gap in k (and a ``recording_lost`` safety event, :mod:`app.sessions.recorder`).
 ``t0_s`` and ``t1_s`` (first and last t_s) let a window be read without decoding the rest.
+``mode`` (n uint8 codes into the row's ``modes`` names, migration 0010) is the interaction mode
+in effect per sample; NULL in a block stored before it: every sample passive. A channel a block
+lacks (stored before it existed) reads as that channel's ``fill``
+(:func:`app.motion.samples.filled`).
 """
 
 from __future__ import annotations
@@ -17,32 +21,38 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 
 from app.exceptions import InvalidInput
-from app.motion.samples import CHANNEL_NAMES, PHASES, SampleBlock
+from app.motion.samples import CHANNEL_NAMES, MODES, PHASES, SampleBlock, filled
 from app.storage.database import write_transaction
 
 FLOAT = np.dtype("<f8")
 READ_BATCH = 512                  # blocks per query when reading a session
-_COLUMNS = "k0, n, dof, channels, phases, t_s, phase, data"
+_COLUMNS = "k0, n, dof, channels, phases, t_s, phase, data, modes, mode"
 
 
 def encode(block: SampleBlock) -> tuple:
-    """(k0, n, dof, t0_s, t1_s, channels, phases, t_s, phase, data) of a block."""
+    """(k0, n, dof, t0_s, t1_s, channels, phases, t_s, phase, data, modes, mode) of a block."""
     names = tuple(block.values)
     data = np.stack([np.asarray(block.values[name], dtype=FLOAT) for name in names])
     data = np.where(np.isfinite(data), data, np.nan).astype(FLOAT)
     t_s = np.asarray(block.t_s, dtype=FLOAT)
     return (int(block.k0), block.n, block.dof, float(t_s[0]), float(t_s[-1]),
             json.dumps(names), json.dumps(list(block.phases)), t_s.tobytes(),
-            np.asarray(block.phase, dtype=np.uint8).tobytes(), data.tobytes())
+            np.asarray(block.phase, dtype=np.uint8).tobytes(), data.tobytes(),
+            json.dumps(list(MODES)), np.asarray(block.mode, dtype=np.uint8).tobytes())
 
 
-def decode(k0, n, dof, channels, phases, t_s, phase, data) -> SampleBlock:
+def decode(k0, n, dof, channels, phases, t_s, phase, data, modes=None,
+           mode=None) -> SampleBlock:
     names = json.loads(channels)
     values = np.frombuffer(data, dtype=FLOAT).reshape(len(names), n, dof)
+    codes = None
+    if mode is not None:              # stored names onto MODES (an unknown one fails loudly)
+        remap = np.array([MODES.index(name) for name in json.loads(modes)], dtype=np.uint8)
+        codes = remap[np.frombuffer(mode, dtype=np.uint8)]
     return SampleBlock(int(k0), np.frombuffer(t_s, dtype=FLOAT),
                        np.frombuffer(phase, dtype=np.uint8),
-                       {name: values[i] for i, name in enumerate(names)},
-                       tuple(json.loads(phases)))
+                       filled({name: values[i] for i, name in enumerate(names)}, n, dof),
+                       tuple(json.loads(phases)), codes)
 
 
 def next_k(db, sid: int) -> int:
@@ -69,8 +79,8 @@ def append_blocks(db, sid: int, blocks: Iterable[SampleBlock]) -> int:
             rows.append((sid, *encode(merged)))
             after = merged.k0 + merged.n
         db.conn.executemany("INSERT INTO sample_blocks (session_id, k0, n, dof, t0_s, t1_s, "
-                            "channels, phases, t_s, phase, data) VALUES "
-                            "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
+                            "channels, phases, t_s, phase, data, modes, mode) VALUES "
+                            "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
     return sum(b.n for b in blocks)
 
 
@@ -107,16 +117,11 @@ def iter_blocks(db, sid: int, *, k_last: int | None = None, start_s: float | Non
         for row in rows:
             block = decode(*row)
             if k_last is not None and block.k0 + block.n - 1 > k_last:
-                block = _head(block, k_last - block.k0 + 1)
+                block = block.head(k_last - block.k0 + 1)
             yield block
         if len(rows) < batch:
             return
         last = rows[-1][0]
-
-
-def _head(block: SampleBlock, n: int) -> SampleBlock:
-    return SampleBlock(block.k0, block.t_s[:n], block.phase[:n],
-                       {name: v[:n] for name, v in block.values.items()}, block.phases)
 
 
 def read_samples(db, sid: int, dof: int) -> SampleBlock:
@@ -136,8 +141,9 @@ def last_k(db, sid: int) -> int:
 
 # -- rows: a sample at a time (tests, small tools) -------------------------------------------
 def append_samples(db, sid: int, rows: Iterable[tuple]) -> int:
-    """Store rows ``(k, t_s, phase, q, q_cmd, qd, qd_cmd, tau_motor, tau_interaction)`` (arrays
-    as lists, phase a name) in one transaction, as blocks of consecutive k; how many."""
+    """Store rows ``(k, t_s, phase, q, q_cmd, qd, qd_cmd, tau_motor, tau_interaction, …)``
+    (arrays as lists in :data:`CHANNEL_NAMES` order, phase a name; channels left off at their
+    fill, the mode passive) in one transaction, as blocks of consecutive k; how many."""
     rows = list(rows)
     if not rows:
         return 0
@@ -154,20 +160,22 @@ def _rows_block(rows: list[tuple]) -> SampleBlock:
     for row in rows:
         if str(row[2]) not in phases:
             phases.append(str(row[2]))
+    given = CHANNEL_NAMES[:len(rows[0]) - 3]
     values = {name: np.array([[np.nan if v is None else v for v in row[3 + i]] for row in rows],
-                             dtype=float) for i, name in enumerate(CHANNEL_NAMES)}
+                             dtype=float) for i, name in enumerate(given)}
     return SampleBlock(int(rows[0][0]), np.array([float(r[1]) for r in rows]),
                        np.array([phases.index(str(r[2])) for r in rows], dtype=np.uint8),
-                       values, tuple(phases))
+                       filled(values, len(rows), len(rows[0][3])), tuple(phases))
 
 
 def iter_samples(db, sid: int) -> Iterator[dict]:
-    """The session's samples in k order as dicts ``{k, t_s, phase, <channel>: list}`` (SI; a
-    non-finite value as None)."""
+    """The session's samples in k order as dicts ``{k, t_s, phase, mode, <channel>: list}``
+    (SI; a non-finite value as None)."""
     for block in iter_blocks(db, sid):
-        names = block.phase_names()
+        names, modes = block.phase_names(), block.mode_names()
         lists = {name: [[None if v != v else v for v in row] for row in values.tolist()]
                  for name, values in block.values.items()}
         for i in range(block.n):
             yield {"k": block.k0 + i, "t_s": float(block.t_s[i]), "phase": str(names[i]),
+                   "mode": str(modes[i]),
                    **{name: rows[i] for name, rows in lists.items()}}

@@ -36,6 +36,7 @@ from app.prescribing.plans import rom_profile
 from app.prescribing.robots import check_side, fitted_robot, patient_body_mass
 from app.safety import limits_for
 from app.safety.supervisor import ResumeRefused
+from app.sessions.interaction_start import mode_of, session_interaction
 from app.sessions.manager import ControllerDown, SessionBusy
 from app.sessions.runs import DriverSpec, RunRequest
 from app.storage import write_transaction
@@ -101,10 +102,6 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
         raise InvalidInput("driver", body.driver, "twin (this console was started without "
                            "`rehab serve --driver canopen`)")
     prescription = prescription_store.require_prescription(db, pid)
-    mode = (prescription.get("interaction") or {}).get("mode", "passive")
-    if mode != "passive":               # fail closed: the session worker runs passive motion
-        raise InvalidInput("interaction.mode", mode, "passive for a session in this version "
-                           "(rehearse the interaction modes with `rehab simulate --mode`)")
     patient = patient_store.require_patient(db, prescription["patient_id"])
     robot = fitted_robot(prescription["robot"], prescription["segments_m"])
     check_side(robot, patient)
@@ -116,17 +113,23 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     rom = rom_profile(robot, rom_row or prescription["rom"])
     limits = limits_for(robot, rom, interaction_max_nm=body.interaction_max_nm,   # ceilings
                         heartbeat_timeout_s=settings.heartbeat_timeout_s)
+    interaction, tone = session_interaction(
+        prescription.get("interaction"), driver=body.driver, patient_model=body.patient_model,
+        patient_capacity=body.patient_capacity, patient_overshoot_deg=body.patient_overshoot_deg,
+        plan=plan, period_s=1.0 / settings.control_rate_hz, limits=limits,
+        joint_names=robot.joint_names)
     mass, mass_source = patient_body_mass(patient)
     arm = {"body_mass_kg": mass, "body_mass_source": mass_source}
     twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
-                patient_model=body.patient_model, body_mass_kg=mass,
+                patient_model=tone, body_mass_kg=mass,
                 control_period_s=1.0 / settings.control_rate_hz)
     driver = DriverSpec(kind=body.driver, realtime=body.realtime, can={
         "interface": settings.can_interface, "channel": settings.can_channel}, **twin)
     with write_transaction(db):
         session = store.create_session(db, prescription_id=pid, patient_id=patient["id"],
                                        driver=body.driver, realtime=body.realtime,
-                                       created_by=principal.label, metrics={"arm": arm},
+                                       created_by=principal.label,
+                                       metrics={"arm": arm, "mode": mode_of(interaction)},
                                        station=settings.station)
         audit(request, db, principal, "session.start", patient_id=patient["id"],
               after={"session": session["id"], "prescription": pid, **body.model_dump(),
@@ -135,7 +138,8 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     run = RunRequest(session_id=session["id"], motion=motion, limits=limits, driver=driver,
                      dry_run=DriverSpec(kind="twin", realtime=False, **twin),
                      record_every=max(1, round(settings.control_rate_hz
-                                               / settings.record_rate_hz)))
+                                               / settings.record_rate_hz)),
+                     interaction=interaction)
     try:
         await in_thread(manager.run, run)
     except (SessionBusy, ControllerDown) as exc:

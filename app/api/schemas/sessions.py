@@ -19,8 +19,16 @@ class SessionStart(Input):
 
     driver: Literal["twin", "canopen"] = "twin"
     realtime: bool = Field(True, description="pace the twin to the wall clock (live sessions)")
-    patient_model: Literal["relaxed", "spastic", "stiff"] = Field(
-        "relaxed", description="the twin's arm (twin driver and the dry run)")
+    patient_model: Literal["relaxed", "spastic", "stiff", "active"] | None = Field(
+        None, description="the twin's arm (twin driver and the dry run); active: the simulated "
+        "patient who moves the arm himself (twin only). Default: active in an interaction "
+        "mode on the twin, else relaxed")
+    patient_capacity: float | None = Field(
+        None, allow_inf_nan=False, description="active patient: capacity 0..1 of a healthy "
+        "adult's effort (default 1)")
+    patient_overshoot_deg: float | None = Field(
+        None, allow_inf_nan=False, description="active patient: aim this far past every "
+        "keyframe [deg] (tests the ROM walls; default 0)")
     interaction_max_nm: Threshold | dict[Text(40), Threshold] | None = Field(
         None, description="spasm protection: the largest resistance (interaction torque minus "
         "the arm's weight) [N·m], one number for every joint or per joint id over the "
