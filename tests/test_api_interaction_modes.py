@@ -1,6 +1,6 @@
 """The interaction mode per prescription through the server: stored with the prescription,
-validated (422 naming ``interaction.<field>``), shown on read. (A session refuses a mode the
-session worker does not run yet: tests/test_api_sessions.py.)"""
+validated (422 naming ``interaction.<field>``), shown on read. (Sessions run in the mode:
+tests/test_api_interaction_sessions.py.)"""
 
 import uuid
 

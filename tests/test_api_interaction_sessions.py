@@ -98,7 +98,7 @@ def test_an_assist_session_completes_with_the_work_and_assistance_metrics(clinic
     samples = clinician.get(f"/api/v1/sessions/{session['id']}/samples").json()
     _in_rom(samples)
     outcomes = clinician.get(f"/api/v1/sessions/{session['id']}/metrics").json()
-    interactive = outcomes["interactive"]
+    interactive = outcomes["metrics"]["interactive"]
     assert interactive["mode"] == "assist"
     assert 0 < interactive["robot_work_fraction"] < 1             # both did positive work
     assert interactive["patient_positive_work_j"] > 0

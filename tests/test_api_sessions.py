@@ -1,5 +1,6 @@
 """Sessions end to end: a real uvicorn server, a real SQLite file, the controller process and
-the MuJoCo twin. Start, run to completed, live data, stop with its reason, samples as CSV/JSON."""
+the MuJoCo twin. Start, run to completed, live data, stop with its reason, samples as CSV/JSON.
+(Sessions in the interaction modes: tests/test_api_interaction_sessions.py.)"""
 
 import asyncio
 import csv
@@ -36,14 +37,6 @@ def _wait(client, sid, statuses, timeout_s=60.0):
             return session
         time.sleep(0.05)
     pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
-
-
-def test_a_session_of_an_interactive_prescription_is_refused_naming_the_mode(clinician):
-    _, rx = _prescription(clinician, repetitions=1, duration_s=4,
-                          interaction={"mode": "transparent"})
-    reply = clinician.post(f"/api/v1/prescriptions/{rx}/sessions",
-                           json={"driver": "twin", "realtime": False})
-    assert reply.status_code == 422 and "interaction.mode" in reply.text, reply.text
 
 
 def test_a_session_runs_on_the_twin_to_completed_with_metrics_and_samples(clinician):
@@ -89,6 +82,8 @@ def test_a_realtime_session_streams_live_and_stops_with_its_reason(server, clini
     data = [m for m in messages if "q_deg" in m]
     assert len(data) >= 20                                 # >= 20 Hz over one second
     assert len(data[-1]["q_deg"]) == 6 and len(data[-1]["q_cmd_deg"]) == 6
+    assert data[-1]["mode"] == "passive" and data[-1]["assistance"] == [1.0] * 6
+    assert data[-1]["tau_cmd_nm"] == [None] * 6          # position control: no torque command
     assert data[-1]["t_s"] > data[0]["t_s"]
     reply = clinician.post(f"/api/v1/sessions/{sid}/stop", json={"reason": "patient asked"})
     assert reply.status_code == 200

@@ -12,14 +12,16 @@ from collections import Counter
 
 import numpy as np
 
+from app.metrics.interactive import interactive_outcomes
 from app.metrics.work import robot_work
 from app.metrics.hand import hand_positions_m, movements, path_length_ratio
 from app.metrics.interaction import resistance
 from app.metrics.joints import range_deg, rom_comparison, tracking_error_deg
 from app.metrics.signals import SessionSignals
 
-METRICS_VERSION = 2             # bump when a definition changes: stored outcomes are recomputed
+METRICS_VERSION = 3             # bump when a definition changes: stored outcomes are recomputed
 # 2: "work", the robot's mechanical work on the arm (app.metrics.work.robot_work)
+# 3: "interactive", the mode's figures from the recorded channels (app.metrics.interactive)
 
 
 def _num(value) -> float | None:
@@ -80,8 +82,7 @@ def session_outcomes(signals: SessionSignals, robot, *, rom_joints: dict,
                                          "max_deg": _num(tracking["max_deg"][j])}
                                   for j, name in enumerate(names)} if motion.n else {}},
         "hand": hand,
-        # the patient's torque is not among the recorded channels: the robot's share of the
-        # positive work is the dry run's (rehab simulate), not a session's
+        "interactive": interactive_outcomes(motion, robot, 1.0 / fs if motion.n > 1 else None),
         "work": {key: _num(value) for key, value in robot_work(
             motion.qd, motion.tau_interaction, 1.0 / fs).items()} if motion.n > 1 else
         {"robot_work_j": None, "robot_positive_work_j": None, "interaction_torque_rms_nm": None},

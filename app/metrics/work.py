@@ -39,19 +39,26 @@ def work_summary(recording, period_s: float, joint_names) -> dict:
                 "interaction_torque_rms_nm": 0.0, "interaction_torque_rms_by_joint_nm": {}}
     qd = recording.qd[moving]
     tau = recording.tau_interaction[moving]
-    robot = robot_work(qd, tau, period_s)
+    rms_by_joint = np.sqrt(np.mean(tau ** 2, axis=0))
+    return {**shared_work(qd, tau, recording.tau_patient[moving], period_s),
+            "interaction_torque_rms_by_joint_nm": dict(zip(joint_names,
+                                                           map(float, rms_by_joint)))}
+
+
+def shared_work(qd: np.ndarray, tau_interaction: np.ndarray, tau_patient: np.ndarray,
+                period_s: float) -> dict:
+    """:func:`robot_work` and the patient's part, from samples (n, dof) every ``period_s``:
+    ``patient_work_j``, ``patient_positive_work_j`` and ``robot_work_fraction`` (None each
+    unless the patient's torque is known at every sample)."""
+    robot = robot_work(qd, tau_interaction, period_s)
     robot_positive = robot["robot_positive_work_j"]
-    patient = recording.tau_patient[moving]
-    known = bool(np.isfinite(patient).all())
+    patient = np.asarray(tau_patient, float)
     patient_net = patient_positive = fraction = None
-    if known:
+    if patient.size and np.isfinite(patient).all():
         patient_power = patient * qd
         patient_net = float(patient_power.sum() * period_s)
         patient_positive = float(np.clip(patient_power, 0.0, None).sum() * period_s)
         total = robot_positive + patient_positive
         fraction = float(robot_positive / total) if total > 0 else None
-    rms_by_joint = np.sqrt(np.mean(tau ** 2, axis=0))
     return {**robot, "patient_work_j": patient_net,
-            "patient_positive_work_j": patient_positive, "robot_work_fraction": fraction,
-            "interaction_torque_rms_by_joint_nm": dict(zip(joint_names,
-                                                           map(float, rms_by_joint)))}
+            "patient_positive_work_j": patient_positive, "robot_work_fraction": fraction}

@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass, field
 
 from app.motion.messages import Report
-from app.motion.samples import CHANNELS, edge_values
+from app.sessions.live import LiveFanout, live_message
 from app.sessions.recorder import BUSY_TIMEOUT_MS, PendingWrites, transient
 from app.sessions.runs import RunRequest
 from app.sessions.worker import controller_process_main
@@ -82,9 +82,8 @@ class SessionManager:
 
     def __init__(self, *, settings, storage):
         self.settings, self.storage = settings, storage
-        self._subscribers: dict[int, list[tuple[asyncio.AbstractEventLoop, asyncio.Queue]]] = {}
-        self._listeners: list = []
-        self._lock = threading.Lock()          # guards subscribers and the active session only
+        self.live = LiveFanout()
+        self._lock = threading.Lock()          # guards the active session only
         self._spawn_lock = threading.Lock()    # a restart against shutdown
         self.active: int | None = None
         self.latched: str | None = None
@@ -247,38 +246,15 @@ class SessionManager:
         Commands run in order: a resume sent after it sees the arm where it was put."""
         self._send(("move_by_hand", [float(v) for v in q_rad]))
 
-    # -- live subscribers ------------------------------------------------------------------------
+    # -- live subscribers (app.sessions.live) -------------------------------------------------
     def add_listener(self, listener) -> None:
-        """``listener(session_id, message)`` for every live message of every session, called on
-        the recorder thread: it must return at once (the 3D viewer queues and drops)."""
-        with self._lock:
-            self._listeners.append(listener)
+        self.live.add_listener(listener)
 
     def subscribe(self, session_id: int, loop: asyncio.AbstractEventLoop) -> asyncio.Queue:
-        queue: asyncio.Queue = asyncio.Queue(maxsize=64)
-        with self._lock:
-            self._subscribers.setdefault(session_id, []).append((loop, queue))
-        return queue
+        return self.live.subscribe(session_id, loop)
 
     def unsubscribe(self, session_id: int, queue: asyncio.Queue) -> None:
-        with self._lock:
-            subs = self._subscribers.get(session_id, [])
-            self._subscribers[session_id] = [s for s in subs if s[1] is not queue]
-
-    def _broadcast(self, session_id: int, message: dict) -> None:
-        with self._lock:
-            subs = list(self._subscribers.get(session_id, []))
-            listeners = list(self._listeners)
-        for listener in listeners:
-            try:
-                listener(session_id, message)
-            except Exception:               # a subscriber's bug never stops the recorder
-                log.exception("live listener failed")
-        for loop, inbox in subs:
-            try:
-                loop.call_soon_threadsafe(_offer, inbox, message)
-            except RuntimeError:            # the subscriber's loop has closed
-                self.unsubscribe(session_id, inbox)
+        self.live.unsubscribe(session_id, queue)
 
     # -- what the controller reports --------------------------------------------------------------
     def _start_recorder(self) -> None:
@@ -381,7 +357,7 @@ class SessionManager:
                 time.sleep(0.1)
         log.error("%s; sessions %s interrupted", why, interrupted)
         for sid in interrupted:
-            self._broadcast(sid, {"status": "interrupted", "stop_reason": why})
+            self.live.broadcast(sid, {"status": "interrupted", "stop_reason": why})
 
     def _restart(self) -> None:
         """A new controller, latched on the death, or none (stops stay 503; the recorder waits
@@ -402,11 +378,11 @@ class SessionManager:
         if kind == "samples":
             self.pending.add_samples(sid, payload)
             self._queued = True
-            self._broadcast(sid, _live_message(payload, "running"))
+            self.live.broadcast(sid, live_message(payload, "running"))
         elif kind == "status":
             self.pending.add_update("status", sid, payload)
             self._queued = True
-            self._broadcast(sid, {"status": "running"})
+            self.live.broadcast(sid, {"status": "running"})
         elif kind == "dry_run":
             self.pending.add_update("dry_run", sid, payload)
             self._queued = True
@@ -423,7 +399,7 @@ class SessionManager:
             with self._lock:
                 if self.active == sid:
                     self.active = None
-            self._broadcast(sid, {"status": payload["status"],
+            self.live.broadcast(sid, {"status": payload["status"],
                                   "stop_reason": payload.get("stop_reason")})
         elif kind in ("resumed", "resume_refused"):
             if kind == "resumed":
@@ -436,19 +412,3 @@ class SessionManager:
         elif kind == "ready":
             self.down = None
             self.ready.set()
-
-
-def _offer(queue: asyncio.Queue, message: dict) -> None:
-    """Put without blocking; a slow subscriber loses its oldest message, never the newest."""
-    if queue.full():
-        queue.get_nowait()
-    queue.put_nowait(message)
-
-
-def _live_message(block, status: str) -> dict:
-    """The live view's message: the newest sample of a block, angles in degrees."""
-    last = block.last()
-    return {"t_s": last.t_s, "phase": block.phases[last.phase],
-            "q_deg": edge_values(CHANNELS[0], last.values["q"]).tolist(),
-            "q_cmd_deg": edge_values(CHANNELS[1], last.values["q_cmd"]).tolist(),
-            "status": status}
