@@ -1,5 +1,5 @@
 // Joint plots on uPlot (vendored, global window.uPlot): the planned curves of a prescription,
-// and the live plot of a session, which keeps the last seconds in a ring buffer and redraws when
+// and the live plots of a session (angles; assistance), which keeps the last seconds in a ring buffer and redraws when
 // data comes, at most REDRAW_HZ times a second, so a 50 Hz stream never blocks the page. A timer,
 // not animation frames: where the browser presents few frames, the plot stays current anyway.
 
@@ -41,38 +41,29 @@ export function plannedSeries(trajectory, joints, active) {
   }));
 }
 
-/** Commanded (dashed) and measured (solid) angles of the active joints, as they arrive. */
+/** A plot of live messages in a ring buffer: ``series`` [{label, stroke, width, dash}] and
+ * ``valuesOf(message)`` -> one number (or null) per series; redrawn at most REDRAW_HZ a second. */
 export class LivePlot {
-  constructor(el, { joints, active, toAnatomical }) {
+  constructor(el, { series, valuesOf, yLabel, range }) {
     this.el = el;
-    this.active = active;
-    this.toAnatomical = toAnatomical;
+    this.valuesOf = valuesOf;
     this.capacity = LIVE_WINDOW_S * 60;
     this.t = [];
-    this.columns = active.flatMap(() => [[], []]);
+    this.columns = series.map(() => []);
     this.pending = null;
     this.lastDraw = 0;
     this.redraws = 0;
-    const series = [{ label: "t (s)" }];
-    active.forEach((j, k) => {
-      const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
-      series.push({ label: `${jointLabel(joints[j])} measured`, stroke: colour, width: 3 },
-        { label: `${jointLabel(joints[j])} commanded`, stroke: colour, width: 2, dash: [8, 6] });
-    });
-    this.plot = new window.uPlot({ ...size(el), axes: axes("angle (°)"), series,
-      scales: { x: { time: false } }, legend: { live: false } }, [[], ...this.columns], el);
+    const y = range ? { range } : {};
+    this.plot = new window.uPlot({ ...size(el), axes: axes(yLabel), series: [{ label: "t (s)" }, ...series],
+      scales: { x: { time: false }, y }, legend: { live: false } }, [[], ...this.columns], el);
     this.release = follow(el, this.plot);
   }
 
-  /** One live message {t_s, q_deg, q_cmd_deg}. */
+  /** One live message (its t_s and what ``valuesOf`` reads). */
   push(message) {
-    const q = this.toAnatomical(message.q_deg);
-    const cmd = this.toAnatomical(message.q_cmd_deg);
+    const values = this.valuesOf(message);
     this.t.push(message.t_s);
-    this.active.forEach((j, k) => {
-      this.columns[2 * k].push(q[j]);
-      this.columns[2 * k + 1].push(cmd[j]);
-    });
+    this.columns.forEach((c, i) => c.push(values[i]));
     if (this.t.length > this.capacity) {
       this.t.shift();
       this.columns.forEach((c) => c.shift());
@@ -89,10 +80,38 @@ export class LivePlot {
     this.plot.setData([this.t, ...this.columns]);
     this.redraws += 1;
     this.el.dataset.redraws = String(this.redraws);
+    this.el.dataset.points = String(this.t.length);
+    this.el.dataset.last = JSON.stringify(this.columns.map((c) => c.at(-1) ?? null));
   }
 
   destroy() {
     clearTimeout(this.pending);
     this.release();
   }
+}
+
+/** Commanded (dashed) and measured (solid) angles of the active joints, as they arrive. */
+export function anglePlot(el, { joints, active, toAnatomical }) {
+  const series = active.flatMap((j, k) => {
+    const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
+    return [{ label: `${jointLabel(joints[j])} measured`, stroke: colour, width: 3 },
+      { label: `${jointLabel(joints[j])} commanded`, stroke: colour, width: 2, dash: [8, 6] }];
+  });
+  const valuesOf = (message) => {
+    const q = toAnatomical(message.q_deg);
+    const cmd = toAnatomical(message.q_cmd_deg);
+    return active.flatMap((j) => [q[j], cmd[j]]);
+  };
+  return new LivePlot(el, { series, valuesOf, yLabel: "angle (°)" });
+}
+
+/** The assistance level (0..1) of the active joints, as it arrives: 1 under position control,
+ * the adapting level in assist, 0 in transparent and resist. */
+export function assistancePlot(el, { joints, active }) {
+  const series = active.flatMap((j, k) => {
+    const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
+    return [{ label: `${jointLabel(joints[j])} assistance`, stroke: colour, width: 3 }];
+  });
+  const valuesOf = (message) => active.map((j) => message.assistance?.[j] ?? null);
+  return new LivePlot(el, { series, valuesOf, yLabel: "assistance (0 to 1)", range: [0, 1.05] });
 }

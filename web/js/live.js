@@ -1,5 +1,6 @@
-// A session's live stream (WS /api/v1/sessions/{sid}/live): JSON messages {t_s, q_deg,
-// q_cmd_deg, status} while it runs, then its final status. When the connection drops or goes
+// A session's live stream (WS /api/v1/sessions/{sid}/live): JSON messages {t_s, phase, mode,
+// q_deg, q_cmd_deg, assistance, tau_cmd_nm, tau_interaction_nm, status} while it runs, then its
+// final status. When the connection drops or goes
 // silent, it reconnects with back-off, asking the REST API first whether the session has ended.
 
 import { api } from "./api.js";

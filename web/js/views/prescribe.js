@@ -48,7 +48,7 @@ export async function render(main, [pid]) {
     h("details", { id: "interaction-options" }, h("summary", {}, "Interaction mode"),
       h("div", { class: "form-grid" },
         field("Mode", select("mode", MODES, "passive"),
-          "Sessions run passive in this version; rehearse the others with rehab simulate --mode"),
+          "Sessions run in this mode on the twin (with its active patient) and on the drives"),
         field("Largest assistance (0 to 1)", h("input", { name: "assist_max", type: "number", min: 0, max: 1, step: 0.05 }),
           "Assist as needed: empty for 1"),
         field("Resistance (N·m·s/rad)", h("input", { name: "resist_damping_nm_s_rad", type: "number", min: 0, max: 50, step: 0.5 }),

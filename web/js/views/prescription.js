@@ -20,12 +20,15 @@ export async function render(main, [id]) {
   const chartBox = h("div", { class: "chart", id: "planned-chart", role: "img",
     "aria-label": `Planned angles of ${active.map((j) => jointLabel(joints[j])).join(", ")} over ${num(rx.planned_duration_s, 1)} s` });
   const message = h("div");
+  const interactive = (rx.interaction?.mode ?? "passive") !== "passive";
   const startForm = h("form", { onsubmit: start },
     h("div", { class: "form-grid" },
       field("Where it runs", select("driver", [["twin", "Digital twin (simulation)"], ["canopen", "The robot (CANopen drives)"]], "twin"),
         "The robot only where one is configured"),
-      field("Twin's arm model", select("patient_model", [["relaxed", "Relaxed"], ["spastic", "Spastic"], ["stiff", "Stiff (contracture)"]], "relaxed"),
-        "Also used for the rehearsal that runs first")),
+      field("Twin's arm model", select("patient_model", [["active", "Active patient (moves the arm)"], ["relaxed", "Relaxed"], ["spastic", "Spastic"], ["stiff", "Stiff (contracture)"]], interactive ? "active" : "relaxed"),
+        "Its tone is also used for the rehearsal that runs first (position-controlled, whatever the mode)"),
+      field("Active patient's capacity (0 to 1)", h("input", { name: "patient_capacity", type: "number", min: "0", max: "1", step: "0.05", value: "1" }),
+        "With the active patient: the share of a healthy adult's effort")),
     message,
     h("div", { class: "actions" }, h("button", { type: "submit", class: "start" }, "Start the session")));
   main.append(
@@ -35,8 +38,7 @@ export async function render(main, [id]) {
       h("strong", {}, num(rx.planned_duration_s, 1, " s")),
       `. Planned within range-of-motion version ${rx.rom_version}, ${when(rx.created_at)} by ${rx.created_by}.`),
     h("p", { id: "interaction-mode" }, "Interaction mode: ", h("strong", {}, rx.interaction?.mode ?? "passive"),
-      rx.interaction && rx.interaction.mode !== "passive"
-        ? " (sessions run passive in this version: starting it is refused; rehearse it with rehab simulate --mode)" : ""),
+      interactive ? " (the twin's active patient takes part unless another arm model is chosen)" : ""),
     h("div", {}, rx.adjustments.length ? notice("info", h("strong", {}, "The planner adjusted: "),
       h("ul", {}, rx.adjustments.map((a) => h("li", {}, withJointNames(a))))) : null),
     h("section", { "aria-labelledby": "start-title" }, h("h2", { id: "start-title" }, "Run it"), startForm),
@@ -51,8 +53,9 @@ export async function render(main, [id]) {
   async function start(event) {
     event.preventDefault();
     clear(message);
-    const body = { driver: startForm.elements.driver.value, realtime: true,
-      patient_model: startForm.elements.patient_model.value };
+    const model = startForm.elements.patient_model.value;
+    const body = { driver: startForm.elements.driver.value, realtime: true, patient_model: model };
+    if (model === "active") body.patient_capacity = Number(startForm.elements.patient_capacity.value);
     try {
       const session = await busy(startForm, () => api.post(`/prescriptions/${id}/sessions`, body));
       location.hash = `#/sessions/${session.id}`;

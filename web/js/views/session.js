@@ -2,7 +2,7 @@
 // 3D view while it runs; when it has ended, why, its metrics, its exports and the 3D replay.
 
 import { api, exportLinks } from "../api.js";
-import { LivePlot, curveChart } from "../charts.js";
+import { anglePlot, assistancePlot, curveChart } from "../charts.js";
 import { announce, clear, h } from "../dom.js";
 import { FINAL, JOINT_COLOURS, STATUS, jointLabel, plainRefusal, withJointNames } from "../labels.js";
 import { LiveStream } from "../live.js";
@@ -29,6 +29,9 @@ export async function render(main, [sid], ctx) {
   const connection = h("p", { class: "connection", id: "connection", role: "status" });
   const plotBox = h("div", { class: "chart", id: "live-chart", role: "img",
     "aria-label": `Measured (solid) and commanded (dashed) angles of ${active.map((j) => jointLabel(joints[j])).join(", ")}` });
+  const mode = session.metrics?.mode ?? rx.interaction?.mode ?? "passive";
+  const assistBox = h("div", { class: "chart", id: "assist-chart", role: "img",
+    "aria-label": `Assistance level of ${active.map((j) => jointLabel(joints[j])).join(", ")}, 0 to 1` });
   const viewBox = h("div");
   const endBox = h("div");
   main.append(
@@ -36,13 +39,18 @@ export async function render(main, [sid], ctx) {
     h("p", {}, h("a", { href: `#/patients/${patient.id}` }, "Patient and session history"), " · ",
       h("a", { href: `#/prescriptions/${rx.id}` }, "The prescription")),
     banner, h("div", { class: "actions" }, stopButton), stopNote, connection,
+    h("p", { id: "session-mode" }, "Interaction mode: ", h("strong", {}, mode)),
     h("div", { class: "columns" },
       h("section", { "aria-labelledby": "plot-title" }, h("h2", { id: "plot-title" }, "Joint angles: measured and commanded"), plotBox),
       h("section", { "aria-labelledby": "view-title" }, h("h2", { id: "view-title" }, "3D view"), viewBox)),
+    h("section", { "aria-labelledby": "assist-title" }, h("h2", { id: "assist-title" }, "Assistance"),
+      h("p", { class: "hint" }, "How much the robot guides each joint along the path: 1 is position control (passive, the approach, stops), the adapting level in assist, 0 in transparent and resist."),
+      assistBox),
     endBox);
   showStatus(session.status, session.stop_reason);
 
   let plot = null;
+  let assist = null;
   let stream = null;
   let rateTimer = null;
   let releaseRecorded = null;
@@ -55,7 +63,8 @@ export async function render(main, [sid], ctx) {
     const frame = await viewerFrame("live", sid);
     if (signal.aborted) return release;            // left while the 3D view was asked for
     viewBox.append(frame);
-    plot = new LivePlot(plotBox, { joints, active, toAnatomical });
+    plot = anglePlot(plotBox, { joints, active, toAnatomical });
+    assist = assistancePlot(assistBox, { joints, active });
     stream = new LiveStream(sid, { onMessage, onState });
     stream.start();
     document.addEventListener("keydown", onKey);
@@ -65,6 +74,7 @@ export async function render(main, [sid], ctx) {
   function onMessage(message) {
     if (message.q_deg) {
       plot.push(message);
+      if (message.assistance) assist.push(message);
       const now = performance.now();
       arrivals.push(now);
       while (arrivals.length && now - arrivals[0] > RATE_WINDOW_MS) arrivals.shift();
@@ -168,7 +178,10 @@ export async function render(main, [sid], ctx) {
     if (signal.aborted) return;
     plot?.destroy();
     plot = null;
+    assist?.destroy();
+    assist = null;
     clear(plotBox);
+    clear(assistBox);
     const step = Math.max(1, Math.round(samples.t_s.length / Math.max(1, samples.t_s.at(-1) - samples.t_s[0]) / REPLAY_PLOT_HZ));
     const pick = (rows) => rows.filter((_, i) => i % step === 0);
     const measured = pick(samples.q_deg).map(toAnatomical);
@@ -176,7 +189,11 @@ export async function render(main, [sid], ctx) {
     const series = active.flatMap((j, k) => [
       { label: `${jointLabel(joints[j])} measured`, colour: colourOf(k), values: measured.map((r) => r[j]) },
       { label: `${jointLabel(joints[j])} commanded`, colour: colourOf(k), dash: [8, 6], values: commanded.map((r) => r[j]) }]);
-    releaseRecorded = curveChart(plotBox, { t: pick(samples.t_s), series, yLabel: "anatomical angle (°)" });
+    const angles = curveChart(plotBox, { t: pick(samples.t_s), series, yLabel: "anatomical angle (°)" });
+    const levels = pick(samples.assistance ?? []);
+    const assisted = levels.length ? curveChart(assistBox, { t: pick(samples.t_s), yLabel: "assistance (0 to 1)",
+      series: active.map((j, k) => ({ label: `${jointLabel(joints[j])} assistance`, colour: colourOf(k), values: levels.map((r) => r[j]) })) }) : null;
+    releaseRecorded = () => { angles(); assisted?.(); };
   }
 
   /** Leaving the page: the live stream closed, the key handler removed, the plots freed. */
@@ -185,6 +202,8 @@ export async function render(main, [sid], ctx) {
     stream = null;
     plot?.destroy();
     plot = null;
+    assist?.destroy();
+    assist = null;
     releaseRecorded?.();
     releaseRecorded = null;
     clearInterval(rateTimer);
