@@ -82,7 +82,8 @@ def build_content(db, record: SessionRecord, history: list[SessionRecord]) -> Re
                   ("Robot positive work", fmt(metrics.get("work", {}).get(
                       "robot_positive_work_j"), 3, " J")),
                   ("Interaction torque RMS", fmt(metrics.get("work", {}).get(
-                      "interaction_torque_rms_nm"), 3, " N.m"))]),
+                      "interaction_torque_rms_nm"), 3, " N.m")),
+                  *_interactive(metrics.get("interactive") or {})]),
     ]
     tables = {"rom_snapshot": _rom_snapshot(rx), "joints": _joint_table(metrics),
               "hand": _hand_table(metrics), "events": _events_table(metrics)}
@@ -92,6 +93,23 @@ def build_content(db, record: SessionRecord, history: list[SessionRecord]) -> Re
     figures["progress"] = plots.progress_png(**progress)
     return ReportContent(title=f"Session report: session {s['id']}, {patient['name']}",
                          created=report_date(s), blocks=blocks, tables=tables, figures=figures)
+
+
+def _interactive(figures: dict) -> list[tuple[str, str]]:
+    """The mode's figures from the recorded channels (app.metrics.interactive)."""
+    share = figures.get("robot_work_fraction")
+    rom = figures.get("active_rom_deg") or {}
+    return [("Mode of the motion (recorded)", fmt(figures.get("mode"))),
+            ("Patient positive work", fmt(figures.get("patient_positive_work_j"), 3, " J")),
+            ("Robot share of the positive work",
+             fmt(None if share is None else 100 * share, 1, " %")),
+            ("Assistance (mean level)", fmt(figures.get("assistance"), 2)),
+            ("Assistance by repetition", ", ".join(
+                fmt(v, 2) for v in figures.get("assistance_by_repetition") or []) or "-"),
+            ("Active ROM", "; ".join(f"{j}: {fmt(lo, 1)} to {fmt(hi, 1)} deg"
+                                      for j, (lo, hi) in rom.items()
+                                      if lo is not None and hi is not None
+                                      and hi - lo >= MOVED_DEG) or "-")]
 
 
 def _dry_run(dry_run: dict | None) -> list[tuple[str, str]]:
