@@ -48,10 +48,12 @@ def test_the_json_document_is_the_per_row_conversion_with_nulls_kept(migrated_st
     db, sid, rows = _stored(migrated_storage)
     robot = load_robot("exo6")
     doc = json.loads(_export(migrated_storage, sid, "json"))
-    assert list(doc) == ["session_id", "joints", "window", "k", "t_s", "phase", "q_deg",
+    assert list(doc) == ["session_id", "joints", "window", "k", "t_s", "phase", "mode", "q_deg",
                          "q_cmd_deg",
                          "qd_deg_s", "qd_cmd_deg_s", "tau_motor_nm", "tau_interaction_nm",
-                         "anatomical_deg"]
+                         "tau_cmd_nm", "assistance", "tau_patient_nm", "anatomical_deg"]
+    assert doc["mode"] == ["passive"] * len(rows)          # rows stored without a mode
+    assert doc["assistance"] == [[1.0] * 6] * len(rows) and doc["tau_cmd_nm"][0] == [None] * 6
     assert doc["session_id"] == sid and doc["joints"] == list(robot.joint_names)
     assert doc["t_s"] == [r["t_s"] for r in rows] and doc["phase"][:2] == ["approach", "run"]
     assert doc["q_deg"] == [[_deg(v) for v in r["q"]] for r in rows]
@@ -67,7 +69,8 @@ def test_the_csv_is_one_row_a_sample_in_degrees(migrated_storage):
     db, sid, rows = _stored(migrated_storage)
     table = list(csv.reader(io.StringIO(_export(migrated_storage, sid, "csv").decode())))
     assert table[0][:4] == ["k", "t_s", "phase", "q_deg[shoulder_abduction]"]
-    assert len(table) == ROWS + 1 and len(table[1]) == 3 + 6 * 6
+    assert len(table) == ROWS + 1 and len(table[1]) == 3 + 9 * 6 + 1      # 9 channels, mode
+    assert table[0][-1] == "mode" and table[1][-1] == "passive"
     assert float(table[ROWS][3]) == math.degrees(rows[-1]["q"][0])
     assert table[6][3 + 2] == "" and float(table[6][3 + 4 * 6]) == rows[5]["tau_motor"][0]
 

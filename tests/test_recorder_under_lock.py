@@ -143,7 +143,7 @@ def test_a_dead_recorder_thread_is_restarted_and_loses_nothing(server, clinician
         sid = _start(clinician, repetitions=1, duration_s=3)
         session = _wait(clinician, sid, ("completed", "stopped", "aborted"))
     finally:
-        manager._listeners.remove(kill_the_recorder_once)
+        manager.remove_listener(kill_the_recorder_once)
     block, events = _samples(server, sid)
     assert killed == [sid] and manager.recorder_restarts == restarts + 1
     assert session["status"] == "completed", session["stop_reason"]

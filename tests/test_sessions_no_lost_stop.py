@@ -68,8 +68,8 @@ class _StopDuringDryRun(ControllerWorker):
 
     during_dry_run: tuple = ()
 
-    def _rehearse(self, request, motion):
-        result = super()._rehearse(request, motion)
+    def rehearse(self, request, motion):
+        result = super().rehearse(request, motion)
         for command in self.during_dry_run:
             self.handle(command)
         return result
@@ -163,8 +163,8 @@ def test_the_command_pipe_closing_during_the_dry_run_starts_nothing_and_drains_t
     closed = threading.Event()
 
     class _ServerDiesDuringDryRun(ControllerWorker):
-        def _rehearse(self, request, motion):
-            result = ControllerWorker._rehearse(self, request, motion)
+        def rehearse(self, request, motion):
+            result = ControllerWorker.rehearse(self, request, motion)
             server_end.close()                          # the server process is gone
             assert closed.wait(10), "the listener did not see the pipe close"
             return result

@@ -67,7 +67,7 @@ def test_samples_of_the_previous_schema_convert_bit_for_bit(tmp_path, rng):
     assert np.array_equal(block.t_s.view(np.uint64),
                           np.array([r[1] for r in rows]).view(np.uint64))
     assert block.phase_names().tolist() == [r[2] for r in rows]
-    for i, name in enumerate(CHANNEL_NAMES):
+    for i, name in enumerate(CHANNEL_NAMES[:6]):      # the channels of 0005's time
         old = np.array([[np.nan if v is None else v for v in json.loads(r[3 + i])]
                         for r in rows])
         assert np.array_equal(block.values[name].view(np.uint64), old.view(np.uint64)), name

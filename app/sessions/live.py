@@ -36,6 +36,10 @@ class LiveFanout:
         with self._lock:
             self._listeners.append(listener)
 
+    def remove_listener(self, listener) -> None:
+        with self._lock:
+            self._listeners.remove(listener)
+
     def subscribe(self, session_id: int, loop: asyncio.AbstractEventLoop) -> asyncio.Queue:
         queue: asyncio.Queue = asyncio.Queue(maxsize=QUEUE_SIZE)
         with self._lock:

@@ -250,6 +250,9 @@ class SessionManager:
     def add_listener(self, listener) -> None:
         self.live.add_listener(listener)
 
+    def remove_listener(self, listener) -> None:
+        self.live.remove_listener(listener)
+
     def subscribe(self, session_id: int, loop: asyncio.AbstractEventLoop) -> asyncio.Queue:
         return self.live.subscribe(session_id, loop)
 

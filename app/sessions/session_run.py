@@ -90,7 +90,7 @@ def run_session(worker, request) -> None:
     driver = worker.driver_for(request)
     ahead = None                    # the rehearsal ahead of motion (rehearsal_ahead.py)
     if request.dry_run is not None:
-        ahead = _rehearse(worker, request, motion)
+        ahead = worker.rehearse(request, motion)
         if ahead.lead_after_s is None:      # ended before it had the lead, or a stop came
             dry_run = ahead.finish()
             if worker.take_up(sid):
@@ -142,7 +142,7 @@ def run_session(worker, request) -> None:
     events.put(Report("done", sid, summary))
 
 
-def _rehearse(worker, request, motion) -> AheadRehearsal:
+def rehearse_ahead(worker, request, motion) -> AheadRehearsal:
     """The planned motion on a fast twin from the arm's measured pose, with a virtual console,
     in the rehearsal process (position-controlled whatever the mode: see the module's notes);
     returns once it is a stop's lead ahead (``lead_after_s`` set), has ended short of that, or

@@ -32,7 +32,7 @@ from app.safety.supervisor import ResumeRefused, check_resume
 from app.sessions.rehearsal_ahead import AheadRehearsal
 from app.sessions.rehearsal_process import RehearsalProcess
 from app.sessions.runs import DriverSpec, RunRequest
-from app.sessions.session_run import run_session
+from app.sessions.session_run import rehearse_ahead, run_session
 
 CANCELLED_KEPT = 256       # stops remembered for sessions not (yet) seen; the oldest go first
 
@@ -269,6 +269,11 @@ class ControllerWorker:
         """A supervisor stop latches until the explicit resume (the first reason stays)."""
         with self._lock:
             self.latched = self.latched or reason
+
+    def rehearse(self, request: RunRequest, motion) -> AheadRehearsal:
+        """The rehearsal ahead of the real run (:func:`rehearse_ahead`), once it has its lead,
+        ended short, or a stop came."""
+        return rehearse_ahead(self, request, motion)
 
     def _run(self, request: RunRequest) -> None:
         sid = request.session_id
