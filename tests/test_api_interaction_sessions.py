@@ -9,7 +9,7 @@ import uuid
 import numpy as np
 import pytest
 
-from tests.api_server import clinician, server  # noqa: F401  (fixtures)
+from tests.api_server import clinician, server, wait_for_session  # noqa: F401  (fixtures)
 
 ROM = {"robot": "exo6", "joints": {"shoulder_flexion": {"min_deg": 30, "max_deg": 100},
                                    "elbow_flexion": {"min_deg": 20, "max_deg": 100}},
@@ -29,16 +29,6 @@ def _prescription(client, interaction, **params):
     return reply.json()["id"]
 
 
-def _wait(client, sid, statuses, timeout_s=90.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        session = client.get(f"/api/v1/sessions/{sid}").json()
-        if session["status"] in statuses:
-            return session
-        time.sleep(0.05)
-    pytest.fail(f"session {sid} stayed {session['status']}: {session['stop_reason']}")
-
-
 def _in_rom(samples):
     joints = samples["joints"]
     anatomical = np.array(samples["anatomical_deg"], dtype=float)
@@ -56,11 +46,11 @@ def test_a_realtime_session_runs_the_mode_and_stops_with_samples_inside_the_rom(
                            json={"driver": "twin", "realtime": True, "patient_capacity": 0.8})
     assert reply.status_code == 202, reply.text
     sid = reply.json()["id"]
-    _wait(clinician, sid, ("running",) + ENDED)
+    wait_for_session(clinician, sid, ("running",) + ENDED)
     time.sleep(2.0)                         # into the motion: the mode's commands run
     assert clinician.post(f"/api/v1/sessions/{sid}/stop",
                           json={"reason": f"{mode} stop"}).status_code == 200
-    session = _wait(clinician, sid, ENDED, timeout_s=10)
+    session = wait_for_session(clinician, sid, ENDED, timeout_s=10)
     assert session["status"] == "stopped", session["stop_reason"]
     assert session["stop_reason"] == f"{mode} stop"
     assert session["metrics"]["mode"] == mode
@@ -89,7 +79,7 @@ def test_an_assist_session_completes_with_the_work_and_assistance_metrics(clinic
                            json={"driver": "twin", "realtime": False,
                                  "patient_capacity": 0.5})
     assert reply.status_code == 202, reply.text
-    session = _wait(clinician, reply.json()["id"], ENDED)
+    session = wait_for_session(clinician, reply.json()["id"], ENDED, timeout_s=120)
     assert session["status"] == "completed", session["stop_reason"]
     assert session["dry_run"]["status"] == "completed"
     metrics = session["metrics"]

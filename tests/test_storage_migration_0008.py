@@ -2,28 +2,19 @@
 and audit rows read station NULL (the one console's: its recovery still takes them), patients
 start at revision 1, the audit log stays append-only; PostgreSQL gets its BRIN time index."""
 
-import shutil
-
 import pytest
 
 from app.storage import Storage
 from app.storage import patients, sessions
 from app.storage.audit import list_audit, record_audit
-from app.storage.schema import MIGRATIONS_DIR
-from tests.storage_fixtures import ENGINES, engine_storage, session_in_first_schema
+from tests.storage_fixtures import ENGINES, session_in_first_schema, storage_before
 
 
 @pytest.fixture(params=ENGINES)
 def before_0008(request, tmp_path) -> tuple[Storage, dict]:
     """A database as every migration before 0008 left it, with a running session and an audit
     row."""
-    old = tmp_path / "migrations-before-0008"
-    old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
-        if int(path.name[:4]) < 8:
-            shutil.copy(path, old / path.name)
-    storage = engine_storage(request, tmp_path, request.param, migrated=False)
-    storage.migrate(directory=old)
+    storage = storage_before(request, tmp_path, request.param, 8)
     db = storage.connect()
     session = session_in_first_schema(db, mrn="OLD-1", status="running")
     db.execute("INSERT INTO audit_log (at, principal_kind, principal_name, action, method, "

@@ -4,8 +4,6 @@ channels at their fill: assistance 1, commanded and patient torque NaN); blocks 
 carry the mode and the new channels; the export has the old columns in their places."""
 
 import json
-import shutil
-
 import numpy as np
 import pytest
 
@@ -14,8 +12,7 @@ from app.kinematics import load_robot
 from app.motion.samples import MODES, SampleBlock
 from app.storage import Storage
 from app.storage import samples as sample_store
-from app.storage.schema import MIGRATIONS_DIR
-from tests.storage_fixtures import ENGINES, engine_storage, session_in_first_schema
+from tests.storage_fixtures import ENGINES, session_in_first_schema, storage_before
 
 OLD_CHANNELS = ("q", "q_cmd", "qd", "qd_cmd", "tau_motor", "tau_interaction")
 DOF, N = 6, 5
@@ -25,13 +22,7 @@ DOF, N = 6, 5
 def before_0010(request, tmp_path) -> tuple[Storage, dict, np.ndarray]:
     """A database as every migration before 0010 left it, with a session's block of N samples
     in the old layout (six channels, no mode)."""
-    old = tmp_path / "migrations-before-0010"
-    old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
-        if int(path.name[:4]) < 10:
-            shutil.copy(path, old / path.name)
-    storage = engine_storage(request, tmp_path, request.param, migrated=False)
-    storage.migrate(directory=old)
+    storage = storage_before(request, tmp_path, request.param, 10)
     db = storage.connect()
     session = session_in_first_schema(db, mrn="OLD-10", status="completed")
     data = np.arange(len(OLD_CHANNELS) * N * DOF, dtype="<f8").reshape(len(OLD_CHANNELS), N,
