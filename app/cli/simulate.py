@@ -114,8 +114,6 @@ def _simulate(args: argparse.Namespace) -> Result:
                 "realtime_factor": 0.0, "tracking_rms_deg": None, "tracking_max_deg": None,
                 "max_torque_nm": None}
         return Result(_text(data), data)
-    if drive_fault:
-        dry_run_faults.arm(driver, args.fault, args.fault_at_s)
     motion = Motion(samples.q, samples.qd, samples.qdd)
     arm_weight = spec.arm_weight()
     try:
@@ -124,7 +122,8 @@ def _simulate(args: argparse.Namespace) -> Result:
         summary = rehearse(driver, robot, limits, motion,
                            console_lost_at_s=console_lost_at_s, torque_limits_nm=torque_limits,
                            arm_weight=arm_weight, stop_at_s=args.stop_at_s,
-                           back_off=back_off, interaction=schedule)
+                           back_off=back_off, interaction=schedule,
+                           on_tick=_armed_at_first_tick(driver, args) if drive_fault else None)
     finally:
         driver.close()
     recording = summary.pop("recording", None)
@@ -139,6 +138,20 @@ def _simulate(args: argparse.Namespace) -> Result:
     if torque_limits is not None:
         data["torque_limits_nm"] = dict(zip(robot.joint_names, map(float, torque_limits)))
     return Result(_text(data), data)
+
+
+def _armed_at_first_tick(driver, args):
+    """The run's tick callback that injects the drive fault ``--fault-at-s`` after the run's
+    first tick: the drives' clock starts at enable(), and the planning and the supervisor's
+    set-up before the run took over 1 s at load 7 (a T in driver time struck before the
+    motion, which was then refused)."""
+    armed: list[bool] = []
+
+    def on_tick(tick: int, t_s: float) -> None:
+        if not armed:
+            armed.append(True)
+            dry_run_faults.arm(driver, args.fault, t_s + args.fault_at_s)
+    return on_tick
 
 
 def _write_csv(path: str, recording, robot) -> None:
