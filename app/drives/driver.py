@@ -190,6 +190,10 @@ class CanopenDriver:
         omega = 2.0 * np.pi * _POSITION_LOOP_HZ
         self._loop_gains = (omega ** 2 * inertia, 2.0 * omega * inertia)
         self._law = law.table()
+        # the compiled law loaded now, at rest: its first call (numba's cache) must not take a
+        # control period of the motion (the bus's SYNC schedule would miss its deadlines)
+        zeros = np.zeros(self.dof)
+        robot_torque(np.zeros(5 * self.dof), zeros, zeros, self._law, np.empty(self.dof))
 
     @property
     def torque_limits_nm(self) -> np.ndarray:

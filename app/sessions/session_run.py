@@ -100,11 +100,15 @@ def run_session(worker, request) -> None:
             return
         if not worker.take_up(sid, ahead=ahead):
             return
-    driver.enable()                 # holds the pose and restarts real-time pacing
     supervisor = Supervisor(request.limits, names, driver.period_s, arm_weight=arm_weight)
+    if request.interaction is not None:
+        # before the drives are enabled: sampling and the arm model's first (compiled) call
+        # hold the GIL for a while, and a real-time bus must not miss its SYNCs meanwhile
+        motion = sampled(motion)
+        arm_weight(motion.q[:1])
+    driver.enable()                 # holds the pose and restarts real-time pacing
     schedule = None
     if request.interaction is not None:
-        motion = sampled(motion)
         schedule = interaction_schedule(driver, request, motion, supervisor, arm_weight)
     publisher = Publisher(events, sid)
     controller = Controller(driver, supervisor, heartbeat=worker.heartbeat,
