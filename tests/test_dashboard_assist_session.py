@@ -45,6 +45,7 @@ def test_an_assist_session_draws_its_live_assistance_plot(console, page):
     page.wait_for_function("(() => { const el = document.querySelector('#assist-chart');"
                            " const last = JSON.parse(el?.dataset.last ?? '[]');"
                            " return Number(el?.dataset.redraws) >= 3 && last.length &&"
+                           " Number(el.dataset.points) > 50 &&"
                            " last.every((v) => v !== null && v < 0.99); })()", timeout=60_000)
     assert chart.locator("canvas").count() >= 1
     levels = json.loads(chart.get_attribute("data-last"))
