@@ -33,7 +33,7 @@ from app.control.motion_source import (PlannedMotion, first_set_point, motion_ch
                                        motion_length)
 from app.motion.drivers import BlockDriver, Driver, DriverFault
 from app.control.recording import Recording
-from app.motion.samples import Sample, channel_values
+from app.motion.samples import MODES, Sample, channel_values
 from app.exceptions import MotionRefused
 from app.safety import SafetyEvent, Supervisor
 from app.trajectory.quintic import Quintic
@@ -231,13 +231,16 @@ class Controller:
                     if event is not None or stopped():
                         return self._protective_stop(event, *self._last_command(recording),
                                                      recording, tick)
+                    sent = None
                     if schedule is None:
                         command(q_cmd, qd_cmd)
                     else:
-                        driver.command_interaction(window.command.row(i))
+                        sent = window.command.row(i)
+                        driver.command_interaction(sent)
                     append(state.t_s, phase, state, q_cmd, qd_cmd)
                     if publish is not None and tick % every == 0:
-                        publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running"))
+                        publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running",
+                                          schedule=schedule, sent=sent))
                     sync()
                     tick += 1
         return "completed", None, None
@@ -263,11 +266,12 @@ class Controller:
                     if stopped():
                         return self._protective_stop(None, *self._last_command(recording),
                                                      recording, tick)
+                    sent = None
                     if schedule is None:
                         states = driver.run_block(q_cmd, qd_cmd)
                     else:
-                        states = driver.run_block_interaction(
-                            window.command.part(first, start))
+                        sent = window.command.part(first, start)
+                        states = driver.run_block_interaction(sent)
                     ran = states.n
                     keep = ran if schedule is None else window.stands(first, states.q,
                                                                       recording.last_q())
@@ -279,7 +283,7 @@ class Controller:
                     done = n if hit is None else hit[0]
                     recording.extend(phase, states.head(done), q_cmd[:done].copy(),
                                      qd_cmd[:done].copy())
-                    self._publish_block(tick, phase, states, q_cmd, qd_cmd, done)
+                    self._publish_block(tick, phase, states, q_cmd, qd_cmd, done, sent)
                     tick += done
                     if hit is not None:
                         driver.rewind(done)
@@ -292,12 +296,14 @@ class Controller:
                         raise DriverFault("the driver ended a block early without a fault")
         return "completed", None, None
 
-    def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done) -> None:
+    def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done, sent) -> None:
         if self.publish is None:
             return
+        schedule = None if sent is None else self._schedule
         for i in range(-tick % self.publish_every, done, self.publish_every):
             self.publish(_snapshot(tick + i, phase, states.row(i), q_cmd[i], qd_cmd[i],
-                                   "running"))
+                                   "running", schedule=schedule,
+                                   sent=None if sent is None else sent.row(i)))
 
     def _last_command(self, recording: Recording):
         """Where a stop brakes from: the last set-point; in an interaction mode the measured
@@ -362,7 +368,14 @@ def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:
 
 
 def _snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
-              reason: str | None = None) -> Sample:
-    """What subscribers get: one sample (SI units, arrays copied) and the run's status."""
-    return Sample(tick, float(state.t_s), phase, channel_values(state, q_cmd, qd_cmd), status,
-                  reason)
+              reason: str | None = None, *, schedule=None, sent=None) -> Sample:
+    """What subscribers get: one sample (SI units, arrays copied) and the run's status; with
+    the interaction ``schedule`` and the command ``sent`` at that tick, its mode, assistance
+    and commanded torque (else position control: passive)."""
+    if sent is None:
+        return Sample(tick, float(state.t_s), phase, channel_values(state, q_cmd, qd_cmd),
+                      status, reason)
+    mode = schedule.settings.mode
+    values = channel_values(state, q_cmd, qd_cmd, command=sent,
+                            assistance=schedule.assistance if mode == "assist" else None)
+    return Sample(tick, float(state.t_s), phase, values, status, reason, MODES.index(mode))

@@ -59,11 +59,13 @@ def configure_driver(driver, limits, settings: ModeSettings) -> None:
 
 
 def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
-                 assistance=None, limits=None) -> InteractionSchedule:
-    """The run's interaction schedule, repetitions from the plan's cycles; ``limits``: the
-    supervisor's, whose acceleration cap a waiting reference keeps within."""
-    return InteractionSchedule(settings, motion,
-                               boundaries=repetition_ticks(plan, driver.period_s),
+                 assistance=None, limits=None, repetitions=None) -> InteractionSchedule:
+    """The run's interaction schedule, repetitions from the plan's cycles (or the ticks
+    ``repetitions`` where they start, when no plan is at hand); ``limits``: the supervisor's,
+    whose acceleration cap a waiting reference keeps within."""
+    if repetitions is None:
+        repetitions = repetition_ticks(plan, driver.period_s)
+    return InteractionSchedule(settings, motion, boundaries=repetitions,
                                torque_limit_nm=driver.torque_limits_nm,
                                inertia_kg_m2=joint_inertia(driver),
                                arm_weight=arm_weight, period_s=driver.period_s,
@@ -71,10 +73,13 @@ def schedule_for(driver, plan, motion, settings: ModeSettings, arm_weight, *,
                                qdd_max=None if limits is None else limits.qdd_max)
 
 
-def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
-    """An active simulated patient in the twin, following the plan from now; its internal
-    model of the arm is the twin's own (``driver.arm``)."""
-    rows = intent_rows(motion.q, motion.qd, keyframe_ticks(plan, driver.period_s),
+def bind_patient(driver, plan, motion, patient: ActivePatient, *, keyframes=None) -> None:
+    """An active simulated patient in the twin, following the plan from now (its keyframes,
+    or their ticks ``keyframes`` when no plan is at hand); its internal model of the arm is
+    the twin's own (``driver.arm``)."""
+    if keyframes is None:
+        keyframes = keyframe_ticks(plan, driver.period_s)
+    rows = intent_rows(motion.q, motion.qd, keyframes,
                        driver.arm.inverse_rows,
                        overshoot_rad=float(np.radians(patient.overshoot_deg)),
                        delay_ticks=round(patient.reaction_delay_s / driver.period_s),
@@ -83,13 +88,16 @@ def bind_patient(driver, plan, motion, patient: ActivePatient) -> None:
 
 
 def prepare_interaction(driver, plan, motion, limits, settings: ModeSettings | None,
-                        patient: ActivePatient | None, arm_weight
-                        ) -> InteractionSchedule | None:
-    """Everything an interactive dry run needs on an enabled twin at the motion's start: the
-    active patient bound (when given), the law configured and the schedule (None: passive)."""
+                        patient: ActivePatient | None, arm_weight, *, keyframes=None,
+                        repetitions=None) -> InteractionSchedule | None:
+    """Everything an interactive run needs on an enabled driver at the motion's start: the
+    active patient bound (when given: the twin), the law configured and the schedule (None:
+    passive). ``keyframes``, ``repetitions``: the plan's ticks, where ``plan`` is None (a
+    session's controller process has the trajectory, not the plan)."""
     if patient is not None:
-        bind_patient(driver, plan, motion, patient)
+        bind_patient(driver, plan, motion, patient, keyframes=keyframes)
     if settings is None or not settings.interactive:
         return None
     configure_driver(driver, limits, settings)
-    return schedule_for(driver, plan, motion, settings, arm_weight, limits=limits)
+    return schedule_for(driver, plan, motion, settings, arm_weight, limits=limits,
+                        repetitions=repetitions)

@@ -19,16 +19,15 @@ from __future__ import annotations
 import asyncio
 import logging
 import multiprocessing as mp
-import os
-import queue
 import threading
 import time
 from dataclasses import dataclass, field
 
 from app.exceptions import Conflict
 from app.motion.messages import Report
-from app.motion.samples import CHANNELS, edge_values
-from app.sessions.recorder import BUSY_TIMEOUT_MS, PendingWrites, transient
+from app.sessions.live import LiveFanout
+from app.sessions.recorder import PendingWrites, transient
+from app.sessions.recorder_loop import CLOSING_WRITE_S, RecorderLoop, ahead_of_ordinary_work
 from app.sessions.runs import RunRequest
 from app.sessions.worker import controller_process_main
 from app.storage import iso_utc
@@ -37,22 +36,7 @@ from app.storage import sessions as session_store
 log = logging.getLogger(__name__)
 
 HEARTBEAT_PERIOD_S = 0.02
-STOP_PATH_NICE = -5        # the loop, heartbeat and recorder threads: with the controller's -5
-COMMIT_EVERY_S = 0.1
 RESTART_DELAY_S = 1.0      # a controller that dies at start-up is not restarted in a tight loop
-WATCHDOG_PERIOD_S = 0.25   # how often the recorder thread is checked
-CLOSING_WRITE_S = 30.0     # at shutdown or a controller death: how long a locked file is awaited
-
-
-def ahead_of_ordinary_work() -> bool:
-    """Run the calling thread at STOP_PATH_NICE where permitted (Linux nice is per thread);
-    whether it did. For the threads a stop passes through: the event loop that answers it, the
-    heartbeat, the recorder (a thread descheduled while holding the GIL holds up the others)."""
-    try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), STOP_PATH_NICE)
-        return True
-    except (AttributeError, OSError):        # not Linux, or not permitted: ordinary priority
-        return False
 
 
 class SessionBusy(Conflict):
@@ -82,14 +66,13 @@ class _ControllerProcess:
     stop_lock: threading.Lock = field(default_factory=threading.Lock)
 
 
-class SessionManager:
+class SessionManager(RecorderLoop):
     """Owns the controller process for one console."""
 
     def __init__(self, *, settings, storage):
         self.settings, self.storage = settings, storage
-        self._subscribers: dict[int, list[tuple[asyncio.AbstractEventLoop, asyncio.Queue]]] = {}
-        self._listeners: list = []
-        self._lock = threading.Lock()          # guards subscribers and the active session only
+        self.live = LiveFanout()
+        self._lock = threading.Lock()          # guards the active session only
         self._spawn_lock = threading.Lock()    # a restart against shutdown
         self.active: int | None = None
         self.latched: str | None = None
@@ -252,116 +235,20 @@ class SessionManager:
         Commands run in order: a resume sent after it sees the arm where it was put."""
         self._send(("move_by_hand", [float(v) for v in q_rad]))
 
-    # -- live subscribers ------------------------------------------------------------------------
+    # -- live subscribers (app.sessions.live) -------------------------------------------------
     def add_listener(self, listener) -> None:
-        """``listener(session_id, message)`` for every live message of every session, called on
-        the recorder thread: it must return at once (the 3D viewer queues and drops)."""
-        with self._lock:
-            self._listeners.append(listener)
+        self.live.add_listener(listener)
+
+    def remove_listener(self, listener) -> None:
+        self.live.remove_listener(listener)
 
     def subscribe(self, session_id: int, loop: asyncio.AbstractEventLoop) -> asyncio.Queue:
-        queue: asyncio.Queue = asyncio.Queue(maxsize=64)
-        with self._lock:
-            self._subscribers.setdefault(session_id, []).append((loop, queue))
-        return queue
+        return self.live.subscribe(session_id, loop)
 
     def unsubscribe(self, session_id: int, queue: asyncio.Queue) -> None:
-        with self._lock:
-            subs = self._subscribers.get(session_id, [])
-            self._subscribers[session_id] = [s for s in subs if s[1] is not queue]
+        self.live.unsubscribe(session_id, queue)
 
-    def _broadcast(self, session_id: int, message: dict) -> None:
-        with self._lock:
-            subs = list(self._subscribers.get(session_id, []))
-            listeners = list(self._listeners)
-        for listener in listeners:
-            try:
-                listener(session_id, message)
-            except Exception:               # a subscriber's bug never stops the recorder
-                log.exception("live listener failed")
-        for loop, inbox in subs:
-            try:
-                loop.call_soon_threadsafe(_offer, inbox, message)
-            except RuntimeError:            # the subscriber's loop has closed
-                self.unsubscribe(session_id, inbox)
-
-    # -- what the controller reports --------------------------------------------------------------
-    def _start_recorder(self) -> None:
-        self._recorder = threading.Thread(target=self._event_loop, name="session-recorder",
-                                          daemon=True)
-        self._recorder.start()
-
-    def _watchdog_loop(self) -> None:
-        """Restart a dead recorder thread (a bug, or a listener that raised past ``except
-        Exception``); what it held is in ``self.pending`` and is written by the next one, and
-        a message it had taken but not queued is marked lost."""
-        while self._running:
-            time.sleep(WATCHDOG_PERIOD_S)
-            if not self._running or self._recorder.is_alive() or self._recorder_done:
-                continue
-            message, self._in_hand = self._in_hand, None
-            log.error("the recorder thread died; restarting it (message in hand: %s)",
-                      getattr(message, "kind", None))
-            if message is not None and not self._queued:
-                self._mark_message_lost(message, "the recorder thread died handling it")
-            self.recorder_restarts += 1
-            self._start_recorder()
-
-    def _mark_message_lost(self, message, why: str) -> None:
-        sid = message.session_id
-        if sid is None:
-            return
-        if message.kind == "samples":
-            block = message.block
-            self.pending.mark_lost(sid, f"samples k={block.k0}..{block.k0 + block.n - 1} "
-                                   f"({block.n})", why, float(block.t_s[0]))
-        else:
-            self.pending.mark_lost(sid, f"the {message.kind} report", why)
-
-    def _event_loop(self) -> None:
-        ahead_of_ordinary_work()
-        db = self.storage.connect(lock_timeout_ms=BUSY_TIMEOUT_MS)    # never stall the live view
-        while True:
-            current = self._controller
-            if self._record(db, current) == "closed":
-                break
-            self._controller_died(db, current)
-            self._restart()
-        self._recorder_done = True
-
-    def _record(self, db, current: _ControllerProcess) -> str:
-        """What one controller process reports, until "closed" (shutdown) or "died"."""
-        last_write = time.monotonic()
-        while True:
-            try:
-                message = current.events.get(timeout=COMMIT_EVERY_S)
-            except queue.Empty:             # time to write what we hold
-                message = None
-                if (not current.died and not self._stopping
-                        and current.process.exitcode is not None):
-                    self.pending.write_all(db, CLOSING_WRITE_S)   # every sample it sent
-                    return "died"
-            if message is not None and message.kind == "closed":
-                break
-            if message is not None:
-                self._in_hand, self._queued = message, False
-                try:
-                    self._take(message)
-                except Exception:           # a bad record must not stop the recorder
-                    log.exception("recording %s of session %s failed", message.kind,
-                                  message.session_id)
-                self._in_hand = None
-            urgent = message is not None and message.kind in ("event", "done")
-            if urgent or time.monotonic() - last_write >= COMMIT_EVERY_S:
-                try:
-                    self.pending.write(db)
-                except Exception:           # not transient: logged; the recorder goes on
-                    log.exception("the recorder's write failed")
-                last_write = time.monotonic()
-        if not self.pending.write_all(db, CLOSING_WRITE_S):
-            log.error("shutting down with writes not stored (the database stayed locked)")
-        return "closed"
-
+    # -- when the controller dies (the recorder loop: app.sessions.recorder_loop) ---------------
     def _controller_died(self, db, current: _ControllerProcess) -> None:
         current.died = True
         self.ready.clear()
@@ -386,7 +273,7 @@ class SessionManager:
                 time.sleep(0.1)
         log.error("%s; sessions %s interrupted", why, interrupted)
         for sid in interrupted:
-            self._broadcast(sid, {"status": "interrupted", "stop_reason": why})
+            self.live.broadcast(sid, {"status": "interrupted", "stop_reason": why})
 
     def _restart(self) -> None:
         """A new controller, latched on the death, or none (stops stay 503; the recorder waits
@@ -399,61 +286,3 @@ class SessionManager:
                 return
             self.restarts += 1
             self._controller = self._spawn(latched=self.latched)
-
-    def _take(self, message) -> None:
-        """One message: its writes queued first (``self._queued``), then what it means in
-        memory, then the live view (listeners are others' code: last)."""
-        kind, sid, payload = message.kind, message.session_id, message.payload
-        if kind == "samples":
-            self.pending.add_samples(sid, payload)
-            self._queued = True
-            self._broadcast(sid, _live_message(payload, "running"))
-        elif kind == "status":
-            self.pending.add_update("status", sid, payload)
-            self._queued = True
-            self._broadcast(sid, {"status": "running"})
-        elif kind == "dry_run":
-            self.pending.add_update("dry_run", sid, payload)
-            self._queued = True
-        elif kind == "event":
-            self.pending.add_event(sid, payload)
-            self._queued = True
-        elif kind == "done":
-            pusher = self.pusher
-            self.pending.add_update("done", sid, payload, after=None if pusher is None else
-                                    (lambda: pusher.submit(sid)))
-            self._queued = True
-            if payload.get("event"):
-                self.latched = payload["stop_reason"]
-            with self._lock:
-                if self.active == sid:
-                    self.active = None
-            self._broadcast(sid, {"status": payload["status"],
-                                  "stop_reason": payload.get("stop_reason")})
-        elif kind in ("resumed", "resume_refused"):
-            if kind == "resumed":
-                self.latched = None
-            if payload.pop("ticket", None) == self._resume_ticket:   # not a late answer
-                self._resume_reply = {"resumed": kind == "resumed", **payload}
-                self._resumed.set()
-        elif kind == "move_refused":
-            log.warning("the twin's arm was not moved: %s", payload.get("reason"))
-        elif kind == "ready":
-            self.down = None
-            self.ready.set()
-
-
-def _offer(queue: asyncio.Queue, message: dict) -> None:
-    """Put without blocking; a slow subscriber loses its oldest message, never the newest."""
-    if queue.full():
-        queue.get_nowait()
-    queue.put_nowait(message)
-
-
-def _live_message(block, status: str) -> dict:
-    """The live view's message: the newest sample of a block, angles in degrees."""
-    last = block.last()
-    return {"t_s": last.t_s, "phase": block.phases[last.phase],
-            "q_deg": edge_values(CHANNELS[0], last.values["q"]).tolist(),
-            "q_cmd_deg": edge_values(CHANNELS[1], last.values["q_cmd"]).tolist(),
-            "status": status}

@@ -1,6 +1,6 @@
 // @ts-check
 // Joint plots on uPlot (vendored, global window.uPlot): the planned curves of a prescription,
-// and the live plot of a session, which keeps the last seconds in a ring buffer and redraws when
+// and the live plots of a session (angles; assistance), which keeps the last seconds in a ring buffer and redraws when
 // data comes, at most REDRAW_HZ times a second, so a 50 Hz stream never blocks the page. A timer,
 // not animation frames: where the browser presents few frames, the plot stays current anyway.
 
@@ -61,49 +61,40 @@ export function plannedSeries(trajectory, joints, active) {
   }));
 }
 
-/** Commanded (dashed) and measured (solid) angles of the active joints, as they arrive. */
+/** A plot of live messages in a ring buffer: ``series`` [{label, stroke, width, dash}] and
+ * ``valuesOf(message)`` -> one number (or null) per series; redrawn at most REDRAW_HZ a second. */
 export class LivePlot {
   /**
    * @param {HTMLElement} el
    * @param {object} plot
-   * @param {string[]} plot.joints the robot's joint ids
-   * @param {number[]} plot.active the indices of the joints to draw
-   * @param {(q_deg: number[]) => number[]} plot.toAnatomical
+   * @param {import("uplot").Series[]} plot.series one per plotted value
+   * @param {(message: any) => (number | null)[]} plot.valuesOf one value (or null) per series
+   * @param {string} plot.yLabel
+   * @param {[number, number]} [plot.range] a fixed y range
    */
-  constructor(el, { joints, active, toAnatomical }) {
+  constructor(el, { series, valuesOf, yLabel, range }) {
     this.el = el;
-    this.active = active;
-    this.toAnatomical = toAnatomical;
+    this.valuesOf = valuesOf;
     this.capacity = LIVE_WINDOW_S * 60;
     /** @type {number[]} */
     this.t = [];
-    /** @type {number[][]} per active joint: measured, then commanded */
-    this.columns = active.flatMap(() => [[], []]);
+    /** @type {(number | null)[][]} one column per series */
+    this.columns = series.map(() => []);
     /** @type {ReturnType<typeof setTimeout> | null} */
     this.pending = null;
     this.lastDraw = 0;
-    /** @type {import("uplot").Series[]} */
-    const series = [{ label: "t (s)" }];
-    active.forEach((j, k) => {
-      const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
-      series.push({ label: `${jointLabel(joints[j])} measured`, stroke: colour, width: 3 },
-        { label: `${jointLabel(joints[j])} commanded`, stroke: colour, width: 2, dash: [8, 6] });
-    });
-    this.plot = new window.uPlot({ ...size(el), axes: axes("angle (°)"), series,
-      scales: { x: { time: false } }, legend: { live: false } }, [[], ...this.columns], el);
+    const y = range ? { range } : {};
+    this.plot = new window.uPlot({ ...size(el), axes: axes(yLabel), series: [{ label: "t (s)" }, ...series],
+      scales: { x: { time: false }, y }, legend: { live: false } }, [[], ...this.columns], el);
     this.release = follow(el, this.plot);
   }
 
-  /** One live message.
-   * @param {{t_s: number, q_deg: number[], q_cmd_deg: number[]}} message */
+  /** One live message (its t_s and what ``valuesOf`` reads).
+   * @param {{t_s: number}} message */
   push(message) {
-    const q = this.toAnatomical(message.q_deg);
-    const cmd = this.toAnatomical(message.q_cmd_deg);
+    const values = this.valuesOf(message);
     this.t.push(message.t_s);
-    this.active.forEach((j, k) => {
-      this.columns[2 * k].push(q[j]);
-      this.columns[2 * k + 1].push(cmd[j]);
-    });
+    this.columns.forEach((c, i) => c.push(values[i]));
     if (this.t.length > this.capacity) {
       this.t.shift();
       this.columns.forEach((c) => c.shift());
@@ -124,4 +115,30 @@ export class LivePlot {
     clearTimeout(this.pending ?? undefined);
     this.release();
   }
+}
+
+/** Commanded (dashed) and measured (solid) angles of the active joints, as they arrive. */
+export function anglePlot(el, { joints, active, toAnatomical }) {
+  const series = active.flatMap((j, k) => {
+    const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
+    return [{ label: `${jointLabel(joints[j])} measured`, stroke: colour, width: 3 },
+      { label: `${jointLabel(joints[j])} commanded`, stroke: colour, width: 2, dash: [8, 6] }];
+  });
+  const valuesOf = (message) => {
+    const q = toAnatomical(message.q_deg);
+    const cmd = toAnatomical(message.q_cmd_deg);
+    return active.flatMap((j) => [q[j], cmd[j]]);
+  };
+  return new LivePlot(el, { series, valuesOf, yLabel: "angle (°)" });
+}
+
+/** The assistance level (0..1) of the active joints, as it arrives: 1 under position control,
+ * the adapting level in assist, 0 in transparent and resist. */
+export function assistancePlot(el, { joints, active }) {
+  const series = active.flatMap((j, k) => {
+    const colour = JOINT_COLOURS[k % JOINT_COLOURS.length];
+    return [{ label: `${jointLabel(joints[j])} assistance`, stroke: colour, width: 3 }];
+  });
+  const valuesOf = (message) => active.map((j) => message.assistance?.[j] ?? null);
+  return new LivePlot(el, { series, valuesOf, yLabel: "assistance (0 to 1)", range: [0, 1.05] });
 }
