@@ -8,12 +8,15 @@ import math
 import time
 
 import numpy as np
+import pytest
 
 from app.control.controller import Controller, Heartbeat
 from app.drives import cia402
+from app.exceptions import InvalidInput
 from app.interaction import ModeSettings
 from app.motion.samples import MODES, PHASES
 from app.safety import SafetyLimits, Supervisor
+from app.sessions.interaction_start import session_interaction
 from app.sessions.runs import DriverSpec, InteractionRun, RunRequest
 from app.sessions.session_run import interaction_schedule
 from tests.drives_rig import ELBOW, ELBOW_P0_DEG, in_fresh_process, rig, stroke_motion
@@ -79,3 +82,15 @@ def test_a_resist_run_on_the_drives_sends_cst_torques_and_a_stop_brakes_on_posit
             assert np.all(s.values["q"] <= robot.q_limits[1] + 1e-9)
 
 
+
+
+def test_a_session_on_the_drives_refuses_assist_naming_the_mode():
+    mode = "assist"
+    # Assist's gains come from the twin's arm model; on drives that carry no arm they diverged,
+    # so the console does not offer assist on the CANopen drives (fail closed).
+    with pytest.raises(InvalidInput) as refused:
+        session_interaction({"mode": mode}, driver="canopen", patient_model=None,
+                            patient_capacity=None, patient_overshoot_deg=None, plan=None,
+                            period_s=0.004, limits=None, joint_names=())
+    assert refused.value.field == "interaction.mode" and refused.value.value == mode
+    assert "twin" in refused.value.allowed

@@ -7,7 +7,11 @@ request's ``patient_capacity`` (default 1: a capable patient) and ``patient_over
 (default 0); the request may name another arm (relaxed, spastic, stiff: the robot then works on
 a patient who does not move by himself). The active patient's tone is relaxed; the rehearsal
 ahead of motion runs on that tone, position-controlled (:mod:`app.sessions.session_run`). On the
-CANopen driver there is no simulated patient in the drives: ``active`` is refused there.
+CANopen driver there is no simulated patient in the drives: ``active`` is refused there, and so
+is assist-as-needed (:data:`DRIVE_MODES`): its impedance gains are sized from the twin's arm
+model, and on the simulated drives, which carry no arm, an assist run diverged (64°/s at the
+shoulder 1.5 s in) until the supervisor stopped it. Until the gains are identified on the drives
+with the arm, the console does not offer assist on them (fail closed).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from app.twin.active_patient import ActivePatient
 
 ACTIVE = "active"
 ACTIVE_TONE = "relaxed"
+DRIVE_MODES = ("passive", "transparent", "resist")      # the modes sessions run on the drives
 
 
 def session_interaction(stored: dict | None, *, driver: str, patient_model: str | None,
@@ -30,6 +35,10 @@ def session_interaction(stored: dict | None, *, driver: str, patient_model: str 
     tone) from the prescription's ``stored`` mode settings and the session request. A bad
     combination is refused naming the field."""
     settings = ModeSettings.from_dict(stored)
+    if driver != "twin" and settings.mode not in DRIVE_MODES:
+        raise InvalidInput("interaction.mode", settings.mode, f"{', '.join(DRIVE_MODES)} on the "
+                           "CANopen drives (assist's gains are not yet identified on the drives "
+                           "with the arm: run assist on the twin)")
     settings.check_resistance(limits, joint_names)
     model = patient_model or (ACTIVE if settings.interactive and driver == "twin"
                               else ACTIVE_TONE)
