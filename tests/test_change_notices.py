@@ -167,3 +167,31 @@ def test_a_cached_patient_list_asks_the_server_nothing(tmp_path, postgres_cluste
         client.close()
     finally:
         server.stop()
+
+
+def test_an_idle_console_keeps_reading_its_notices(tmp_path, postgres_cluster):
+    """With no request at all, the event loop's listening connection still reads what the server
+    sends (unread notices would pile up in the server's queue that every station shares): its
+    backend's last statement, the link's proof, moves on while another station commits."""
+    server = seeded_server(tmp_path, db=postgres_cluster.new_database())
+    try:
+        watcher = Storage(server.settings.db_path).connect()
+        listening = ("SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND "
+                     "query LIKE 'LISTEN%'")
+        deadline = time.monotonic() + NOTICE_WAIT_S
+        while not (rows := watcher.execute(listening).fetchall()):
+            assert time.monotonic() < deadline, "the console's loop never listened"
+            time.sleep(0.05)
+        [(pid,)] = rows
+        last = "SELECT query, query_start FROM pg_stat_activity WHERE pid = ?"
+        for i in range(20):
+            patients.create_patient(watcher, {"mrn": f"I-{i}", "name": "Idle", "side": "left"})
+        first = watcher.execute(last, (pid,)).fetchone()
+        deadline = time.monotonic() + NOTICE_WAIT_S
+        while (now := watcher.execute(last, (pid,)).fetchone())[1] == first[1]:
+            assert time.monotonic() < deadline, f"an idle console read nothing: {first}"
+            time.sleep(0.05)
+        assert now[0] == "SELECT 1"                     # the proof, made by the idle reader
+        watcher.close()
+    finally:
+        server.stop()

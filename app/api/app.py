@@ -10,6 +10,7 @@ drawn in worker processes (``app.state.reports``, :mod:`app.reports.renderer`). 
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import gc
 import logging
@@ -31,7 +32,7 @@ from app.api.settings import Settings
 from app.api.throttle import LoginThrottle
 from app.reports.renderer import ReportRenderer
 from app.resources import data_dir
-from app.storage import Storage
+from app.storage import Storage, data_version
 from app.storage.sessions import interrupt_running
 
 log = logging.getLogger(__name__)
@@ -67,17 +68,34 @@ async def _lifespan(app: FastAPI):
         from app.viewer import start_viewer
         app.state.viewer = start_viewer(storage=storage, host=settings.host,
                                         port=settings.viewer_port, sessions=app.state.sessions)
+    notices = (asyncio.create_task(_read_change_notices(storage))
+               if storage.engine == "postgresql" else None)
     gc.collect()
     gc.freeze()            # start-up objects leave the collector's work: shorter pauses under load
     try:
         yield
     finally:
+        if notices is not None:
+            notices.cancel()
         if app.state.viewer is not None:
             app.state.viewer.stop()
         if app.state.sessions is not None:
             app.state.sessions.shutdown()
         app.state.reports.close()
         storage.close()
+
+
+async def _read_change_notices(storage, every_s: float = 1.0) -> None:
+    """PostgreSQL: the event loop's connection reads its change notices every ``every_s`` even
+    when no request comes (:mod:`app.storage.change_notices`). Notices a listener leaves unread
+    pile up in the server's notification queue, shared by every station, and a full queue fails
+    every other station's commits; read, they cost nothing. Reading also proves the link."""
+    while True:
+        await asyncio.sleep(every_s)
+        try:
+            data_version(storage.thread_db())
+        except Exception as exc:       # noqa: BLE001 - the next request reconnects and says why
+            log.warning("reading the change notices failed: %s", exc)
 
 
 def _render_reports_at_the_end(app: FastAPI) -> None:
