@@ -35,11 +35,13 @@ def register(commands) -> None:
                            help="only those available on this robot")
 
 
-def add_plan_options(parser: argparse.ArgumentParser) -> None:
-    """The exercise, robot, template parameters and patient ROM options (plan, simulate)."""
-    parser.add_argument("exercise", help="exercise id (see `rehab exercises`)")
-    parser.add_argument("--robot", required=True, help="robot id (" + ", ".join(known_robots())
-                        + ")")
+def add_plan_options(parser: argparse.ArgumentParser, *, stored: bool = False) -> None:
+    """The exercise, robot, template parameters and patient ROM options (plan, simulate).
+    ``stored``: a stored prescription may stand for them (the exercise and robot optional)."""
+    parser.add_argument("exercise", nargs="?" if stored else None,
+                        help="exercise id (see `rehab exercises`)")
+    parser.add_argument("--robot", required=not stored, help="robot id (" +
+                        ", ".join(known_robots()) + ")")
     template = parser.add_argument_group("template parameters (default: the template's)")
     template.add_argument("--duration-s", type=positive_float, metavar="S",
                           help="moving time of one repetition [s]")

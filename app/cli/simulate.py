@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import argparse
 import uuid
+from dataclasses import replace
 
 import numpy as np
 
 from app.cli.command import Result, add_command
-from app.cli.arguments import finite_float, non_negative_float, positive_float
+from app.cli.arguments import finite_float, non_negative_float, positive_float, positive_int
 from app.control.braking import MAX_BACK_OFF_DEG, BackOff
 from app.cli.planning import add_plan_options, plan_from_args
+from app.cli.server import _add_db, _storage
 from app.control.controller import Motion
 from app.control.fault_injection import Fault, FaultInjection
 from app.control.driver import DriverFault
@@ -24,6 +26,7 @@ from app.drives import dry_run_faults
 from app.exceptions import InvalidInput
 from app.safety import limits_for
 from app.safety.interaction import DEFAULT_INTERACTION_MAX_NM, interaction_limits_nm
+from app.sessions.preparation import Console, RunOptions, prepare_run
 from app.sessions.runs import DriverSpec
 
 FAULT_KINDS = ("frozen_encoder", "stale_data", "torque_spike", "driver_fault", "heartbeat",
@@ -33,7 +36,13 @@ FAULT_KINDS = ("frozen_encoder", "stale_data", "torque_spike", "driver_fault", "
 def register(commands) -> None:
     sim = add_command(commands, "simulate", help="dry-run an exercise on the twin under the real "
                       "controller and safety supervisor", run=_simulate)
-    add_plan_options(sim)
+    add_plan_options(sim, stored=True)
+    stored = sim.add_argument_group("a stored prescription (instead of the exercise and ROM "
+                                    "options): prepared as a session start prepares it")
+    _add_db(stored)
+    stored.add_argument("--prescription", type=positive_int, default=None, metavar="ID",
+                        help="dry-run this prescription against the patient's current ROM, "
+                        "with the patient's body mass, mode and back-off")
     twin = sim.add_argument_group("simulation")
     twin.add_argument("--realtime", action="store_true",
                       help="pace the twin to the wall clock (default: as fast as physics allows)")
@@ -70,6 +79,34 @@ def register(commands) -> None:
                        "phase, q_deg.J, q_cmd_deg.J, anatomical_deg.J, tau_interaction_nm.J")
 
 
+def _stored(args: argparse.Namespace, can: dict, back_off):
+    """The stored prescription, prepared as a session start prepares it
+    (:func:`app.sessions.preparation.prepare_run`): (robot, rom, plan, limits, mode settings,
+    active patient, driver spec, back-off, body mass)."""
+    if args.exercise is not None or args.rom:
+        raise InvalidInput("exercise", args.exercise or args.rom, "none with --prescription "
+                           "(the stored prescription and the patient's current ROM are used)")
+    storage = _storage(args)
+    db = storage.connect()
+    try:
+        options = RunOptions(driver=args.driver, realtime=args.realtime,
+                             patient_model=None if args.patient_model == "relaxed"
+                             else args.patient_model,
+                             patient_capacity=args.patient_capacity,
+                             patient_overshoot_deg=args.patient_overshoot_deg,
+                             interaction_max_nm=args.interaction_max_nm)
+        prepared = prepare_run(db, args.prescription, options,
+                               Console(driver=args.driver, can_channel=can["channel"]))
+    finally:
+        db.close()
+        storage.close()
+    run = prepared.interaction
+    spec = replace(prepared.driver, can=can)
+    return (prepared.robot, prepared.rom, prepared.plan, prepared.limits,
+            None if run is None else run.settings, None if run is None else run.patient, spec,
+            back_off if back_off is not None else prepared.back_off, spec.body_mass_kg)
+
+
 def _simulate(args: argparse.Namespace) -> Result:
     back_off = None
     if args.back_off_deg is not None:
@@ -83,17 +120,26 @@ def _simulate(args: argparse.Namespace) -> Result:
     if drive_fault and args.driver != "canopen":
         raise InvalidInput("--fault", args.fault, "with --driver canopen (a fault of the CAN "
                            "bus or the drives)")
-    robot, rom, plan = plan_from_args(args)
-    thresholds = interaction_limits_nm(robot.joint_names, args.interaction_max_nm)
-    limits = limits_for(robot, rom, interaction_max_nm=thresholds)
-    settings, patient = interaction_from_args(args, limits, robot)
     can = {"interface": "virtual", "channel": f"rehab-simulate-{uuid.uuid4().hex}",
            **dry_run_faults.driver_options(args.fault)}
-    spec = DriverSpec(kind=args.driver, robot_id=robot.id,
-                      segments_m=dict(robot.model.segments_m),
-                      patient_model=args.patient_tone if patient else args.patient_model,
-                      body_mass_kg=args.body_mass_kg, realtime=args.realtime,
-                      control_period_s=1e-3, can=can)
+    if args.prescription is not None:
+        robot, rom, plan, limits, settings, patient, spec, back_off, mass = _stored(args, can,
+                                                                                   back_off)
+        args.body_mass_kg = mass
+    else:
+        if args.exercise is None or args.robot is None:
+            raise InvalidInput("exercise" if args.exercise is None else "--robot", None, "an exercise id (see `rehab exercises`) with "
+                               "--robot, or --prescription ID [--db PATH]")
+        robot, rom, plan = plan_from_args(args)
+        thresholds = interaction_limits_nm(robot.joint_names, args.interaction_max_nm)
+        limits = limits_for(robot, rom, interaction_max_nm=thresholds)
+        settings, patient = interaction_from_args(args, limits, robot)
+        spec = DriverSpec(kind=args.driver, robot_id=robot.id,
+                          segments_m=dict(robot.model.segments_m),
+                          patient_model=args.patient_tone if patient else args.patient_model,
+                          body_mass_kg=args.body_mass_kg, realtime=args.realtime,
+                          control_period_s=1e-3, can=can)
+    thresholds = limits.interaction_max
     start = plan.sample(1000.0).q[0]
     driver = spec.build(q0=start)
     samples = plan.sample(1.0 / driver.period_s)        # the driver's own control rate

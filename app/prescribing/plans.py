@@ -7,6 +7,7 @@ import json
 import numpy as np
 
 from app.exceptions import InvalidInput
+from app.kinematics import Robot
 from app.prescribing.robots import fitted_robot
 from app.trajectory import (ExercisePlan, FitChange, PiecewiseQuintic, PlannedKeyframe,
                             RomProfile, exercise_template, plan_exercise, validate)
@@ -64,14 +65,19 @@ def plan_record(*, robot_id: str, exercise: str, segments_m: dict[str, float], r
 
 
 def plan_from_record(prescription: dict, *, rom_row: dict | None = None,
-                     by_extremes: bool = False) -> ExercisePlan:
+                     by_extremes: bool = False, robot: Robot | None = None,
+                     rom: RomProfile | None = None) -> ExercisePlan:
     """The stored plan re-made exactly and validated again at the control rate: against the
     prescription's ROM snapshot, or against ``rom_row`` (e.g. the patient's current ROM),
     raising :class:`RomViolation` when it no longer fits. ``by_extremes``: validated from the
     segments' exact extremes (the same answer, in milliseconds for a 30-minute plan; see
-    :func:`app.trajectory.validate`)."""
-    robot = fitted_robot(prescription["robot"], prescription["segments_m"])
-    rom = rom_profile(robot, rom_row or prescription["rom"])
+    :func:`app.trajectory.validate`). ``robot`` and ``rom``: the prescription's fitted robot
+    and the ROM profile to validate against, where the caller has them already
+    (:func:`app.sessions.preparation.prepare_run`)."""
+    if robot is None:
+        robot = fitted_robot(prescription["robot"], prescription["segments_m"])
+    if rom is None:
+        rom = rom_profile(robot, rom_row or prescription["rom"])
     stored = prescription["plan"]
     trajectory = PiecewiseQuintic(np.array(stored["durations_s"]),
                                   np.array(stored["coefficients"]))

@@ -8,7 +8,7 @@ import numpy as np
 
 from app.control.motion_source import first_set_point
 from app.motion.drivers import Driver
-from app.kinematics import load_robot
+from app.prescribing.robots import fitted_robot
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,8 @@ class DriverSpec:
     can: dict = field(default_factory=dict)
 
     def robot(self):
-        return load_robot(self.robot_id, **self.segments_m)
+        """The robot fitted to ``segments_m``, its model file read once per process."""
+        return fitted_robot(self.robot_id, self.segments_m)
 
     def build(self, q0: np.ndarray | None = None) -> Driver:
         """The driver, enabled and holding its start pose ``q0`` (rad) when given."""

@@ -2,7 +2,8 @@
 
 A start re-plans the prescription against the patient's CURRENT ROM and the device limits (422
 naming joint, time and angle when it no longer fits; checked from the segments' exact extremes,
-so the request costs the same for 20 s and 30 minutes), then hands the trajectory's segments to
+so the request costs the same for 20 s and 30 minutes: :func:`app.sessions.preparation.prepare_run`,
+the one way a run is prepared), then hands the trajectory's segments to
 the controller process, which rehearses it on the twin in fast mode in a process of its own and
 runs it on the real driver a stop's lead behind that rehearsal (real-time twin by default;
 :mod:`app.sessions.rehearsal_ahead`).
@@ -29,20 +30,11 @@ from app.api.schemas.common import PathId
 from app.api.schemas.sessions import ControllerOut, SessionOut, SessionStart, StopRequest
 from app.api.security import (MOTION_SECURITY, Authenticated, MotionOperator, Principal,
                               Reader, authenticate_connection)
-from app.control.braking import BackOff
-from app.control.motion_source import PlannedMotion
 from app.exceptions import InvalidInput, OtherStation
-from app.prescribing import plan_from_record
-from app.prescribing.plans import rom_profile
-from app.prescribing.robots import check_side, fitted_robot, patient_body_mass
-from app.safety import limits_for
 from app.safety.supervisor import ResumeRefused
-from app.sessions.interaction_start import mode_of, session_interaction
 from app.sessions.manager import ControllerDown, SessionBusy
-from app.sessions.runs import DriverSpec, RunRequest
+from app.sessions.preparation import Console, RunOptions, prepare_run
 from app.storage import write_transaction
-from app.storage import patients as patient_store
-from app.storage import prescriptions as prescription_store
 from app.storage import sessions as store
 
 router = APIRouter(tags=["sessions"])
@@ -99,51 +91,21 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
                         principal: MotionOperator):
     manager = _manager(request)
     settings = request.app.state.settings
-    if body.driver == "canopen" and settings.driver != "canopen":
-        raise InvalidInput("driver", body.driver, "twin (this console was started without "
-                           "`rehab serve --driver canopen`)")
-    prescription = prescription_store.require_prescription(db, pid)
-    patient = patient_store.require_patient(db, prescription["patient_id"])
-    robot = fitted_robot(prescription["robot"], prescription["segments_m"])
-    check_side(robot, patient)
-    rom_row = patient_store.current_rom(db, patient["id"], prescription["robot"])
-    # O(segments): validated by the segments' exact extremes at the stored rate and the
-    # control rate; the controller samples the trajectory as its loops reach it.
-    plan = await in_thread(plan_from_record, prescription, rom_row=rom_row, by_extremes=True)
-    await in_thread(plan.validated.check_rate, settings.control_rate_hz)
-    rom = rom_profile(robot, rom_row or prescription["rom"])
-    limits = limits_for(robot, rom, interaction_max_nm=body.interaction_max_nm,   # ceilings
-                        heartbeat_timeout_s=settings.heartbeat_timeout_s)
-    interaction, tone = session_interaction(
-        prescription.get("interaction"), driver=body.driver, patient_model=body.patient_model,
-        patient_capacity=body.patient_capacity, patient_overshoot_deg=body.patient_overshoot_deg,
-        plan=plan, period_s=1.0 / settings.control_rate_hz, limits=limits,
-        joint_names=robot.joint_names)
-    mass, mass_source = patient_body_mass(patient)
-    arm = {"body_mass_kg": mass, "body_mass_source": mass_source}
-    back_off = prescription.get("back_off")         # the spasm response; None: the arm holds
-    twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
-                patient_model=tone, body_mass_kg=mass,
-                control_period_s=1.0 / settings.control_rate_hz)
-    driver = DriverSpec(kind=body.driver, realtime=body.realtime, can={
-        "interface": settings.can_interface, "channel": settings.can_channel}, **twin)
+    storage = request.app.state.storage         # the worker thread's own connection
+    prepared = await in_thread(lambda: prepare_run(storage.thread_db(), pid,
+                                                   RunOptions(**body.model_dump()),
+                                                   Console.of(settings)))
+    patient = prepared.patient
     with write_transaction(db):
         session = store.create_session(db, prescription_id=pid, patient_id=patient["id"],
                                        driver=body.driver, realtime=body.realtime,
                                        created_by=principal.label,
-                                       metrics={"arm": arm, "back_off": back_off,
-                                                "mode": mode_of(interaction)},
+                                       metrics=prepared.session_metrics(),
                                        station=settings.station)
         audit(request, db, principal, "session.start", patient_id=patient["id"],
               after={"session": session["id"], "prescription": pid, **body.model_dump(),
-                     "arm": arm})
-    motion = PlannedMotion(plan.trajectory, 1.0 / settings.control_rate_hz)
-    run = RunRequest(session_id=session["id"], motion=motion, limits=limits, driver=driver,
-                     dry_run=DriverSpec(kind="twin", realtime=False, **twin),
-                     record_every=max(1, round(settings.control_rate_hz
-                                               / settings.record_rate_hz)),
-                     back_off=None if back_off is None else BackOff(**back_off),
-                     interaction=interaction)
+                     "arm": prepared.arm})
+    run = prepared.request(session["id"])
     try:
         await in_thread(manager.run, run)
     except (SessionBusy, ControllerDown) as exc:
