@@ -13,6 +13,8 @@ import { composeSection } from "./compose.js";
 
 // The interaction mode's fields: sent as the prescription's `interaction` object.
 const INTERACTION_FIELDS = ["mode", "assist_max", "resist_damping_nm_s_rad", "weight_support"];
+// The spasm response's fields: sent as the prescription's `back_off` object (none: the arm holds).
+const BACK_OFF_FIELDS = { back_off_distance_deg: "distance_deg", back_off_speed_fraction: "speed_fraction" };
 const MODES = [["passive", "Passive (the robot moves the arm)"],
   ["transparent", "Transparent (the patient moves, the robot carries itself)"],
   ["assist", "Assist as needed"], ["resist", "Resistive"]];
@@ -59,6 +61,12 @@ export async function render(main, [pid]) {
           "Resistive: viscous resistance; empty for 2"),
         field("Weight support (0 to 1)", h("input", { name: "weight_support", type: "number", min: 0, max: 1, step: 0.05 }),
           "Transparent: the share of the arm's weight the robot carries; empty for 0"))),
+    h("details", { id: "back-off-options" }, h("summary", {}, "Spasm response"),
+      h("div", { class: "form-grid" },
+        field("Back off after a spasm stop by (°)", h("input", { name: "back_off_distance_deg", type: "number",
+          min: 0.5, max: 20, step: 0.5 }), "Empty: the arm holds where it stopped. Else, once at rest, it moves back this far, away from the resistance, inside the range"),
+        field("Back-off speed (share of the velocity cap)", h("input", { name: "back_off_speed_fraction", type: "number",
+          min: 0.05, max: 1, step: 0.05 }), "Empty for 0.25"))),
     field("Notes", h("textarea", { name: "notes", rows: 2, maxlength: 2000 })),
     refusal,
     h("div", { class: "actions" }, h("button", { type: "submit" }, "Plan and save the prescription")));
@@ -103,6 +111,7 @@ export async function render(main, [pid]) {
       if (!el.name || el.value === "") continue;
       const value = el.type === "number" ? Number(el.value) : el.value;
       if (INTERACTION_FIELDS.includes(el.name)) (values.interaction ??= {})[el.name] = value;
+      else if (el.name in BACK_OFF_FIELDS) (values.back_off ??= {})[BACK_OFF_FIELDS[el.name]] = value;
       else values[el.name] = value;
     }
     try {

@@ -42,6 +42,9 @@ export async function render(main, [id]) {
       `. Planned within range-of-motion version ${rx.rom_version}, ${when(rx.created_at)} by ${rx.created_by}.`),
     h("p", { id: "interaction-mode" }, "Interaction mode: ", h("strong", {}, rx.interaction?.mode ?? "passive"),
       interactive ? " (the twin's active patient takes part unless another arm model is chosen)" : ""),
+    h("p", { id: "back-off" }, "Spasm response: ", h("strong", {}, rx.back_off
+      ? `back off ${num(rx.back_off.distance_deg, 1, "°")} at ${num(rx.back_off.speed_fraction, 2, "")} of the velocity cap`
+      : "the arm holds where it stopped")),
     h("div", {}, rx.adjustments.length ? notice("info", h("strong", {}, "The planner adjusted: "),
       h("ul", {}, rx.adjustments.map(adjustmentItem))) : null),
     h("section", { "aria-labelledby": "start-title" }, h("h2", { id: "start-title" }, "Run it"), startForm),
