@@ -35,21 +35,6 @@ def engine_storage(request, tmp_path, engine: str, *, migrated: bool = True) -> 
     return Storage(cluster.new_database(migrated=migrated))
 
 
-def storage_before(request, tmp_path, engine: str, number: int) -> Storage:
-    """A database on ``engine`` as every migration numbered below ``number`` left it."""
-    import shutil
-
-    from app.storage.schema import MIGRATIONS_DIR
-    old = tmp_path / f"migrations-before-{number:04d}"
-    old.mkdir()
-    for path in sorted(MIGRATIONS_DIR.glob("[0-9][0-9][0-9][0-9]_*.py")):
-        if int(path.name[:4]) < number:
-            shutil.copy(path, old / path.name)
-    storage = engine_storage(request, tmp_path, engine, migrated=False)
-    storage.migrate(directory=old)
-    return storage
-
-
 @pytest.fixture(params=ENGINES)
 def migrated_storage(request, tmp_path) -> Storage:
     storage = engine_storage(request, tmp_path, request.param)
