@@ -62,4 +62,11 @@ def test_the_interaction_bench_reports_the_tick_cost_and_the_realtime_jitter(cap
         block = rows[f"exo6 {mode} tick in blocks of 1024"]
         assert block["target_us"] == 20.0 and math.isfinite(block["per_item_us"])
         assert rows[f"exo6 {mode} tick one at a time"]["per_item_us"] > 0
-    assert rows["exo6 assist rt jitter p99"]["target_us"] == 1000.0
+    jitter = {name: row for name, row in rows.items()
+              if name.startswith("exo6 assist rt jitter p99 (")}
+    # at the real-time session's priority (SCHED_FIFO, or said when refused) against 1 ms, and
+    # at the ordinary priority for comparison
+    assert len(jitter) == 2 and "exo6 assist rt jitter p99 (normal priority)" in jitter
+    [fifo] = [row for name, row in jitter.items()
+              if name != "exo6 assist rt jitter p99 (normal priority)"]
+    assert fifo["target_us"] == 1000.0 and math.isfinite(fifo["per_item_us"])
