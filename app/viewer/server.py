@@ -7,7 +7,8 @@ so the unauthenticated viewer port shows nothing nobody asked the console for.
 
 The viewer is a subscriber and owns nothing: the session manager's listener appends to a
 bounded deque (never blocks; the oldest message drops when it is full) and the viewer's own
-render thread drains it, poses the live views and plays the previews and replays.
+render thread drains it, poses the live views, plays the previews and replays, and poses the
+posture views with the composer's newest pose (``app.viewer.postures``).
 """
 
 from __future__ import annotations
@@ -22,8 +23,12 @@ import time
 
 import viser
 
+import numpy as np
+from numpy.typing import NDArray
+
 from app.storage import Storage
 
+from app.viewer.postures import PostureScenes, PostureTarget
 from app.viewer.sources import MODES, load_scene
 from app.viewer.view import ClientView, LiveMessage
 
@@ -42,6 +47,7 @@ class LiveViewer:
         self._inbox: collections.deque[tuple[int, LiveMessage]] = collections.deque(
             maxlen=INBOX_SIZE)
         self._views: dict[int, ClientView] = {}
+        self.postures = PostureScenes()
         self._lock = threading.Lock()          # guards _views only
         self._running = False
         self.server: viser.ViserServer | None = None
@@ -85,6 +91,26 @@ class LiveViewer:
         """The session manager's listener: returns at once, whatever the render thread does."""
         self._inbox.append((session_id, message))
 
+    def open_posture(self, patient_id: int, robot_id: str, q: NDArray[np.float64]) -> int:
+        """A posture scene for the composer showing q (dof,) [rad]; its id (for
+        ``scene_path("posture", id)`` and :meth:`show_posture`)."""
+        return self.postures.open(patient_id, robot_id, q)
+
+    def posture_target(self, scene_id: int) -> PostureTarget:
+        """The scene's patient, robot and pose (LookupError when it is not open)."""
+        return self.postures.target(scene_id)
+
+    def show_posture(self, scene_id: int, q: NDArray[np.float64]) -> None:
+        """The composer's new pose q (dof,) [rad]: returns at once; the render thread draws
+        it in the scene's views at its next tick (RENDER_HZ)."""
+        self.postures.show(scene_id, q)
+
+    def shown_q(self, mode: str, item_id: int) -> list[NDArray[np.float64] | None]:
+        """The pose [rad] each connected view of (mode, id) drew last (None: none yet)."""
+        with self._lock:
+            return [v.shown_q for v in self._views.values()
+                    if (v.data.mode, v.data.item_id) == (mode, item_id)]
+
     def live_rate_hz(self, session_id: int) -> float:
         """Live pose updates per second drawn for ``session_id`` (the best of its views)."""
         with self._lock:
@@ -124,7 +150,11 @@ class LiveViewer:
             return
         db = self.storage.connect()
         try:
-            view = ClientView(client, load_scene(db, *wanted))
+            mode, item_id = wanted
+            posture = self.postures.target(item_id) if mode == "posture" else None
+            view = ClientView(client, load_scene(db, mode, item_id, posture=posture))
+            if posture is not None:
+                view.posture_seq = posture.seq
         except LookupError as exc:
             client.gui.add_markdown(f"Nothing to show: {exc}.")
             return
@@ -168,6 +198,9 @@ class LiveViewer:
         with self._lock:
             views = list(self._views.values())
         for view in views:
+            if view.data.mode == "posture":
+                self._follow_posture(view)
+                continue
             if view.data.mode != "live":
                 view.tick(dt_s)
                 continue
@@ -176,6 +209,14 @@ class LiveViewer:
                 view.live(poses[sid])
             for message in changes.get(sid, ()):
                 view.live(message)
+
+    def _follow_posture(self, view: ClientView) -> None:
+        try:
+            target = self.postures.target(view.data.item_id)
+        except LookupError:
+            return                              # dropped from the registry: the view stays
+        if target.seq != view.posture_seq:
+            view.posture(target.q, target.seq)
 
 
 def _request_path(server: viser.ViserServer, client_id: int) -> str:

@@ -1,5 +1,6 @@
 """What a view shows, read from the console's database (read only): a prescription's planned
-motion (preview), a session's recording (replay), a session's context (live)."""
+motion (preview), a session's recording (replay), a session's context (live), a patient's arm
+in the composer's posture (posture)."""
 
 from __future__ import annotations
 
@@ -14,13 +15,16 @@ from app.kinematics import Robot
 
 from app.prescribing import plan_from_record
 from app.prescribing.robots import fitted_robot
+from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
 from app.storage import samples as sample_store
 from app.storage import sessions as session_store
 from app.trajectory import Samples
 
+from app.viewer.postures import PostureTarget
+
 PREVIEW_RATE_HZ = 30.0
-MODES = ("preview", "live", "replay")
+MODES = ("preview", "live", "replay", "posture")
 
 
 @dataclass(frozen=True)
@@ -43,11 +47,17 @@ class SceneData:
     stop_reason: str | None = None
 
 
-def load_scene(db: Database, mode: str, item_id: int) -> SceneData:
+def load_scene(db: Database, mode: str, item_id: int, *,
+               posture: PostureTarget | None = None) -> SceneData:
     """The content of a ``preview`` (item: prescription id), ``live`` or ``replay`` (item:
-    session id) view; raises ``NotFound`` for an unknown id."""
+    session id) or ``posture`` view (item: the posture scene, ``posture`` its target); raises
+    ``NotFound`` for an unknown id."""
     if mode == "preview":
         return _preview(db, item_id)
+    if mode == "posture":
+        if posture is None:
+            raise LookupError(f"posture scene {item_id} is not open")
+        return _posture(db, item_id, posture)
     session = session_store.require_session(db, item_id)
     prescription = prescription_store.require_prescription(db, session["prescription_id"])
     plan = _planned(prescription)
@@ -74,6 +84,19 @@ def _preview(db: Database, prescription_id: int) -> SceneData:
                      title=f"{_exercise(prescription)} · prescription {prescription_id}",
                      rom_deg=prescription["rom"]["joints"], q_path=plan.q, t_s=plan.t_s,
                      q=plan.q, q_cmd=None)
+
+
+def _posture(db: Database, scene_id: int, target: PostureTarget) -> SceneData:
+    """The patient's arm, fitted to their segments, in the composer's pose, with their current
+    range on the robot (the device's where none is set)."""
+    patient = patient_store.require_patient(db, target.patient_id)
+    robot = fitted_robot(target.robot_id, patient_store.segments_m(patient))
+    rom = patient_store.current_rom(db, target.patient_id, target.robot_id)
+    q = target.q[None, :]
+    return SceneData(mode="posture", item_id=scene_id, robot=robot,
+                     title=f"composing for patient {target.patient_id} on {robot.id}",
+                     rom_deg=rom["joints"] if rom else {}, q_path=q, t_s=np.zeros(1), q=q,
+                     q_cmd=None)
 
 
 def _planned(prescription: dict[str, Any]) -> Samples:

@@ -1,5 +1,6 @@
 """One browser's 3D view: its own scene (client-scoped), built from a SceneData, and the state of
-its mode: preview and replay play or scrub a recorded motion, live follows a session's messages.
+its mode: preview and replay play or scrub a recorded motion, live follows a session's messages,
+posture shows the composer's slider pose.
 
 Every method but the GUI callbacks runs on the viewer's render thread; the callbacks only set
 ``_scrub_to`` / ``playing`` for the next tick to apply.
@@ -40,8 +41,9 @@ class ClientView:
         self.measured = ArmRig(scene, robot, root=root, style=MEASURED)
         self.ghost = None if data.q_cmd is None else ArmRig(
             scene, robot, root=f"/commanded{root}", style=COMMANDED)
-        self.rom = RomOverlay(scene, robot, root=root, rom_deg=data.rom_deg,
-                              joints=active_joints(data.q_path, [], robot.joint_names))
+        joints = (list(range(robot.dof)) if data.mode == "posture"     # every slider's range
+                  else active_joints(data.q_path, [], robot.joint_names))
+        self.rom = RomOverlay(scene, robot, root=root, rom_deg=data.rom_deg, joints=joints)
         add_hand_path(scene, robot, data.q_path, root=root)
         shoulder = robot.frames(data.q[0])[1][:3, 3]
         client.camera.position = shoulder + np.array(CAMERA_POSITION_M)
@@ -52,6 +54,8 @@ class ClientView:
         self._last_slider = 0.0
         self._live_times: list[float] = []
         self.updates = 0
+        self.shown_q: NDArray[np.float64] | None = None    # the measured arm's pose last drawn
+        self.posture_seq = 0                                # the posture scene's pose drawn
         self._gui(data)
         self._pose(data.q[0], None if data.q_cmd is None else data.q_cmd[0])
 
@@ -59,7 +63,9 @@ class ClientView:
     def _gui(self, data: SceneData) -> None:
         gui = self.client.gui
         gui.add_markdown(f"**{data.mode.title()}** · {data.title}")
-        self.status = gui.add_markdown(self._status_text(data.status, data.stop_reason))
+        self.status = gui.add_markdown(
+            "The arm follows the composer's sliders." if data.mode == "posture"
+            else self._status_text(data.status, data.stop_reason))
         legend = "ROM: green arc, device limits: grey arc, hand path: orange"
         if self.ghost is not None:
             legend = "Measured: blue; commanded: green ghost. " + legend
@@ -129,6 +135,11 @@ class ClientView:
         elif status == "running" and self.updates % 25 == 1:
             self.status.content = f"Status: **running** · {self.live_rate_hz():.0f} updates/s"
 
+    def posture(self, q: NDArray[np.float64], seq: int) -> None:
+        """Show the composer's pose q (dof,) [rad], number ``seq`` of its scene."""
+        self._pose(q, None)
+        self.posture_seq = seq
+
     def live_rate_hz(self) -> float:
         """Live pose updates per second over the last RATE_WINDOW_S."""
         times = self._live_times
@@ -144,4 +155,5 @@ class ClientView:
             self.rom.show(q)
             if self.ghost is not None and q_cmd is not None and np.all(np.isfinite(q_cmd)):
                 self.ghost.show(q_cmd)
+        self.shown_q = np.array(q, dtype=float)
         self.updates += 1

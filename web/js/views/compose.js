@@ -2,12 +2,14 @@
 // degrees, bounded by the patient's range on the robot (the device's limits where none is set);
 // the current posture added as a keyframe with its move time and rest; keyframes reordered,
 // re-timed and removed; the composition previewed as the planner plans it, then saved as the
-// patient's exercise (POST /patients/{pid}/exercises with a JSON keyframe list).
+// patient's exercise (POST /patients/{pid}/exercises with a JSON keyframe list). The 3D view
+// beside the sliders follows them (a posture scene: viewer.js postureView).
 
 import { api, query } from "../api.js";
 import { curveChart } from "../charts.js";
 import { busy, clear, field, h, notice } from "../dom.js";
 import { JOINT_COLOURS, jointLabel, plainRefusal, withJointNames } from "../labels.js";
+import { postureView } from "../viewer.js";
 
 /** The composer for the robot ``robot`` (GET /robots entry); ``saved(exercise id)`` after a save. */
 export async function composeSection(pid, robot, saved) {
@@ -17,6 +19,9 @@ export async function composeSection(pid, robot, saved) {
   }
   const keyframes = [];
   const sliders = robot.joints.map((joint) => postureSlider(joint, rom?.joints?.[joint.id]));
+  const posture = () => Object.fromEntries(sliders.map((s) => [s.id, Number(s.input.value)]));
+  const view = await postureView(pid, robot.id, posture());
+  for (const s of sliders) s.input.addEventListener("input", () => view.follow(posture()));
   const move = h("input", { name: "compose_move_s", type: "number", min: 0.5, max: 600, step: 0.5, value: 3 });
   const dwell = h("input", { name: "compose_dwell_s", type: "number", min: 0, max: 60, step: 0.5, value: 0 });
   const name = h("input", { name: "compose_name", maxlength: 200, value: "composed exercise" });
@@ -28,7 +33,7 @@ export async function composeSection(pid, robot, saved) {
   const form = h("form", { id: "compose-form", onsubmit: (event) => { event.preventDefault(); send(false); } },
     h("p", { class: "hint" }, rom ? `Sliders within this patient's range on ${robot.id} (version ${rom.version}).`
       : `No range on ${robot.id}: the sliders span the device's limits.`),
-    h("div", { class: "form-grid" }, sliders.map((s) => s.el)),
+    h("div", { class: "form-grid" }, sliders.map((s) => s.el)), view.el,
     h("div", { class: "form-grid" },
       field("Move time to this posture (s)", move, "The first keyframe's: the move that closes the cycle"),
       field("Rest at this posture (s)", dwell)),
@@ -43,8 +48,7 @@ export async function composeSection(pid, robot, saved) {
     h("h2", { id: "compose-title" }, "Compose from postures"), form, result);
 
   function add() {
-    const posture = Object.fromEntries(sliders.map((s) => [s.id, Number(s.input.value)]));
-    keyframes.push({ posture_deg: posture, move_s: Number(move.value), dwell_s: Number(dwell.value) });
+    keyframes.push({ posture_deg: posture(), move_s: Number(move.value), dwell_s: Number(dwell.value) });
     draw();
   }
 
