@@ -1,11 +1,18 @@
 """A clinician composes an exercise from postures in a real browser against a real console: the
 per-joint sliders are bounded by the patient's range, postures are added as keyframes, reordered,
 re-timed and given a rest, the composition is previewed as planned and saved, and it is offered
-for prescription beside the templates with exactly the keyframes composed."""
+for prescription beside the templates with exactly the keyframes composed. The 3D view beside
+the sliders follows them: the viewer's own posture view (read server-side) draws the pose a
+slider sets, and a burst of slider moves sends one request at a time and ends on the last."""
 
+import time
 
+import numpy as np
+import pytest
+
+from app.kinematics import load_robot
 from tests.dashboard_browser import (browser_context, console, page,  # noqa: F401
-                                     patient_to_prescribe, screenshot, sign_in)
+                                     patient_to_prescribe, record, screenshot, sign_in)
 
 
 def _slider(page, label):
@@ -30,6 +37,7 @@ def test_a_composed_exercise_is_built_from_postures_previewed_saved_and_offered(
     assert elbow.input_value() == "100"
     page.keyboard.press("Home")
     assert elbow.input_value() == "10"
+    _the_3d_view_follows_the_sliders(console, page)
 
     move, rest = page.get_by_label("Move time to this posture (s)"), page.get_by_label(
         "Rest at this posture (s)")
@@ -76,3 +84,68 @@ def test_a_composed_exercise_is_built_from_postures_previewed_saved_and_offered(
         (20, 0, 2.5, 0), (50, 0, 4, 0.5), (80, 30, 4, 1)]
     page.get_by_role("button", name="Plan and save the prescription").click()
     page.get_by_role("heading", name="Planned joint angles").wait_for()
+
+
+def _drawn_deg(viewer, scene_id) -> dict[str, float] | None:
+    """The anatomical angles the posture view drew last (None before it drew)."""
+    shown = [q for q in viewer.shown_q("posture", scene_id) if q is not None]
+    if not shown:
+        return None
+    robot = load_robot(viewer.posture_target(scene_id).robot_id)
+    return dict(zip(robot.joint_names, np.degrees(robot.anatomical_from_q(shown[0]))))
+
+
+def _wait_drawn(viewer, scene_id, joint, value, timeout_s=10.0) -> float:
+    start = time.perf_counter()
+    while time.perf_counter() - start < timeout_s:
+        drawn = _drawn_deg(viewer, scene_id)
+        if drawn is not None and abs(drawn[joint] - value) < 1e-6:
+            return time.perf_counter() - start
+        time.sleep(0.002)
+    raise AssertionError(f"the 3D view did not draw {joint} = {value}: {drawn}")
+
+
+def _the_3d_view_follows_the_sliders(console, page):
+    viewer = console.server.config.app.state.viewer
+    deadline = time.monotonic() + 20
+    while not [i for mode, i in viewer.clients().values() if mode == "posture"]:
+        assert time.monotonic() < deadline, "the composer's 3D view never connected"
+        time.sleep(0.05)
+    scene_id = max(i for mode, i in viewer.clients().values() if mode == "posture")
+    assert page.frame_locator("#compose-form iframe.viewer-frame").get_by_text(
+        "Posture").first.is_visible()
+    assert _drawn_deg(viewer, scene_id)["elbow_flexion"] == pytest.approx(10)   # the slider's
+    puts = []
+    page.on("request", lambda r: puts.append(r) if r.method == "PUT"
+            and "/viewer/postures/" in r.url else None)
+    latencies = []
+    for value in (80, 35, 64):
+        start = time.perf_counter()
+        _set(page, "Elbow flexion", value)                 # one slider move
+        latencies.append(time.perf_counter() - start + _wait_drawn(viewer, scene_id,
+                                                                   "elbow_flexion", value))
+    # a burst: 40 moves as fast as the page takes them; one request in flight at a time
+    _slider(page, "Elbow flexion").evaluate(
+        "el => { for (let v = 20; v < 60; v++) { el.value = v; "
+        "el.dispatchEvent(new Event('input', {bubbles: true})); } }")
+    _wait_drawn(viewer, scene_id, "elbow_flexion", 59)
+    page.wait_for_timeout(300)                              # nothing after the last
+    assert _drawn_deg(viewer, scene_id)["elbow_flexion"] == pytest.approx(59)
+    burst = len(puts) - 3
+    assert 1 <= burst < 40, burst
+    # the viewer's own part: a pose arriving -> drawn by the render thread (120 Hz)
+    robot = load_robot(viewer.posture_target(scene_id).robot_id)
+    drawn_after = []
+    for value in (30, 70, 45, 90, 59):
+        angles = np.zeros(robot.dof)
+        angles[robot.joint_names.index("elbow_flexion")] = np.radians(value)
+        start = time.perf_counter()
+        viewer.show_posture(scene_id, robot.q_from_anatomical(angles))
+        drawn_after.append(time.perf_counter() - start + _wait_drawn(
+            viewer, scene_id, "elbow_flexion", value))
+    record("compose_3d_follow", {"slider_to_drawn_s": [round(x, 3) for x in latencies],
+                                 "pose_arrived_to_drawn_s": [round(x, 4) for x in drawn_after],
+                                 "burst_of_40_moves_sent": burst})
+    screenshot(page, "13-compose-3d-posture")
+    _set(page, "Elbow flexion", 10)
+    _wait_drawn(viewer, scene_id, "elbow_flexion", 10)

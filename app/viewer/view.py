@@ -66,7 +66,9 @@ class ClientView:
         self.status = gui.add_markdown(
             "The arm follows the composer's sliders." if data.mode == "posture"
             else self._status_text(data.status, data.stop_reason))
-        legend = "ROM: green arc, device limits: grey arc, hand path: orange"
+        legend = ("ROM: green arc, device limits: grey arc, needle: the slider's angle"
+                  if data.mode == "posture"
+                  else "ROM: green arc, device limits: grey arc, hand path: orange")
         if self.ghost is not None:
             legend = "Measured: blue; commanded: green ghost. " + legend
         gui.add_markdown(legend)
