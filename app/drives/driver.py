@@ -12,7 +12,9 @@ in ``JointState.fault`` and quick-stop the drives; only ``reset_fault`` sends th
 
 A joint with an incremental encoder (site file ``encoder``) reads an arbitrary count at power-up:
 ``enable`` refuses it until ``reference`` has been given the clinician-confirmed pose the arm
-stands in (before the first ``enable``: the software limits are written in referenced counts).
+stands in, or ``restore_references`` has found a stored reference the drive proves still valid
+(``app.drives.referencing``; both before the first ``enable``: the software limits are written
+in referenced counts).
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ from app.drives.bus import (open_network, reader_threads, socketcan_problems,
                             use_realtime_priority)
 from app.drives.cycle import BusCycle
 from app.drives.recovery import recovery_problem, referenced_offsets, statuswords_now
+from app.drives.referencing import (AxisReference, confirmed_references, restored_references,
+                                    unreferenced_message)
 from app.drives.site import DriveSite, load_site
 from app.drives.startup import configure_drive
 from app.exceptions import InvalidInput
@@ -65,6 +69,8 @@ class CanopenDriver:
         # An incremental encoder's count means nothing until the joint is referenced.
         self.referenced = [j.encoder == "absolute" for j in site.joints]
         self.reference_offsets_counts: dict[str, int] = {}
+        self.references: dict[str, AxisReference] = {}     # incremental axes: made or lost
+        self.reference_events: list[AxisReference] = []    # every one, in order (to store)
         use_realtime_priority(priority, reader_threads(network))
         self._owns_network = owns_network
         self.owned: list = []                      # closed after the driver (simulated drives)
@@ -93,32 +99,54 @@ class CanopenDriver:
                    **options)
 
     # -- the protocol -----------------------------------------------------------------------------
-    def reference(self, q_ref) -> dict[str, int]:
-        """The clinician confirms the arm stands at ``q_ref`` [rad] (dof,): every incremental
-        joint's present count becomes that angle. Before the first ``enable`` only. Returns the
-        referenced zero offsets [counts] by joint id (to store per station)."""
-        if self._started:
-            raise DriverFault("reference the joints before the first enable (the software "
-                              "limits are written in referenced counts at start-up)")
+    def reference(self, q_ref, *, by_whom: str | None = None) -> dict[str, int]:
+        """The clinician (``by_whom``) confirms the arm stands at ``q_ref`` [rad] (dof,): every
+        incremental joint's present count becomes that angle, and a fresh power marker goes
+        into its drive. Before the first ``enable`` only. Returns the referenced zero offsets
+        [counts] by joint id; ``references`` holds the whole record (to store per station)."""
+        self._before_start("reference the joints")
         offsets = referenced_offsets(self.nodes, self.site, q_ref, self._cycle.names)
-        for j, drive in enumerate(self.site.joints):
-            if drive.joint in offsets:
-                self._joint_units[j] = dataclasses.replace(
-                    drive.units, zero_offset_counts=offsets[drive.joint])
-                self.referenced[j] = True
-        self.reference_offsets_counts.update(offsets)
-        self._set_units()
+        self._apply_references(confirmed_references(self.nodes, self.site, q_ref, offsets,
+                                                    by_whom=by_whom))
         return dict(self.reference_offsets_counts)
+
+    def restore_references(self, stored) -> dict[str, AxisReference]:
+        """Reuse the stored references (``stored``: this station's rows for this robot, from
+        ``app.storage.drive_references``) of the axes whose drives still hold the stored
+        power marker; every other incremental axis stays unreferenced, with the reason in
+        ``references``. Before the first ``enable`` only."""
+        self._before_start("restore the references")
+        found = restored_references(self.nodes, self.site, stored)
+        self._apply_references(found)
+        return found
+
+    def _before_start(self, what: str) -> None:
+        if self._started:
+            raise DriverFault(f"{what} before the first enable (the software limits are "
+                              "written in referenced counts at start-up)")
+
+    def _apply_references(self, found: dict[str, AxisReference]) -> None:
+        for j, drive in enumerate(self.site.joints):
+            axis = found.get(drive.joint)
+            if axis is None:
+                continue
+            self.references[drive.joint] = axis
+            self.reference_events.append(axis)
+            if axis.referenced and axis.zero_offset_counts is not None:
+                self._joint_units[j] = dataclasses.replace(
+                    drive.units, zero_offset_counts=axis.zero_offset_counts)
+                self.referenced[j] = True
+                self.reference_offsets_counts[drive.joint] = axis.zero_offset_counts
+        self._set_units()
 
     def enable(self) -> JointState:
         cycle = self._cycle
         if cycle.fault is not None:
             raise DriverFault(f"{cycle.fault}; resume (reset the fault) before enabling")
-        unreferenced = [cycle.names[j] for j, ok in enumerate(self.referenced) if not ok]
+        unreferenced = [(cycle.names[j], self.site.joints[j].joint)
+                        for j, ok in enumerate(self.referenced) if not ok]
         if unreferenced:
-            raise DriverFault(f"{', '.join(unreferenced)}: incremental encoder not referenced "
-                              "(unhomed); confirm the reference pose (driver.reference) before "
-                              "enabling")
+            raise DriverFault(unreferenced_message(unreferenced, self.references))
         if not self._started:
             self._start_up()
         elif not self._cycle.monitoring:

@@ -19,27 +19,47 @@ BUS_PRIORITY = 30     # above the controller thread (the session worker runs it 
 # Simulated drives share this process's interpreter lock with the driver: on a loaded machine
 # they now and then answer a SYNC or two late, which real drives do not.
 SIMULATED_MISSES_TOLERATED = 2
+SIMULATED_CONFIRMATION = "simulation: the pose the simulated arm starts in"
 
 
 def canopen_driver_from_settings(robot, *, interface: str = "socketcan", channel="can0",
                                  site: DriveSite | None = None,
                                  priority: int | None = BUS_PRIORITY, q0=None,
-                                 reference: bool = True, **drive_options) -> CanopenDriver:
+                                 reference: bool = True, stored_references=(),
+                                 **drive_options) -> CanopenDriver:
     """The driver for ``robot`` as the settings say: ``interface`` 'socketcan' (``channel``
-    can0, vcan0, ...: the drives on that bus; incremental joints must then be referenced,
-    ``driver.reference``) or 'virtual' (simulated drives started on ``channel``, joints at
-    ``q0`` and referenced there unless ``reference`` is False, ``drive_options`` to each,
-    closed with the driver; silent after 3 unanswered SYNCs). The bus threads run under
+    can0, vcan0, ...: the drives on that bus) or 'virtual' (simulated drives started on
+    ``channel``, joints at ``q0``, ``drive_options`` to each, closed with the driver; silent
+    after 3 unanswered SYNCs). Either way the station's ``stored_references`` (rows of
+    ``app.storage.drive_references``) are reused where the drives prove them valid
+    (``driver.restore_references``); on 'virtual' the joints still unreferenced are then
+    referenced at ``q0`` unless ``reference`` is False (the simulated drives power up with
+    the driver, so a stored reference is never valid there). The bus threads run under
     SCHED_FIFO at ``priority`` where permitted. Not yet enabled."""
     if interface != "virtual":
-        return CanopenDriver.connect(robot, interface=interface, channel=channel, site=site,
-                                     priority=priority)
+        driver = CanopenDriver.connect(robot, interface=interface, channel=channel, site=site,
+                                       priority=priority)
+        _restore(driver, stored_references)
+        return driver
+    if q0 is None:
+        q0 = robot.q_limits.mean(axis=0)
     driver, drives = simulated_canopen_driver(robot, channel=channel, site=site, q0=q0,
-                                              priority=priority, reference=reference,
+                                              priority=priority, reference=False,
                                               missed_syncs_tolerated=SIMULATED_MISSES_TOLERATED,
                                               **drive_options)
     driver.owned.append(drives)
+    _restore(driver, stored_references)
+    if reference and not all(driver.referenced):
+        driver.reference(q0, by_whom=SIMULATED_CONFIRMATION)
     return driver
+
+
+def _restore(driver: CanopenDriver, stored) -> None:
+    try:
+        driver.restore_references(stored)
+    except BaseException:
+        driver.close()
+        raise
 
 
 def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
@@ -75,7 +95,7 @@ def simulated_canopen_driver(robot, *, channel=None, interface: str = "virtual",
         raise
     try:
         if reference:
-            driver.reference(q0)
+            driver.reference(q0, by_whom=SIMULATED_CONFIRMATION)
     except BaseException:
         driver.close()
         drives.close()

@@ -431,6 +431,10 @@ class SessionManager:
             if payload.pop("ticket", None) == self._resume_ticket:   # not a late answer
                 self._resume_reply = {"resumed": kind == "resumed", **payload}
                 self._resumed.set()
+        elif kind == "references":          # what the CANopen driver referenced or lost
+            self.pending.add_update("references", sid,
+                                    {**payload, "station": self.settings.station})
+            self._queued = True
         elif kind == "move_refused":
             log.warning("the twin's arm was not moved: %s", payload.get("reason"))
         elif kind == "ready":

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from collections.abc import Callable
 
 from app.motion.samples import SampleBlock
+from app.storage import drive_references as reference_store
 from app.storage import iso_utc, write_transaction
 from app.storage import samples as sample_store
 from app.storage import sessions as session_store
@@ -179,5 +180,13 @@ def _apply(db, update: _Update) -> None:
                                      stop_reason=payload.get("stop_reason"),
                                      ended_at=iso_utc(update.at_s),
                                      metrics=json.dumps({**known, **metrics}))
+    elif update.kind == "references":
+        for axis in payload["axes"]:
+            if not axis["restored"]:            # a restored one is stored already
+                reference_store.record_reference(
+                    db, station=payload["station"], robot=payload["robot"],
+                    **{k: axis[k] for k in ("joint", "node_id", "referenced", "method",
+                                            "homing_method", "q_ref_rad", "zero_offset_counts",
+                                            "power_marker", "reason", "by_whom", "at")})
     else:
-        raise ValueError(f"update kind {update.kind!r}: status, dry_run or done")
+        raise ValueError(f"update kind {update.kind!r}: status, dry_run, done or references")

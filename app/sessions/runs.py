@@ -17,7 +17,10 @@ class DriverSpec:
 
     kind 'twin' (MuJoCo twin; ``realtime`` paced to the wall clock) or 'canopen';
     ``segments_m`` fit the robot to the patient; ``patient_model`` and ``body_mass_kg`` set up
-    the twin's arm; ``can`` holds the CANopen interface and channel.
+    the twin's arm; ``can`` holds the CANopen interface and channel; ``references`` the
+    station's stored drive references for this robot (``app.storage.drive_references`` rows),
+    reused where the drives prove them valid (not compared: a new one does not rebuild a
+    driver that runs).
     """
 
     kind: str
@@ -28,6 +31,7 @@ class DriverSpec:
     realtime: bool = True
     control_period_s: float = 0.001
     can: dict = field(default_factory=dict)
+    references: tuple = field(default=(), compare=False)
 
     def robot(self):
         return load_robot(self.robot_id, **self.segments_m)
@@ -41,7 +45,8 @@ class DriverSpec:
                               realtime=self.realtime, period_s=self.control_period_s, q0=q0)
         if self.kind == "canopen":
             from app.drives import canopen_driver_from_settings
-            return canopen_driver_from_settings(robot, q0=q0, **self.can)
+            return canopen_driver_from_settings(robot, q0=q0, stored_references=self.references,
+                                                **self.can)
         raise ValueError(f"unknown driver kind {self.kind!r}; one of twin, canopen")
 
     def arm_weight(self):

@@ -264,6 +264,10 @@ class ControllerWorker:
         if self.driver is not None:
             self.driver.close()
         self.driver, self.driver_spec = spec.build(q0=request.q0), spec
+        references = getattr(self.driver, "reference_events", None)   # CANopen: to store
+        if references:
+            self.events.put(Report("references", request.session_id, {
+                "robot": spec.robot_id, "axes": [a.document() for a in references]}))
         self.driver.enable()
         return self.driver
 

@@ -39,6 +39,7 @@ from app.safety.supervisor import ResumeRefused
 from app.sessions.manager import ControllerDown, SessionBusy
 from app.sessions.runs import DriverSpec, RunRequest
 from app.storage import write_transaction
+from app.storage import drive_references as reference_store
 from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
 from app.storage import sessions as store
@@ -121,8 +122,12 @@ async def start_session(pid: PrescriptionId, body: SessionStart, request: Reques
     twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
                 patient_model=body.patient_model, body_mass_kg=mass,
                 control_period_s=1.0 / settings.control_rate_hz)
+    stored = (tuple(reference_store.current_references(db, station=settings.station,
+                                                       robot=robot.id))
+              if body.driver == "canopen" else ())
     driver = DriverSpec(kind=body.driver, realtime=body.realtime, can={
-        "interface": settings.can_interface, "channel": settings.can_channel}, **twin)
+        "interface": settings.can_interface, "channel": settings.can_channel},
+        references=stored, **twin)
     with write_transaction(db):
         session = store.create_session(db, prescription_id=pid, patient_id=patient["id"],
                                        driver=body.driver, realtime=body.realtime,
@@ -203,8 +208,16 @@ def _record_stop(request: Request, principal, action: str, **details) -> None:
 
 
 @router.get("/controller", response_model=ControllerOut, summary="The controller's state")
-async def controller_state(request: Request, principal: Reader):
-    return json_response(_controller(request))
+async def controller_state(request: Request, db: Db, principal: Reader):
+    station = request.app.state.settings.station
+    references = [{k: row[k] for k in _REFERENCE_FIELDS}
+                  for row in reference_store.current_references(db, station=station)]
+    return json_response({**_controller(request), "station": station,
+                          "drive_references": references})
+
+
+_REFERENCE_FIELDS = ("robot", "joint", "node_id", "referenced", "method", "homing_method",
+                     "zero_offset_counts", "by_whom", "at", "reason")
 
 
 @router.post("/controller/resume", response_model=ControllerOut,

@@ -52,6 +52,19 @@ class SessionOut(SessionSummary):
     events: list[SafetyEventOut]
 
 
+class DriveReferenceOut(BaseModel):
+    robot: str
+    joint: str
+    node_id: int
+    referenced: bool
+    method: str | None = Field(None, description="confirmed_pose or homing")
+    homing_method: int | None = Field(None, description="the CiA 402 homing method (homing)")
+    zero_offset_counts: int | None = None
+    by_whom: str | None = None
+    at: str = Field(description="when referenced, or when found unreferenced (ISO 8601)")
+    reason: str | None = Field(None, description="why it is not referenced")
+
+
 class ControllerOut(BaseModel):
     alive: bool
     active_session: int | None
@@ -66,3 +79,7 @@ class ControllerOut(BaseModel):
                                                "the last session was started")
     resumed: bool | None = None
     reason: str | None = None
+    station: str | None = Field(None, description="this console's station")
+    drive_references: list[DriveReferenceOut] | None = Field(None, description=(
+        "the station's incremental axes, each its newest stored state: referenced or not, how "
+        "and when (GET /controller only)"))
