@@ -4,8 +4,9 @@ Every message has ``kind`` and ``session_id`` (None where it concerns no session
 :class:`SamplesMessage` carries a :class:`SampleBlock`; :class:`Report` the rest: ``status``
 (running, ``started_at`` epoch s), ``dry_run`` (the rehearsal's summary), ``event`` (a safety
 event ``{t_s, kind, joint, value, limit_value, message}``), ``done`` (the run's summary with
-``status`` and ``stop_reason``), ``resumed`` / ``resume_refused`` / ``move_refused`` (answers),
-``ready`` and ``closed`` (the process is up / the server is shutting down).
+``status`` and ``stop_reason``), ``references`` (what a CANopen driver referenced or found
+lost, per axis: ``robot`` and ``axes``), ``resumed`` / ``resume_refused`` / ``move_refused``
+(answers), ``ready`` and ``closed`` (the process is up / the server is shutting down).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass, field
 
 from app.motion.samples import SampleBlock
 
-REPORT_KINDS = ("status", "dry_run", "event", "done", "resumed", "resume_refused",
+REPORT_KINDS = ("status", "dry_run", "event", "done", "references", "resumed", "resume_refused",
                 "move_refused", "ready", "closed")
 
 

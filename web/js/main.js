@@ -5,6 +5,7 @@
 
 import { api, ApiError, hasCsrf, onUnauthorised, setCsrf } from "./api.js";
 import { announce, clear, h, notice } from "./dom.js";
+import { referencesPanel } from "./drive_references.js";
 import { plainRefusal } from "./labels.js";
 import * as admin from "./views/admin.js";
 import * as login from "./views/login.js";
@@ -108,7 +109,8 @@ async function refreshController() {
   if (!ctx.me) return;
   try {
     const state = await api.get("/controller");
-    const key = JSON.stringify([state.alive, state.down, state.active_session, state.stopped_by]);
+    const key = JSON.stringify([state.alive, state.down, state.active_session, state.stopped_by,
+      state.drive_references]);
     if (key === shownState) return;    // unchanged: the Resume button (and its focus) stays
     shownState = key;
     let text = state.alive ? "Controller ready"
@@ -124,7 +126,10 @@ async function refreshController() {
       parts.splice(0, 1, h("span", {}, `Motion stopped: ${state.stopped_by}`),
         h("button", { type: "button", class: "quiet", onclick: resume }, "Resume motion"));
     }
-    clear(box, parts);
+    const open = document.getElementById("drive-references")?.open;
+    const references = referencesPanel(state.drive_references);
+    if (references) references.open = Boolean(open);        // a redraw keeps it as it was
+    clear(box, [...parts, references]);
   } catch (error) {
     shownState = null;
     if (error.status !== 401) clear(box, h("span", {}, "Controller state unknown"));
