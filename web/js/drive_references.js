@@ -26,5 +26,5 @@ function axisItem(r) {
   const how = METHODS[r.method] ?? r.method;
   const method = r.homing_method === null || r.homing_method === undefined ? how : `${how} (method ${r.homing_method})`;
   return h("li", { dataset: { joint: r.joint, referenced: "yes" } },
-    `${axis}: referenced by ${method}, ${when}`, r.by_whom ? ` by ${r.by_whom}` : "");
+    `${axis}: referenced (${method}) on ${when}`, r.by_whom ? `, by ${r.by_whom}` : "");
 }
