@@ -42,6 +42,8 @@ ACCESS = {
     ("POST", "/api/v1/robots/{}/error-analysis"): "read",
     ("GET", "/api/v1/exercises"): "read",
     ("GET", "/api/v1/viewer/scene"): "read",
+    ("POST", "/api/v1/viewer/postures"): "write",
+    ("PUT", "/api/v1/viewer/postures/{}"): "write",
     ("POST", "/api/v1/patients"): "write",
     ("GET", "/api/v1/patients"): "read",
     ("GET", "/api/v1/patients/{}"): "read",

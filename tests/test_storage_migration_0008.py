@@ -37,7 +37,8 @@ def before_0008(request, tmp_path) -> tuple[Storage, dict]:
 
 def test_existing_rows_convert_and_the_old_console_still_recovers_its_sessions(before_0008):
     storage, session = before_0008
-    assert storage.migrate() == ["0008_stations"]
+    applied = storage.migrate()                 # 0008, then the later ones
+    assert applied[0] == "0008_stations" and all(int(name[:4]) > 8 for name in applied[1:])
     db = storage.connect()
     [old] = list_audit(db)
     assert (old["action"], old["station"]) == ("patient.create", None)
