@@ -1,7 +1,8 @@
 """Fuzzing: schemathesis generates requests from /openapi.json against the real server.
 
 Authenticated (a write token) and anonymous, valid and invalid data, every operation: no 5xx
-(the motion routes may answer 503: this server runs without its controller) and every response
+(the motion routes may answer 503: this server runs without its controller; the posture routes
+too: it runs without its 3D view) and every response
 fits the documented status codes, content types and schemas. Five examples per operation and
 mode keep it to a few hundred requests.
 """
@@ -21,6 +22,7 @@ from tests.api_server import seeded_server
 CHECKS = [status_code_conformance, content_type_conformance, response_schema_conformance]
 MOTION = ("/api/v1/prescriptions/{pid}/sessions", "/api/v1/controller/resume",
           "/api/v1/sessions/{sid}/stop", "/api/v1/estop")     # stops: 503, not delivered
+VIEWER_OFF = ("/api/v1/viewer/postures", "/api/v1/viewer/postures/{scene_id}")   # 503
 PUBLIC = ("/api/v1/auth/login", "/fhir/metadata", "/fhir/.well-known/smart-configuration",
           "/fhir/token")
 EXAMPLES = settings(max_examples=5, deadline=None, derandomize=True, database=None,
@@ -57,7 +59,8 @@ def _fuzz(operation, mode: GenerationMode, headers: dict, *, anonymous: bool) ->
             case.headers = {k: v for k, v in (case.headers or {}).items()
                             if k.lower() not in ("authorization", "x-csrf-token")}
         response = case.call(headers=headers, timeout=60)
-        checks = CHECKS if operation.path in MOTION else [not_a_server_error, *CHECKS]
+        checks = (CHECKS if operation.path in MOTION + VIEWER_OFF
+                  else [not_a_server_error, *CHECKS])
         case.validate_response(response, checks=checks)
         assert response.status_code != 500, response.text
         if anonymous and operation.path not in PUBLIC:

@@ -62,6 +62,8 @@ def confirmed_references(nodes, site, q_ref, offsets: Mapping[str, int], *,
             continue
         marker = secrets.randbits(31) + 1                       # never the default 0
         try:
+            # Configuration is written in pre-operational, as the start-up does first.
+            nodes[j].nmt.state = "PRE-OPERATIONAL"
             nodes[j].sdo[POWER_MARKER].raw = marker
             kept = nodes[j].sdo[POWER_MARKER].raw
         except _SDO_ERRORS as exc:

@@ -97,7 +97,8 @@ async def open_posture(request: Request, db: Db, principal: ClinicianWriter, bod
             summary="The composer's new slider pose: the 3D view follows it",
             responses={404: {"description": "no such posture scene (open one)"},
                        422: {"description": "a joint beyond the patient's ROM or the device "
-                                            "limits (names it), or an unknown joint"}})
+                                            "limits (names it), or an unknown joint"},
+                       503: {"description": "the console runs without its 3D view"}})
 async def show_posture(request: Request, db: Db, principal: ClinicianWriter,
                        scene_id: PathId("posture scene"), body: PostureIn):
     viewer = _viewer(request)
