@@ -48,7 +48,7 @@ def _set_elbow_range(page, lo: int, hi: int) -> None:
 def _prescribe_elbow_lift(page, repetitions: int) -> None:
     page.get_by_role("link", name="Back to the patient").click()
     page.get_by_role("link", name="Prescribe an exercise").click()
-    assert page.get_by_label("Exercise").input_value() == "elbow_lift"
+    assert page.get_by_label("Exercise", exact=True).input_value() == "elbow_lift"
     page.get_by_label("Repetitions").fill(str(repetitions))
     page.get_by_role("button", name="Plan and save the prescription").click()
 
