@@ -25,6 +25,7 @@ from app.prescribing.robots import check_side, fitted_robot, patient_body_mass
 from app.safety import SafetyLimits, limits_for
 from app.sessions.interaction_start import mode_of, session_interaction
 from app.sessions.runs import DriverSpec, InteractionRun, RunRequest
+from app.storage import drive_references as reference_store
 from app.storage import patients as patient_store
 from app.storage import prescriptions as prescription_store
 from app.trajectory import RomProfile
@@ -47,7 +48,8 @@ class RunOptions:
 @dataclass(frozen=True)
 class Console:
     """What of the console a run depends on: its control and record rates [Hz], the heartbeat
-    timeout [s], the driver it was started with and its CAN interface and channel."""
+    timeout [s], the driver it was started with and its CAN interface and channel, its station
+    (whose stored drive references a CANopen run starts from)."""
 
     control_rate_hz: float = 1000.0
     record_rate_hz: float = 100.0
@@ -55,6 +57,7 @@ class Console:
     driver: str = "twin"
     can_interface: str = "virtual"
     can_channel: str = "rehab"
+    station: str | None = None
 
     @classmethod
     def of(cls, settings) -> Console:
@@ -129,8 +132,12 @@ def prepare_run(db, prescription_id: int, options: RunOptions, console: Console)
     mass, mass_source = patient_body_mass(patient)
     twin = dict(robot_id=robot.id, segments_m=dict(robot.model.segments_m),
                 patient_model=tone, body_mass_kg=mass, control_period_s=period_s)
+    stored = (tuple(reference_store.current_references(db, station=console.station,
+                                                       robot=robot.id))
+              if options.driver == "canopen" else ())
     driver = DriverSpec(kind=options.driver, realtime=options.realtime, can={
-        "interface": console.can_interface, "channel": console.can_channel}, **twin)
+        "interface": console.can_interface, "channel": console.can_channel},
+        references=stored, **twin)
     return PreparedRun(prescription, patient, robot, rom, plan, limits, interaction, driver,
                        DriverSpec(kind="twin", realtime=False, **twin),
                        {"body_mass_kg": mass, "body_mass_source": mass_source},

@@ -174,8 +174,16 @@ def _record_stop(request: Request, principal, action: str, **details) -> None:
 
 
 @router.get("/controller", response_model=ControllerOut, summary="The controller's state")
-async def controller_state(request: Request, principal: Reader):
-    return json_response(_controller(request))
+async def controller_state(request: Request, db: Db, principal: Reader):
+    station = request.app.state.settings.station
+    references = [{k: row[k] for k in _REFERENCE_FIELDS}
+                  for row in reference_store.current_references(db, station=station)]
+    return json_response({**_controller(request), "station": station,
+                          "drive_references": references})
+
+
+_REFERENCE_FIELDS = ("robot", "joint", "node_id", "referenced", "method", "homing_method",
+                     "zero_offset_counts", "by_whom", "at", "reason")
 
 
 @router.post("/controller/resume", response_model=ControllerOut,
