@@ -1,3 +1,4 @@
+// @ts-check
 // The controller panel's drive references: per incremental axis of this station, whether its
 // position is referenced, how (a clinician-confirmed pose or homing) and when, or why not
 // (GET /controller's drive_references: each axis's newest stored state).

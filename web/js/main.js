@@ -132,7 +132,8 @@ async function refreshController() {
       parts.splice(0, 1, h("span", {}, `Motion stopped: ${state.stopped_by}`),
         h("button", { type: "button", class: "quiet", onclick: resume }, "Resume motion"));
     }
-    const open = document.getElementById("drive-references")?.open;
+    const shown = /** @type {HTMLDetailsElement | null} */ (document.getElementById("drive-references"));
+    const open = shown?.open;
     const references = referencesPanel(state.drive_references);
     if (references) references.open = Boolean(open);        // a redraw keeps it as it was
     clear(box, [...parts, references]);

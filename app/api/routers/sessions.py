@@ -35,6 +35,7 @@ from app.safety.supervisor import ResumeRefused
 from app.sessions.manager import ControllerDown, SessionBusy
 from app.sessions.preparation import Console, RunOptions, prepare_run
 from app.storage import write_transaction
+from app.storage import drive_references as reference_store
 from app.storage import sessions as store
 
 router = APIRouter(tags=["sessions"])
