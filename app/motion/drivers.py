@@ -21,9 +21,13 @@ torque, :mod:`app.motion.interaction`); an :class:`InteractionBlockDriver` runs 
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:                    # the interaction law imports numba: only its types here
+    from app.motion.interaction import InteractionCommand, InteractionLaw
 
 
 class JointState(NamedTuple):
@@ -41,12 +45,12 @@ class JointState(NamedTuple):
 
     t_s: float
     seq: int
-    q: np.ndarray
-    qd: np.ndarray
-    tau_motor: np.ndarray
-    tau_interaction: np.ndarray
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    tau_motor: NDArray[np.float64]
+    tau_interaction: NDArray[np.float64]
     fault: str | None = None
-    tau_patient: np.ndarray | None = None
+    tau_patient: NDArray[np.float64] | None = None
 
 
 class JointStates(NamedTuple):
@@ -55,14 +59,14 @@ class JointStates(NamedTuple):
     ``fault`` is the last sample's: a block ends at the driver's first fault; ``tau_patient``
     (n, dof) or None."""
 
-    t_s: np.ndarray
-    seq: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    tau_motor: np.ndarray
-    tau_interaction: np.ndarray
+    t_s: NDArray[np.float64]
+    seq: NDArray[np.int64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    tau_motor: NDArray[np.float64]
+    tau_interaction: NDArray[np.float64]
     fault: str | None = None
-    tau_patient: np.ndarray | None = None
+    tau_patient: NDArray[np.float64] | None = None
 
     @classmethod
     def of(cls, state: JointState) -> JointStates:
@@ -79,7 +83,8 @@ class JointStates(NamedTuple):
         """The first ``n`` samples (the fault only if the last sample is among them)."""
         fault = self.fault if n >= self.n else None
         patient = None if self.tau_patient is None else self.tau_patient[:n]
-        return JointStates(*(a[:n] for a in self[:6]), fault, patient)
+        return JointStates(self.t_s[:n], self.seq[:n], self.q[:n], self.qd[:n],
+                           self.tau_motor[:n], self.tau_interaction[:n], fault, patient)
 
     def row(self, k: int) -> JointState:
         """Sample ``k`` as a :class:`JointState` (array fields are views)."""
@@ -107,7 +112,7 @@ class Driver(Protocol):
     def read(self) -> JointState:
         """The latest measured state (never blocks)."""
 
-    def command(self, q: np.ndarray, qd: np.ndarray) -> None:
+    def command(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> None:
         """Set-points for the coming period: q [rad], qd [rad/s], each (dof,)."""
 
     def sync(self) -> None:
@@ -130,7 +135,7 @@ class Driver(Protocol):
 class BlockDriver(Driver, Protocol):
     """A fast simulated driver that runs many control periods in one call."""
 
-    def run_block(self, q: np.ndarray, qd: np.ndarray) -> JointStates:
+    def run_block(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> JointStates:
         """One period per row of the set-points q, qd ((k, dof)): sample k is the state
         measured before set-point k is applied. Ends early only at a driver fault (its sample
         is the last, and its set-point is not applied)."""
@@ -145,17 +150,17 @@ class InteractionDriver(Driver, Protocol):
     a set-point, or torque, under a law of walls and compensation. The twin and the CANopen
     driver implement it (the CANopen driver as CST torques, 0x6071)."""
 
-    def configure_interaction(self, law, *, weight_support: float = 0.0,
-                              inertia_kg_m2=None) -> None:
+    def configure_interaction(self, law: InteractionLaw, *, weight_support: float = 0.0,
+                              inertia_kg_m2: ArrayLike | None = None) -> None:
         """The ROM walls and friction compensation (an ``InteractionLaw``) for the commands;
         ``weight_support`` 0..1 of the arm's weight carried; ``inertia_kg_m2`` (dof,) sizes a
         driver's own loops where it needs it."""
 
-    def compensation(self) -> tuple[np.ndarray, np.ndarray]:
+    def compensation(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The friction the law compensates, from the robot's model: Coulomb [N·m] and viscous
         [N·m·s/rad], each (dof,)."""
 
-    def command_interaction(self, command) -> None:
+    def command_interaction(self, command: InteractionCommand) -> None:
         """An ``InteractionCommand`` for the coming period (each field (dof,)). A position
         ``command`` afterwards returns to position control (a stop brakes on it)."""
 
@@ -164,5 +169,5 @@ class InteractionDriver(Driver, Protocol):
 class InteractionBlockDriver(InteractionDriver, BlockDriver, Protocol):
     """A fast simulated driver that also runs a block of interaction commands."""
 
-    def run_block_interaction(self, command) -> JointStates:
+    def run_block_interaction(self, command: InteractionCommand) -> JointStates:
         """:meth:`BlockDriver.run_block` for an ``InteractionCommand`` whose fields are (k, dof)."""

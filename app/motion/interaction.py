@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 from numba import types
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import InvalidInput
 
@@ -47,13 +48,13 @@ class InteractionCommand(NamedTuple):
     """One period's interaction set-point, each (dof,) (or (k, dof) for a block): q [rad],
     qd [rad/s], stiffness [N·m/rad], damping [N·m·s/rad], tau_ff [N·m]."""
 
-    q: np.ndarray
-    qd: np.ndarray
-    stiffness: np.ndarray
-    damping: np.ndarray
-    tau_ff: np.ndarray
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    stiffness: NDArray[np.float64]
+    damping: NDArray[np.float64]
+    tau_ff: NDArray[np.float64]
 
-    def rows(self) -> np.ndarray:
+    def rows(self) -> NDArray[np.float64]:
         """The command as set-point rows (k, 5 dof): q, qd, stiffness, damping, tau_ff."""
         return np.ascontiguousarray(np.concatenate([np.atleast_2d(a) for a in self], axis=1),
                                     dtype=float)
@@ -67,7 +68,7 @@ class InteractionCommand(NamedTuple):
         return InteractionCommand(*(a[k] for a in self))
 
     @classmethod
-    def torque(cls, q: np.ndarray, tau_nm: np.ndarray) -> InteractionCommand:
+    def torque(cls, q: NDArray[np.float64], tau_nm: NDArray[np.float64]) -> InteractionCommand:
         """A pure torque command (no stiffness, no damping); ``q`` is only recorded."""
         zero = np.zeros_like(tau_nm, dtype=float)
         return cls(np.asarray(q, float), zero, zero, zero, np.asarray(tau_nm, float))
@@ -78,17 +79,18 @@ class InteractionLaw(NamedTuple):
     friction and viscous damping (compensated) and the ROM walls [rad] with their damping zone
     inside, spring stiffness beyond and damping. ``table()`` is the compiled law's form."""
 
-    friction_nm: np.ndarray
-    viscous_nm_s_rad: np.ndarray
-    wall_lo_rad: np.ndarray
-    wall_hi_rad: np.ndarray
-    damping_zone_rad: np.ndarray
-    wall_stiffness_nm_rad: np.ndarray
-    wall_damping_nm_s_rad: np.ndarray
+    friction_nm: NDArray[np.float64]
+    viscous_nm_s_rad: NDArray[np.float64]
+    wall_lo_rad: NDArray[np.float64]
+    wall_hi_rad: NDArray[np.float64]
+    damping_zone_rad: NDArray[np.float64]
+    wall_stiffness_nm_rad: NDArray[np.float64]
+    wall_damping_nm_s_rad: NDArray[np.float64]
 
     @classmethod
-    def for_range(cls, q_lo, q_hi, *, torque_limit_nm, friction_nm, viscous_nm_s_rad,
-                  ramp_deg: float = DEFAULT_RAMP_DEG, wall_damping_nm_s_rad,
+    def for_range(cls, q_lo: ArrayLike, q_hi: ArrayLike, *, torque_limit_nm: ArrayLike,
+                  friction_nm: ArrayLike, viscous_nm_s_rad: ArrayLike,
+                  ramp_deg: float = DEFAULT_RAMP_DEG, wall_damping_nm_s_rad: ArrayLike,
                   compensation: float = FRICTION_COMPENSATION) -> InteractionLaw:
         """The walls of the range q_lo..q_hi (dof,) [rad]: the spring reaches
         ``torque_limit_nm`` ``ramp_deg`` past each limit; the damping zone is the 5° inside
@@ -104,7 +106,7 @@ class InteractionLaw(NamedTuple):
                    q_hi, zone, stiffness,
                    np.broadcast_to(np.asarray(wall_damping_nm_s_rad, float), q_lo.shape).copy())
 
-    def table(self) -> np.ndarray:
+    def table(self) -> NDArray[np.float64]:
         """(dof, len(LAW_COLUMNS)) in :data:`LAW_COLUMNS` order."""
         friction_speed = np.full_like(self.friction_nm, _FRICTION_SPEED_RAD_S)
         return np.ascontiguousarray(np.column_stack(
@@ -117,7 +119,9 @@ _vec, _mat = types.float64[::1], types.float64[:, ::1]
 
 
 @numba.njit(types.void(_vec, _vec, _vec, _mat, _vec), cache=True)
-def robot_torque(row, qpos, qvel, law, out):            # pragma: no cover - compiled
+def robot_torque(row: NDArray[np.float64], qpos: NDArray[np.float64],
+                 qvel: NDArray[np.float64], law: NDArray[np.float64],
+                 out: NDArray[np.float64]) -> None:  # pragma: no cover - compiled
     """The robot's joint torque for one command ``row`` (5 dof: q, qd, stiffness, damping,
     tau_ff) at the measured qpos, qvel (dof,), with the ``law`` table: into ``out`` (dof,)."""
     dof = out.shape[0]

@@ -11,6 +11,7 @@ event ``{t_s, kind, joint, value, limit_value, message}``), ``done`` (the run's 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from app.motion.samples import SampleBlock
 
@@ -37,8 +38,8 @@ class Report:
 
     kind: str
     session_id: int | None
-    payload: dict = field(default_factory=dict)
+    payload: dict[str, Any] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.kind not in REPORT_KINDS:
             raise ValueError(f"message kind {self.kind!r}: one of {', '.join(REPORT_KINDS)}")

@@ -21,9 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:                    # the interaction law imports numba: only its types here
+    from app.motion.drivers import JointState
+    from app.motion.interaction import InteractionCommand
 
 # "stop": every tick of a stop (braking, the settling to rest, the power-off's sample);
 # "back_off": the spasm response's move after a resistance stop (app.control.braking).
@@ -57,8 +62,9 @@ CHANNEL_NAMES = tuple(c.name for c in CHANNELS)
 CHANNEL = {c.name: c for c in CHANNELS}
 
 
-def channel_values(state, q_cmd, qd_cmd, *, command=None,
-                   assistance=None) -> dict[str, np.ndarray]:
+def channel_values(state: JointState, q_cmd: ArrayLike, qd_cmd: ArrayLike, *,
+                   command: InteractionCommand | None = None,
+                   assistance: ArrayLike | None = None) -> dict[str, NDArray[np.float64]]:
     """The channels of one tick: the measured :class:`JointState` and the set-points sent
     (copies: the caller's arrays may be reused); ``command``: the interaction command sent
     (an ``InteractionCommand`` of (dof,) fields; None under position control) and its
@@ -81,7 +87,8 @@ def channel_values(state, q_cmd, qd_cmd, *, command=None,
             else np.array(patient, dtype=float)}
 
 
-def filled(values: dict[str, np.ndarray], n: int, dof: int) -> dict[str, np.ndarray]:
+def filled(values: dict[str, NDArray[np.float64]], n: int,
+           dof: int) -> dict[str, NDArray[np.float64]]:
     """``values`` with every channel of :data:`CHANNELS` it lacks at its ``fill`` ((n, dof)):
     a block stored before the channel existed."""
     out = dict(values)
@@ -91,7 +98,7 @@ def filled(values: dict[str, np.ndarray], n: int, dof: int) -> dict[str, np.ndar
     return out
 
 
-def edge_values(channel: Channel, values: np.ndarray) -> np.ndarray:
+def edge_values(channel: Channel, values: NDArray[np.float64]) -> NDArray[np.float64]:
     """A channel's SI values in the unit of its edge name (angles in degrees)."""
     return np.degrees(values) if channel.angle else values
 
@@ -103,16 +110,17 @@ class Sample:
     k: int
     t_s: float
     phase: int                       # index into PHASES
-    values: dict[str, np.ndarray]    # channel name -> (dof,) SI
+    values: dict[str, NDArray[np.float64]]    # channel name -> (dof,) SI
     status: str = "running"
     stop_reason: str | None = None
     mode: int = 0                    # index into MODES: the control in effect
 
-    def __getitem__(self, name: str):
+    def __getitem__(self, name: str) -> NDArray[np.float64] | int | float | str | None:
         """``sample["q"]``, and the scalar fields by name (``tick`` is ``k``)."""
         if name in self.values:
             return self.values[name]
-        return getattr(self, "k" if name == "tick" else name)
+        value: int | float | str | None = getattr(self, "k" if name == "tick" else name)
+        return value
 
 
 @dataclass(frozen=True)
@@ -122,15 +130,21 @@ class SampleBlock:
     ``mode`` (n,) uint8 codes into :data:`MODES` (None given: every sample passive)."""
 
     k0: int
-    t_s: np.ndarray
-    phase: np.ndarray
-    values: dict[str, np.ndarray]
+    t_s: NDArray[np.float64]
+    phase: NDArray[np.uint8]
+    values: dict[str, NDArray[np.float64]]
     phases: tuple[str, ...] = PHASES
-    mode: np.ndarray | None = None
+    mode: NDArray[np.uint8] | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.mode is None:
             object.__setattr__(self, "mode", np.zeros(self.t_s.shape[0], dtype=np.uint8))
+
+    @property
+    def modes(self) -> NDArray[np.uint8]:
+        """``mode``, typed as never None (``__post_init__`` fills it)."""
+        assert self.mode is not None, "SampleBlock.__post_init__ fills mode"
+        return self.mode
 
     @property
     def n(self) -> int:
@@ -141,25 +155,25 @@ class SampleBlock:
         return int(next(iter(self.values.values())).shape[1])
 
     @property
-    def k(self) -> np.ndarray:
+    def k(self) -> NDArray[np.int64]:
         return np.arange(self.k0, self.k0 + self.n)
 
-    def phase_names(self) -> np.ndarray:
+    def phase_names(self) -> NDArray[np.object_]:
         return np.array(self.phases, dtype=object)[self.phase]
 
-    def mode_names(self) -> np.ndarray:
-        return np.array(MODES, dtype=object)[self.mode]
+    def mode_names(self) -> NDArray[np.object_]:
+        return np.array(MODES, dtype=object)[self.modes]
 
     def last(self) -> Sample:
         return Sample(self.k0 + self.n - 1, float(self.t_s[-1]), int(self.phase[-1]),
                       {name: v[-1] for name, v in self.values.items()},
-                      mode=int(self.mode[-1]))
+                      mode=int(self.modes[-1]))
 
     def head(self, n: int) -> SampleBlock:
         """The first ``n`` samples."""
         return SampleBlock(self.k0, self.t_s[:n], self.phase[:n],
                            {name: v[:n] for name, v in self.values.items()}, self.phases,
-                           self.mode[:n])
+                           self.modes[:n])
 
     @classmethod
     def of(cls, samples: list[Sample]) -> SampleBlock:
@@ -192,10 +206,10 @@ class SampleBlock:
                    np.concatenate(codes).astype(np.uint8),
                    {name: np.concatenate([b.values[name] for b in blocks])
                     for name in blocks[0].values}, tuple(phases),
-                   np.concatenate([b.mode for b in blocks]).astype(np.uint8))
+                   np.concatenate([b.modes for b in blocks]).astype(np.uint8))
 
-    def select(self, mask: np.ndarray) -> tuple[np.ndarray, SampleBlock]:
+    def select(self, mask: NDArray[np.bool_]) -> tuple[NDArray[np.int64], SampleBlock]:
         """(k, the samples where ``mask``): k no longer contiguous, so returned beside."""
         return self.k[mask], SampleBlock(self.k0, self.t_s[mask], self.phase[mask],
                                          {n: v[mask] for n, v in self.values.items()},
-                                         self.phases, self.mode[mask])
+                                         self.phases, self.modes[mask])
