@@ -18,10 +18,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from collections.abc import Callable
+from typing import Protocol, TypeVar
 
 import numba
 import numpy as np
 from numba import types
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import LimitViolation, RateLimitViolation, RomViolation, TwistViolation
 
@@ -33,9 +35,53 @@ _vec = types.float64[::1]
 
 _CHUNK = 64                      # rows the compiled search checks column by column at a time
 
+FloatArray = NDArray[np.float64]
+
+
+class AnatomicalRobot(Protocol):
+    """What :func:`anatomical_mapping` reads of a robot (an :class:`app.kinematics.Robot`, or
+    the safety's ``LimitedRobot``: both layers above, so described here)."""
+
+    @property
+    def dof(self) -> int: ...
+    def anatomical_from_q(self, q: FloatArray) -> FloatArray: ...
+
+
+class EnvelopeRobot(AnatomicalRobot, Protocol):
+    """What :meth:`MotionEnvelope.for_rom` reads of a robot."""
+
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...
+    @property
+    def humerus_twist(self) -> Callable[[FloatArray], FloatArray]: ...
+
+
+_R = TypeVar("_R", bound=EnvelopeRobot)
+_R_contra = TypeVar("_R_contra", bound=EnvelopeRobot, contravariant=True)
+
+
+class EnvelopeRom(Protocol[_R_contra]):
+    """What :meth:`MotionEnvelope.for_rom` reads of a ROM profile on a robot of type
+    ``_R_contra`` (an :class:`app.trajectory.RomProfile`, two layers above)."""
+
+    @property
+    def lo(self) -> ArrayLike: ...
+    @property
+    def hi(self) -> ArrayLike: ...
+    @property
+    def max_velocity(self) -> float: ...
+    @property
+    def max_acceleration(self) -> float: ...
+    @property
+    def twist_lo(self) -> float: ...
+    @property
+    def twist_hi(self) -> float: ...
+    def q_bounds(self, robot: _R_contra) -> FloatArray: ...
+
 
 @numba.njit(cache=True)
-def _column(x, j, start, stop, lo, hi, ok):           # pragma: no cover - compiled
+def _column(x: FloatArray, j: int, start: int, stop: int, lo: float, hi: float,
+            ok: NDArray[np.bool_]) -> None:           # pragma: no cover - compiled
     # ok[i - start] &= lo <= x[i, j] <= hi over the chunk's rows (NaN fails it)
     for i in range(start, stop):
         v = x[i, j]
@@ -45,13 +91,15 @@ def _column(x, j, start, stop, lo, hi, ok):           # pragma: no cover - compi
 @numba.njit([types.intp(_vec, _vec, m, _vec, m, types.intp, m, types.intp)
              for m in (types.float64[:, ::1], types.float64[::1, :], types.float64[:, :])],
             cache=True)
-def first_row_outside(lo, hi, a, twist, b, b_width, c, c_width):  # pragma: no cover - compiled
+def first_row_outside(lo: FloatArray, hi: FloatArray, a: FloatArray, twist: FloatArray,
+                      b: FloatArray, b_width: int, c: FloatArray,
+                      c_width: int) -> int:           # pragma: no cover - compiled
     """The first row i of the packed vector [a[i], twist[i], b[i, :b_width], c[i, :c_width]]
     with a value outside lo..hi (NaN: outside), else len(a): the numpy packed comparison of
     :meth:`MotionEnvelope.first_outside_packed`, column for column in its order. a, b, c
     (n, ·) share one layout, C, F or strided (an absent one: a again, width 0); twist (n,) or
     (0,). Chunks of rows are checked column by column, so that either layout streams."""
-    n = a.shape[0]
+    n: int = a.shape[0]          # a local annotation: no bytecode, numba compiles the same
     ok = np.empty(_CHUNK, np.bool_)
     twist_col = a.shape[1]
     for start in range(0, n, _CHUNK):
@@ -85,19 +133,19 @@ class MotionEnvelope:
     the limits in messages."""
 
     joint_names: tuple[str, ...]
-    q_lo: np.ndarray
-    q_hi: np.ndarray
-    qd_max: np.ndarray | None = None
-    qdd_max: np.ndarray | None = None
-    twist: Callable[[np.ndarray], np.ndarray] | None = None
+    q_lo: FloatArray
+    q_hi: FloatArray
+    qd_max: FloatArray | None = None
+    qdd_max: FloatArray | None = None
+    twist: Callable[[FloatArray], FloatArray] | None = None
     twist_lo: float = -math.inf
     twist_hi: float = math.inf
-    anatomical: tuple[np.ndarray, np.ndarray] | None = None
-    anatomical_range: tuple[np.ndarray, np.ndarray] | None = None
+    anatomical: tuple[FloatArray, FloatArray] | None = None
+    anatomical_range: tuple[FloatArray, FloatArray] | None = None
     label: str = "ROM limits"
 
     @classmethod
-    def for_rom(cls, robot, rom) -> MotionEnvelope:
+    def for_rom(cls, robot: _R, rom: EnvelopeRom[_R]) -> MotionEnvelope:
         """The patient's ROM profile (within the device limits) on ``robot``."""
         q_lo, q_hi = rom.q_bounds(robot)
         return cls(robot.joint_names, q_lo, q_hi, np.full(robot.dof, rom.max_velocity),
@@ -119,78 +167,81 @@ class MotionEnvelope:
                        label=label or f"{self.label} ± {math.degrees(margin_rad):g}°")
 
     # -- the check ---------------------------------------------------------------------------
-    def check(self, t_s, q, qd=None, qdd=None) -> None:
+    def check(self, t_s: ArrayLike | None, q: ArrayLike, qd: ArrayLike | None = None,
+              qdd: ArrayLike | None = None) -> None:
         """Raise the :class:`LimitViolation` of the first sample outside the envelope."""
         violation = self.first_violation(t_s, q, qd, qdd)
         if violation is not None:
             raise violation
 
-    def first_violation(self, t_s, q, qd=None, qdd=None) -> LimitViolation | None:
+    def first_violation(self, t_s: ArrayLike | None, q: ArrayLike, qd: ArrayLike | None = None,
+                        qdd: ArrayLike | None = None) -> LimitViolation | None:
         """The first sample of q, qd, qdd ((n, dof) each; qd, qdd may be None) at times
         ``t_s`` ((n,), or None: no time applies) that leaves the envelope, as an exception to
         raise or report; None when every sample is inside."""
         hit = self.first_outside(t_s, q, qd, qdd)
         return None if hit is None else hit[1]
 
-    def first_outside(self, t_s, q, qd=None, qdd=None) -> tuple[int, LimitViolation] | None:
+    def first_outside(self, t_s: ArrayLike | None, q: ArrayLike, qd: ArrayLike | None = None,
+                      qdd: ArrayLike | None = None) -> tuple[int, LimitViolation] | None:
         """:meth:`first_violation` with the index of the sample."""
-        q = np.asarray(q, dtype=float)
-        if q.ndim == 1:
-            q = q[None]
+        q_rows = _sample_rows(q)
         has_qd = qd is not None and self.qd_max is not None
         has_qdd = qdd is not None and self.qdd_max is not None
-        if not len(q):
+        if not len(q_rows):
             return None
         # Every tick of the supervisor and every sample of a plan: the packed comparison,
         # compiled, finds the first sample outside (NaN fails it) without copying the samples
         # into one packed array; the numpy path then names what that sample broke.
-        rates = [np.asarray(x, dtype=float).reshape(len(q), -1) if present else q
-                 for x, present in ((qd, has_qd), (qdd, has_qdd))]
-        rows = one_layout([q, *rates])
-        twist = (np.ascontiguousarray(self.twist(q), dtype=float).reshape(-1)
+        rates: list[FloatArray] = [np.asarray(x, dtype=float).reshape(len(q_rows), -1)
+                                   if present else q_rows
+                                   for x, present in ((qd, has_qd), (qdd, has_qdd))]
+        rows = one_layout([q_rows, *rates])
+        twist = (np.ascontiguousarray(self.twist(q_rows), dtype=float).reshape(-1)
                  if self.twist is not None else np.empty(0))
         lo, hi = self._packed_bounds(has_qd, has_qdd)
         k = first_row_outside(lo, hi, rows[0], twist, rows[1], rows[1].shape[1] * has_qd,
                               rows[2], rows[2].shape[1] * has_qdd)
-        qd, qdd = rates
-        if k == len(q):
+        qd_rows, qdd_rows = rates
+        if k == len(q_rows):
             return None
         row = slice(k, k + 1)
         hit = self.first_outside_packed(None if t_s is None else np.asarray(t_s).reshape(-1)[row],
-                                        q[row], qd[row] if has_qd else None,
-                                        qdd[row] if has_qdd else None)
+                                        q_rows[row], qd_rows[row] if has_qd else None,
+                                        qdd_rows[row] if has_qdd else None)
+        if hit is None:          # unreachable: the numpy path finds the sample the compiled did
+            raise AssertionError(f"sample {k} outside the envelope was not named")
         return k, hit[1]
 
-    def first_outside_packed(self, t_s, q, qd=None, qdd=None
+    def first_outside_packed(self, t_s: ArrayLike | None, q: ArrayLike,
+                             qd: ArrayLike | None = None, qdd: ArrayLike | None = None
                              ) -> tuple[int, LimitViolation] | None:
         """:meth:`first_outside` in numpy alone, one packed array of the samples (the compiled
         search's reference, and what names the violation of the sample it finds)."""
-        q = np.asarray(q, dtype=float)
-        if q.ndim == 1:
-            q = q[None]
+        q_rows = _sample_rows(q)
         has_qd = qd is not None and self.qd_max is not None
         has_qdd = qdd is not None and self.qdd_max is not None
-        parts = [q]
+        parts: list[ArrayLike] = [q_rows]
         if self.twist is not None:
-            parts.append(np.asarray(self.twist(q), dtype=float)[:, None])
-        if has_qd:
+            parts.append(np.asarray(self.twist(q_rows), dtype=float)[:, None])
+        if has_qd and qd is not None:           # has_qd implies qd is not None
             parts.append(qd)
-        if has_qdd:
+        if has_qdd and qdd is not None:
             parts.append(qdd)
-        x = np.concatenate(parts, axis=1) if len(parts) > 1 else q
+        x: FloatArray = np.concatenate(parts, axis=1) if len(parts) > 1 else q_rows
         lo, hi = self._packed_bounds(has_qd, has_qdd)
         inside = x >= lo
         inside &= x <= hi
         if inside.all():
             return None
-        quantities = [("angle", q, *self._span(0, q.shape[1], lo, hi))]
-        column = q.shape[1]
+        quantities = [("angle", q_rows, *self._span(0, q_rows.shape[1], lo, hi))]
+        column = q_rows.shape[1]
         if self.twist is not None:
             quantities.append(("twist", x[:, column:column + 1],
                                *self._span(column, column + 1, lo, hi)))
             column += 1
         for name, values, present in (("velocity", qd, has_qd), ("acceleration", qdd, has_qdd)):
-            if present:
+            if present and values is not None:  # present implies values is not None
                 width = np.shape(values)[1]
                 quantities.append((name, x[:, column:column + width],
                                    *self._span(column, column + width, lo, hi)))
@@ -210,17 +261,19 @@ class MotionEnvelope:
         raise AssertionError("a sample outside the envelope was not found")   # unreachable
 
     @staticmethod
-    def _span(start: int, stop: int, lo: np.ndarray, hi: np.ndarray):
+    def _span(start: int, stop: int, lo: FloatArray,
+              hi: FloatArray) -> tuple[FloatArray, FloatArray]:
         return lo[start:stop], hi[start:stop]
 
-    def _packed_bounds(self, has_qd: bool, has_qdd: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _packed_bounds(self, has_qd: bool, has_qdd: bool) -> tuple[FloatArray, FloatArray]:
         """The bounds of the packed vector (angles, twist, velocities, accelerations), with the
         tolerances, made once per combination."""
-        cache = self.__dict__.setdefault("_bounds_cache", {})
+        cache: dict[tuple[bool, bool], tuple[FloatArray, FloatArray]] = \
+            self.__dict__.setdefault("_bounds_cache", {})
         key = (has_qd, has_qdd)
         if key not in cache:
-            lo = [self.q_lo - POSITION_TOL_RAD]
-            hi = [self.q_hi + POSITION_TOL_RAD]
+            lo: list[ArrayLike] = [self.q_lo - POSITION_TOL_RAD]
+            hi: list[ArrayLike] = [self.q_hi + POSITION_TOL_RAD]
             if self.twist is not None:
                 lo.append([self.twist_lo - POSITION_TOL_RAD])
                 hi.append([self.twist_hi + POSITION_TOL_RAD])
@@ -253,14 +306,16 @@ class MotionEnvelope:
                     shown[1:] = [float(r[j]) for r in self.anatomical_range]
             return RomViolation(self.joint_names[j], *map(math.degrees, shown), t_s=t,
                                 limit=self.label, si=(value, lo, hi))
-        cap = float((self.qd_max if quantity == "velocity" else self.qdd_max)[j])
+        caps = self.qd_max if quantity == "velocity" else self.qdd_max
+        assert caps is not None, f"{quantity} checked without its cap"
+        cap = float(caps[j])
         unit = "deg/s" if quantity == "velocity" else "deg/s²"
         return RateLimitViolation(self.joint_names[j], quantity, math.degrees(abs(value)),
                                   math.degrees(cap), unit, t_s=t,
                                   si=(value, -cap, cap))
 
 
-def one_layout(arrays: list[np.ndarray]) -> list[np.ndarray]:
+def one_layout(arrays: list[FloatArray]) -> list[FloatArray]:
     """The arrays as they are when all are C- or all F-contiguous float64 (the compiled
     search takes either), else C-contiguous copies."""
     if all(x.dtype == np.float64 and x.flags.c_contiguous for x in arrays):
@@ -274,13 +329,19 @@ def one_layout(arrays: list[np.ndarray]) -> list[np.ndarray]:
     return [np.ascontiguousarray(x, dtype=np.float64) for x in arrays]
 
 
-def anatomical_mapping(robot) -> tuple[np.ndarray, np.ndarray]:
+def anatomical_mapping(robot: AnatomicalRobot) -> tuple[FloatArray, FloatArray]:
     """(offset, sign) (dof,) of ``robot``: anatomical = offset + sign · q [rad]."""
     return (robot.anatomical_from_q(np.zeros(robot.dof)),
             robot.anatomical_from_q(np.ones(robot.dof)) - robot.anatomical_from_q(np.zeros(robot.dof)))
 
 
-def _first_outside(x: np.ndarray, lo, hi) -> int:
+def _sample_rows(q: ArrayLike) -> FloatArray:
+    """q as (n, dof) float rows (one sample (dof,) as a row)."""
+    rows = np.asarray(q, dtype=float)
+    return rows[None] if rows.ndim == 1 else rows
+
+
+def _first_outside(x: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
     """The first row of x (n, m) with a value outside lo..hi (or NaN), else n."""
     bad = ~np.all((x >= lo) & (x <= hi), axis=1)
     k = int(bad.argmax())
