@@ -29,13 +29,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, cast
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import InvalidInput
-from app.safety import SafetyEvent, decelerate_to_hold
+from app.motion.drivers import JointState
+from app.safety import SafetyEvent, SafetyLimits, decelerate_to_hold
+from app.safety.stop import StopMotion
 from app.trajectory.quintic import Quintic
+
+if TYPE_CHECKING:                    # the controller imports this module
+    from app.control.controller import Controller
+    from app.control.recording import Recording
+
+FloatArray = NDArray[np.float64]
 
 STOP, BACK_OFF = 2, 3                 # phases: indices into app.control.recording.PHASES
 REST_SPEED = math.radians(0.5)        # rad/s: a joint this slow is at rest (0.05° in 0.1 s)
@@ -53,7 +63,7 @@ class BackOff:
     distance_deg: float = 5.0
     speed_fraction: float = 0.25
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (math.isfinite(self.distance_deg) and 0 < self.distance_deg <= MAX_BACK_OFF_DEG):
             raise InvalidInput("back_off.distance_deg", self.distance_deg,
                                f"a number of degrees > 0 and <= {MAX_BACK_OFF_DEG:g}")
@@ -74,7 +84,8 @@ class SupervisedStop:
     """One stop of ``controller``'s driver from ``tick`` on, recorded into ``recording``;
     ``on_tick(tick, t_s)`` is called every tick as in the run's loop."""
 
-    def __init__(self, controller, recording, tick: int, on_tick=None):
+    def __init__(self, controller: Controller, recording: Recording, tick: int,
+                 on_tick: Callable[[int, float], None] | None = None):
         self.controller, self.recording, self.on_tick = controller, recording, on_tick
         self.tick = self.first_tick = tick
         self.driver, self.supervisor = controller.driver, controller.supervisor
@@ -86,7 +97,7 @@ class SupervisedStop:
         self.emergency = controller.emergency_requested()
         self.phase = STOP                 # the phase of the last tick recorded (a back-off's)
 
-    def run(self, cause: SafetyEvent | None, q_last: np.ndarray, qd_last: np.ndarray
+    def run(self, cause: SafetyEvent | None, q_last: FloatArray, qd_last: FloatArray
             ) -> StopOutcome:
         """Stop from the last set-point (``q_last``, ``qd_last``); ``cause``: the supervisor's
         event, None for a request."""
@@ -102,18 +113,21 @@ class SupervisedStop:
                 self.driver.hold()
                 if (cause is not None and cause.kind == "interaction_torque"
                         and self.controller.back_off is not None):
-                    self._back_off(cause, qd_last)
+                    self._back_off(cause, qd_last, self.controller.back_off)
         return StopOutcome(self.escalation, self.emergency)
 
     # -- braking to rest ----------------------------------------------------------------------
-    def _plan(self, q0, qd0):
+    def _plan(self, q0: FloatArray, qd0: FloatArray) -> StopMotion:
         lim = self.limits
-        decel = lim.emergency_decel if self.emergency else lim.stop_decel
+        # SafetyLimits.__post_init__ makes both (dof,) arrays (the fields also take None or a
+        # number): casts for the type checker, nothing checked at run time
+        emergency_decel = cast(FloatArray, lim.emergency_decel)
+        decel = emergency_decel if self.emergency else cast(FloatArray, lim.stop_decel)
         return decelerate_to_hold(q0, qd0, q_lo=lim.q_lo, q_hi=lim.q_hi, decel=decel,
-                                  emergency_decel=lim.emergency_decel,
+                                  emergency_decel=emergency_decel,
                                   period_s=self.driver.period_s)
 
-    def _brake(self, q0, qd0, phase: int) -> bool:
+    def _brake(self, q0: FloatArray, qd0: FloatArray, phase: int) -> bool:
         """Brake to a measured rest; False when power had to be removed."""
         plan, i, still = self._plan(q0, qd0), 0, 0
         hold = _Hold(plan, qd0, self.limits)
@@ -152,8 +166,9 @@ class SupervisedStop:
             i += 1
 
     # -- the spasm back-off -------------------------------------------------------------------
-    def _back_off(self, cause: SafetyEvent, qd_last: np.ndarray) -> None:
-        from app.control.controller import Motion, MotionRefused
+    def _back_off(self, cause: SafetyEvent, qd_last: FloatArray, back_off: BackOff) -> None:
+        from app.control.controller import Motion
+        from app.exceptions import MotionRefused
 
         last = self.recording.last_command()
         q_rest = np.array(last[0] if last is not None else self.driver.read().q, float)
@@ -162,7 +177,7 @@ class SupervisedStop:
             j = self.supervisor.joint_names.index(cause.joint)    # resisted while holding
             direction = np.zeros(self.driver.dof)
             direction[j] = -math.copysign(1.0, cause.value or 0.0)
-        motion = back_off_motion(q_rest, direction, self.controller.back_off, self.limits,
+        motion = back_off_motion(q_rest, direction, back_off, self.limits,
                                  self.driver.period_s)
         if motion is None:
             return
@@ -176,6 +191,7 @@ class SupervisedStop:
             if self.controller.emergency_requested():
                 self.emergency = True
                 last = self.recording.last_command()
+                assert last is not None, "a back-off follows a recorded stop"
                 if self.limits.emergency_category == 0 or self._brake(*last, STOP):
                     self._power_off(None)
                 return
@@ -185,13 +201,13 @@ class SupervisedStop:
         self.driver.hold()
 
     # -- one tick -----------------------------------------------------------------------------
-    def _read(self):
+    def _read(self) -> JointState:
         state = self.driver.read()
         if self.on_tick is not None and self.tick > self.first_tick:
             self.on_tick(self.tick, state.t_s)     # the stop's first tick is the run's last
         return state
 
-    def _supervised(self, state, q_cmd, qd_cmd) -> bool:
+    def _supervised(self, state: JointState, q_cmd: FloatArray, qd_cmd: FloatArray) -> bool:
         event = self.supervisor.check_braking(state, q_cmd, qd_cmd,
                                               self.controller.heartbeat.age_s())
         if event is None:
@@ -199,7 +215,8 @@ class SupervisedStop:
         self._escalate(event)
         return False
 
-    def _send(self, state, q_cmd, qd_cmd, phase: int) -> None:
+    def _send(self, state: JointState, q_cmd: FloatArray, qd_cmd: FloatArray,
+              phase: int) -> None:
         driver, controller = self.driver, self.controller
         driver.command(q_cmd, qd_cmd)
         self._record(state, q_cmd, qd_cmd, phase)
@@ -209,7 +226,8 @@ class SupervisedStop:
         driver.sync()
         self.tick += 1
 
-    def _record(self, state, q_cmd, qd_cmd, phase: int) -> None:
+    def _record(self, state: JointState, q_cmd: FloatArray, qd_cmd: FloatArray,
+                phase: int) -> None:
         self.phase = phase
         self.recording.append(state.t_s, phase, state, np.array(q_cmd, float),
                               np.array(qd_cmd, float))
@@ -235,14 +253,14 @@ class _Hold:
     speed crosses zero or falls to REST_SPEED, never back against the braking direction and
     never outside the limits. Joints that were not braking hold where they are measured then."""
 
-    def __init__(self, plan, qd0, limits):
+    def __init__(self, plan: StopMotion, qd0: FloatArray, limits: SafetyLimits):
         self.q = np.array(plan.q[-1], float)
         self.direction = np.sign(np.asarray(qd0, float))
         self.limits = limits
         self.placed = np.zeros(len(self.q), bool)
-        self.qd_before: np.ndarray | None = None
+        self.qd_before: FloatArray | None = None
 
-    def update(self, state) -> np.ndarray:
+    def update(self, state: JointState) -> FloatArray:
         qd = state.qd
         before = qd if self.qd_before is None else self.qd_before
         stopping = (np.sign(qd) != np.sign(before)) | (np.abs(qd) <= REST_SPEED)
@@ -256,17 +274,18 @@ class _Hold:
         return self.q.copy()
 
 
-def back_off_motion(q_rest: np.ndarray, direction: np.ndarray, back_off: BackOff, limits,
-                    period_s: float):
+def back_off_motion(q_rest: FloatArray, direction: ArrayLike, back_off: BackOff,
+                    limits: SafetyLimits, period_s: float
+                    ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
     """(q, qd, qdd) at the control period of a rest-to-rest quintic from ``q_rest`` along
     ``direction`` (the largest component moves ``back_off.distance_deg``), clipped to the range,
     its peak speed ``speed_fraction`` of the cap and its acceleration within the cap; None when
     there is no room to move."""
-    direction = np.asarray(direction, float)
-    scale = float(np.max(np.abs(direction)))
+    towards = np.asarray(direction, float)
+    scale = float(np.max(np.abs(towards)))
     if not scale > 0:
         return None
-    target = np.clip(q_rest + direction / scale * math.radians(back_off.distance_deg),
+    target = np.clip(q_rest + towards / scale * math.radians(back_off.distance_deg),
                      limits.q_lo, limits.q_hi)
     delta = np.abs(target - q_rest)
     if not float(delta.max()) > math.radians(0.1):

@@ -23,18 +23,22 @@ import math
 import threading
 from dataclasses import replace
 import time
-from typing import NamedTuple
-from collections.abc import Callable
+from typing import NamedTuple, cast
+from collections.abc import Callable, Iterator
 
 import numpy as np
+from numpy.typing import NDArray
 
-from app.control.braking import BackOff, SupervisedStop
+from app.control.braking import BackOff, StopOutcome, SupervisedStop
 from app.control.motion_source import (PlannedMotion, first_set_point, motion_chunks,
                                        motion_length)
-from app.motion.drivers import BlockDriver, Driver, DriverFault
+from app.motion.drivers import (BlockDriver, Driver, DriverFault, InteractionBlockDriver,
+                                InteractionDriver, JointState, JointStates)
 from app.control.recording import Recording
+from app.control.schedule import Schedule, ScheduleWindow
 from app.motion.samples import MODES, Sample, channel_values
 from app.exceptions import MotionRefused
+from app.motion.interaction import InteractionCommand
 from app.safety import SafetyEvent, Supervisor
 from app.trajectory.quintic import Quintic
 
@@ -43,13 +47,21 @@ APPROACH_TOLERANCE_RAD = math.radians(0.25)
 # per-block cost is small beside the physics, short enough that a block is ~5 ms of wall time.
 BLOCK_TICKS = 1024
 
+FloatArray = NDArray[np.float64]
+
 
 class Motion(NamedTuple):
     """Set-points at the control period: q (n, dof) [rad], qd [rad/s], qdd [rad/s²]."""
 
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+
+
+# A phase of a run: its index into PHASES and its set-points.
+Phase = tuple[int, "Motion | PlannedMotion"]
+# How a run's loop ended: status, stop reason, supervisor event.
+LoopEnd = tuple[str, str | None, SafetyEvent | None]
 
 
 class RunResult(NamedTuple):
@@ -82,7 +94,7 @@ class Heartbeat:
     def age_s(self) -> float:
         return self._clock() - self._last
 
-    def ages_s(self, t_s: np.ndarray) -> np.ndarray:
+    def ages_s(self, t_s: FloatArray) -> FloatArray:
         """The age at each of a block's samples (driver clock ``t_s``): all read now."""
         return np.full(len(t_s), self.age_s())
 
@@ -100,8 +112,16 @@ class Controller:
         self.block_ticks = max(1, int(block_ticks))
         self.back_off = back_off            # the spasm response; None: off
         self._stop, self._emergency = threading.Event(), threading.Event()
-        self._stop_reason, self._emergency_reason = "stop requested", None
-        self._stop_requested_at = self._stop_seen_at = None
+        self._stop_reason: str = "stop requested"
+        self._emergency_reason: str | None = None
+        self._stop_requested_at: float | None = None
+        self._stop_seen_at: float | None = None
+        # set by run(), declared here for the type checker (no value: nothing changes)
+        self._stop_tick: int
+        self._on_tick: Callable[[int, float], None] | None
+        self._outcome: StopOutcome | None
+        self._schedule: Schedule | None
+        self._interacting: bool
         self._stopping = False
         self.running = False
 
@@ -128,7 +148,7 @@ class Controller:
         return self._emergency.is_set()
 
     # -- before any motion ----------------------------------------------------------------------
-    def check_motion(self, motion: Motion, *, start_s: float = 0.0) -> None:
+    def check_motion(self, motion: Motion | PlannedMotion, *, start_s: float = 0.0) -> None:
         """Refuse a motion with any set-point outside the supervisor's limits (angles, the
         humerus twist, the caps, NaN), naming the joint or quantity, the time, the value and
         the allowed range (:class:`LimitViolation`, from the one limit checker). A
@@ -141,7 +161,7 @@ class Controller:
         self.supervisor.limits.envelope(self.supervisor.joint_names).check(
             t, motion.q, motion.qd, motion.qdd)
 
-    def approach(self, q_from: np.ndarray, q_to: np.ndarray) -> Motion:
+    def approach(self, q_from: FloatArray, q_to: FloatArray) -> Motion:
         """A rest-to-rest quintic from the measured pose to the motion's start, within caps."""
         lim, period = self.supervisor.limits, self.driver.period_s
         delta = np.abs(q_to - q_from)
@@ -152,8 +172,9 @@ class Controller:
         return Motion(*Quintic(q_from, q_to, duration).at(np.minimum(t, duration)))
 
     # -- the run ----------------------------------------------------------------------------------
-    def run(self, motion: Motion, *, on_tick: Callable[[int, float], None] | None = None,
-            stop_at_s: float | None = None, interaction=None) -> RunResult:
+    def run(self, motion: Motion | PlannedMotion, *,
+            on_tick: Callable[[int, float], None] | None = None,
+            stop_at_s: float | None = None, interaction: Schedule | None = None) -> RunResult:
         """Run ``motion`` from the measured pose; returns when done or stopped and held.
         ``stop_at_s``: a scripted clinician Stop at that driver time (the dry run's
         ``--stop-at-s``), at the same tick in blocks as tick by tick. ``interaction``: an
@@ -174,7 +195,7 @@ class Controller:
             None, state.q)
         if refusal is not None:            # outside, or not finite: never a start pose
             raise refusal
-        phases = []
+        phases: list[Phase] = []
         q_first = first_set_point(motion)
         if np.max(np.abs(state.q - q_first)) > APPROACH_TOLERANCE_RAD:
             approach = self.approach(state.q, q_first)
@@ -193,7 +214,8 @@ class Controller:
         finally:
             self.running = self._stopping = False
             latency = None
-            if self._stop.is_set() and self._stop_seen_at is not None:
+            if (self._stop.is_set() and self._stop_seen_at is not None
+                    and self._stop_requested_at is not None):   # set with the stop event
                 latency = self._stop_seen_at - self._stop_requested_at
             self._stop.clear()       # a request made before or during this run applied to it
             self._emergency.clear()
@@ -202,7 +224,8 @@ class Controller:
                          latency, None if outcome is None else outcome.escalation,
                          outcome is not None and outcome.emergency)
 
-    def _loop(self, phases, recording: Recording, on_tick):
+    def _loop(self, phases: list[Phase], recording: Recording,
+              on_tick: Callable[[int, float], None] | None) -> LoopEnd:
         driver = self.driver
         if (on_tick is None and self.block_ticks > 1 and not driver.realtime
                 and isinstance(driver, BlockDriver)):
@@ -212,12 +235,15 @@ class Controller:
         read, command, sync = driver.read, driver.command, driver.sync
         check, age, append = self.supervisor.check, self.heartbeat.age_s, recording.append
         stopped, stop_tick = self._stop.is_set, self._stop_tick
+        # a run with a schedule is given an interaction driver (no run-time check: a cast)
+        interacting = cast(InteractionDriver, driver)
         tick = 0
         for phase, motion in phases:
             schedule = self._schedule if phase == 1 else None
             self._interacting = schedule is not None
-            for window in (motion_chunks(motion) if schedule is None
-                           else schedule.windows(recording)):
+            windows: Iterator[Motion | ScheduleWindow] = (
+                motion_chunks(motion) if schedule is None else schedule.windows(recording))
+            for window in windows:
                 for i, (q_cmd, qd_cmd, qdd_cmd) in enumerate(zip(window.q, window.qd,
                                                                  window.qdd)):
                     state = read()
@@ -231,12 +257,13 @@ class Controller:
                     if event is not None or stopped():
                         return self._protective_stop(event, *self._last_command(recording),
                                                      recording, tick)
-                    sent = None
+                    sent: InteractionCommand | None = None
                     if schedule is None:
                         command(q_cmd, qd_cmd)
                     else:
-                        sent = window.command.row(i)
-                        driver.command_interaction(sent)
+                        # a schedule's windows (no run-time check: a cast)
+                        sent = cast(ScheduleWindow, window).command.row(i)
+                        interacting.command_interaction(sent)
                     append(state.t_s, phase, state, q_cmd, qd_cmd)
                     if publish is not None and tick % every == 0:
                         publish(_snapshot(tick, phase, state, q_cmd, qd_cmd, "running",
@@ -245,20 +272,25 @@ class Controller:
                     tick += 1
         return "completed", None, None
 
-    def _loop_blocks(self, phases, recording: Recording):
-        driver, size, tick = self.driver, self.block_ticks, 0
+    def _loop_blocks(self, phases: list[Phase], recording: Recording) -> LoopEnd:
+        # _loop checked isinstance(driver, BlockDriver); a run with a schedule is given an
+        # interaction block driver (no run-time check: a cast)
+        driver, size, tick = cast(InteractionBlockDriver, self.driver), self.block_ticks, 0
         check, ages, stopped = self.supervisor.check_block, self.heartbeat.ages_s, self._stop.is_set
         for phase, motion in phases:
             schedule = self._schedule if phase == 1 else None
             self._interacting = schedule is not None
-            for window in (motion_chunks(motion) if schedule is None
-                           else schedule.windows(recording, ahead_ticks=size)):
+            windows: Iterator[Motion | ScheduleWindow] = (
+                motion_chunks(motion) if schedule is None
+                else schedule.windows(recording, ahead_ticks=size))
+            for window in windows:
                 start, end = 0, len(window.q)
                 while start < end:
                     # a block ends before a scripted stop's tick, so the stop starts exactly
                     # there
                     take = min(size, end - start, max(1, self._stop_tick - tick))
-                    q_cmd, qd_cmd, qdd_cmd = (a[start:start + take] for a in window[:3])
+                    q_cmd, qd_cmd, qdd_cmd = (a[start:start + take]
+                                              for a in (window.q, window.qd, window.qdd))
                     first = start
                     start += take
                     if tick >= self._stop_tick:
@@ -266,15 +298,16 @@ class Controller:
                     if stopped():
                         return self._protective_stop(None, *self._last_command(recording),
                                                      recording, tick)
-                    sent = None
+                    sent: InteractionCommand | None = None
                     if schedule is None:
                         states = driver.run_block(q_cmd, qd_cmd)
                     else:
-                        sent = window.command.part(first, start)
+                        scheduled = cast(ScheduleWindow, window)    # a schedule's window
+                        sent = scheduled.command.part(first, start)
                         states = driver.run_block_interaction(sent)
                     ran = states.n
-                    keep = ran if schedule is None else window.stands(first, states.q,
-                                                                      recording.last_q())
+                    keep = ran if schedule is None else scheduled.stands(first, states.q,
+                                                                         recording.last_q())
                     if keep < ran:          # a decision made ahead was wrong: it ends there
                         states, start = states.head(keep)._replace(fault=None), end
                     n = states.n
@@ -296,7 +329,8 @@ class Controller:
                         raise DriverFault("the driver ended a block early without a fault")
         return "completed", None, None
 
-    def _publish_block(self, tick, phase, states, q_cmd, qd_cmd, done, sent) -> None:
+    def _publish_block(self, tick: int, phase: int, states: JointStates, q_cmd: FloatArray,
+                       qd_cmd: FloatArray, done: int, sent: InteractionCommand | None) -> None:
         if self.publish is None:
             return
         schedule = None if sent is None else self._schedule
@@ -305,7 +339,7 @@ class Controller:
                                    "running", schedule=schedule,
                                    sent=None if sent is None else sent.row(i)))
 
-    def _last_command(self, recording: Recording):
+    def _last_command(self, recording: Recording) -> tuple[FloatArray, FloatArray]:
         """Where a stop brakes from: the last set-point; in an interaction mode the measured
         state (the arm is where the patient took it, not at the reference)."""
         if self._interacting:
@@ -319,8 +353,8 @@ class Controller:
             self.request_stop(f"clinician Stop at t={t_s:.3f} s (scripted)")
         self._stop_tick = 1 << 62
 
-    def _protective_stop(self, event: SafetyEvent | None, q_last, qd_last,
-                         recording: Recording, tick: int):
+    def _protective_stop(self, event: SafetyEvent | None, q_last: FloatArray,
+                         qd_last: FloatArray, recording: Recording, tick: int) -> LoopEnd:
         """The supervised stop (:class:`SupervisedStop`) from the last set-point; the run's
         (status, reason, event)."""
         self._stop_seen_at = time.perf_counter()
@@ -347,8 +381,8 @@ class Controller:
         return status, reason, event
 
     @staticmethod
-    def snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
-                 reason: str | None = None) -> Sample:
+    def snapshot(tick: int, phase: int, state: JointState, q_cmd: FloatArray,
+                 qd_cmd: FloatArray, status: str, reason: str | None = None) -> Sample:
         """What subscribers get: one sample and the run's status (the stop publishes too)."""
         return _snapshot(tick, phase, state, q_cmd, qd_cmd, status, reason)
 
@@ -367,14 +401,16 @@ def _ticks_until(t_s: float | None, now_s: float, period_s: float) -> int:
     return max(0, math.ceil((t_s - now_s) / period_s - 1e-9))
 
 
-def _snapshot(tick: int, phase: int, state, q_cmd, qd_cmd, status: str,
-              reason: str | None = None, *, schedule=None, sent=None) -> Sample:
+def _snapshot(tick: int, phase: int, state: JointState, q_cmd: FloatArray, qd_cmd: FloatArray,
+              status: str, reason: str | None = None, *, schedule: Schedule | None = None,
+              sent: InteractionCommand | None = None) -> Sample:
     """What subscribers get: one sample (SI units, arrays copied) and the run's status; with
     the interaction ``schedule`` and the command ``sent`` at that tick, its mode, assistance
     and commanded torque (else position control: passive)."""
     if sent is None:
         return Sample(tick, float(state.t_s), phase, channel_values(state, q_cmd, qd_cmd),
                       status, reason)
+    assert schedule is not None, "a command sent comes with its schedule"
     mode = schedule.settings.mode
     values = channel_values(state, q_cmd, qd_cmd, command=sent,
                             assistance=schedule.assistance if mode == "assist" else None)

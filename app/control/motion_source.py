@@ -17,11 +17,16 @@ the caps, NaN): a set-point outside trips it there, in the rehearsal first.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.trajectory.piecewise import PiecewiseQuintic, sample_count, sample_window
+
+if TYPE_CHECKING:                    # the controller imports this module
+    from app.control.controller import Motion
 
 CHUNK_TICKS = 4096        # set-points sampled at a time: a multiple of the block loop's 1024
 
@@ -37,11 +42,14 @@ class PlannedMotion:
     def __repr__(self) -> str:
         return f"PlannedMotion({self.trajectory!r}, {self.n} set-points)"
 
-    def __reduce__(self):                 # kilobytes across a pipe: the segments alone
+    def __reduce__(self) -> tuple[Callable[[NDArray[np.float64], NDArray[np.float64], float],
+                                           PlannedMotion],
+                                  tuple[NDArray[np.float64], NDArray[np.float64], float]]:
+        # kilobytes across a pipe: the segments alone
         return (_planned, (self.trajectory.durations_s, self.trajectory.coefficients,
                            self.period_s))
 
-    def window(self, start: int, stop: int):
+    def window(self, start: int, stop: int) -> Motion:
         """Set-points ``start`` to ``stop`` (exclusive) as a ``Motion`` (q, qd, qdd (k, dof))."""
         from app.control.controller import Motion
         t = sample_window(self.trajectory.duration_s, self.rate_hz, start, min(stop, self.n))
@@ -49,23 +57,24 @@ class PlannedMotion:
         return Motion(q, qd, qdd)
 
 
-def _planned(durations_s, coefficients, period_s) -> PlannedMotion:
+def _planned(durations_s: NDArray[np.float64], coefficients: NDArray[np.float64],
+             period_s: float) -> PlannedMotion:
     return PlannedMotion(PiecewiseQuintic(durations_s, coefficients), period_s)
 
 
-def motion_length(motion) -> int:
+def motion_length(motion: Motion | PlannedMotion) -> int:
     """Set-points in a ``Motion`` or a :class:`PlannedMotion`."""
     return motion.n if isinstance(motion, PlannedMotion) else len(motion.q)
 
 
-def first_set_point(motion) -> np.ndarray:
+def first_set_point(motion: Motion | PlannedMotion) -> NDArray[np.float64]:
     """The motion's first q (dof,) [rad]: where it starts."""
     if isinstance(motion, PlannedMotion):
         return np.array(motion.window(0, 1).q[0])
     return np.asarray(motion.q[0])
 
 
-def motion_chunks(motion) -> Iterator:
+def motion_chunks(motion: Motion | PlannedMotion) -> Iterator[Motion]:
     """The motion as consecutive ``Motion`` windows: arrays as they are (one window), a
     :class:`PlannedMotion` :data:`CHUNK_TICKS` at a time, sampled when asked for."""
     if not isinstance(motion, PlannedMotion):

@@ -10,11 +10,23 @@ summary at the end reads those instead of the whole recording.
 from __future__ import annotations
 
 import io
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.control.run_stats import RunStats
+from app.motion.drivers import JointState, JointStates
 from app.motion.samples import PHASES
+
+if TYPE_CHECKING:                    # types only
+    from app.kinematics import Robot
+
+__all__ = ["PHASES", "Recording", "recording_csv"]
+
+FloatArray = NDArray[np.float64]
+# One tick kept as sent: t_s, phase, the measured state, q_cmd, qd_cmd.
+_Tick = tuple[float, int, JointState, FloatArray, FloatArray]
 
 _BLOCK = 1000
 _FIELDS = ("q", "qd", "q_cmd", "qd_cmd", "tau_motor", "tau_interaction", "tau_patient")
@@ -28,20 +40,22 @@ class Recording:
     def __init__(self, capacity: int, dof: int):
         self.dof = dof
         self.power_off_t_s: float | None = None
-        self._pending: list[tuple] = []
+        self._pending: list[_Tick] = []
         self._blocks: list[dict[str, np.ndarray]] = []
         self._cache: dict[str, np.ndarray] | None = None
         self._stats = RunStats(dof)
         self.n = 0
 
-    def append(self, t_s: float, phase: int, state, q_cmd: np.ndarray, qd_cmd: np.ndarray):
+    def append(self, t_s: float, phase: int, state: JointState, q_cmd: FloatArray,
+               qd_cmd: FloatArray) -> None:
         self._pending.append((t_s, phase, state, q_cmd, qd_cmd))
         self.n += 1
         self._cache = None
         if len(self._pending) >= _BLOCK:
             self._stack()
 
-    def extend(self, phase: int, states, q_cmd: np.ndarray, qd_cmd: np.ndarray) -> None:
+    def extend(self, phase: int, states: JointStates, q_cmd: FloatArray,
+               qd_cmd: FloatArray) -> None:
         """Record a block of ticks at once: :class:`JointStates` and the set-points sent after
         each ((n, dof)); the arrays are kept as they are (the caller hands them over)."""
         if states.n == 0:
@@ -106,7 +120,7 @@ class Recording:
             return self._arrays()[name]
         raise AttributeError(name)
 
-    def last_command(self) -> tuple[np.ndarray, np.ndarray] | None:
+    def last_command(self) -> tuple[FloatArray, FloatArray] | None:
         """The latest (q_cmd, qd_cmd), without stacking."""
         if self._pending:
             return self._pending[-1][3], self._pending[-1][4]
@@ -115,20 +129,22 @@ class Recording:
             return arrays["q_cmd"][-1], arrays["qd_cmd"][-1]
         return None
 
-    def last_q(self) -> np.ndarray | None:
+    def last_q(self) -> FloatArray | None:
         """The latest measured q (dof,), without stacking; None before the first sample."""
         if self._pending:
             return self._pending[-1][2].q
         if self._blocks:
-            return self._blocks[-1]["q"][-1]
+            q: FloatArray = self._blocks[-1]["q"][-1]
+            return q
         return None
 
-    def tracking_error(self) -> np.ndarray:
+    def tracking_error(self) -> FloatArray:
         """q_cmd - q (n, dof) [rad]."""
-        return self.q_cmd - self.q
+        error: FloatArray = self.q_cmd - self.q
+        return error
 
 
-def recording_csv(recording: Recording, robot) -> str:
+def recording_csv(recording: Recording, robot: Robot) -> str:
     """One row per recorded sample: ``t_s``, ``phase``, then per joint ``q_deg.<joint>``,
     ``q_cmd_deg.<joint>``, ``anatomical_deg.<joint>`` (of the measured q) and
     ``tau_interaction_nm.<joint>`` (CONTRACT.md)."""

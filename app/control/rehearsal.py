@@ -7,20 +7,37 @@ console "dies" (fault injection). Everything else is the real controller and sup
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.control.braking import BackOff
-from app.control.controller import BLOCK_TICKS, Controller, Heartbeat, Motion, MotionRefused
+from app.control.controller import BLOCK_TICKS, Controller, Heartbeat, Motion
+from app.control.motion_source import PlannedMotion
+from app.control.schedule import Schedule
 from app.control.summary import run_summary
+from app.exceptions import MotionRefused
 from app.metrics.work import work_summary
+from app.motion.drivers import Driver
+from app.motion.samples import Sample
 from app.safety import SafetyLimits, Supervisor
 
+if TYPE_CHECKING:                    # types only
+    from app.kinematics import Robot
 
-def rehearse(driver, robot, limits: SafetyLimits, motion: Motion, *,
-             console_lost_at_s: float = np.inf, torque_limits_nm=None, arm_weight=None,
+FloatArray = NDArray[np.float64]
+
+
+def rehearse(driver: Driver, robot: Robot, limits: SafetyLimits,
+             motion: Motion | PlannedMotion, *, console_lost_at_s: float = np.inf,
+             torque_limits_nm: ArrayLike | None = None,
+             arm_weight: Callable[[np.ndarray], np.ndarray] | None = None,
              block_ticks: int = BLOCK_TICKS, stop_at_s: float | None = None,
-             back_off: BackOff | None = None, publish=None, publish_every: int = 10,
-             interaction=None, on_tick=None) -> dict:
+             back_off: BackOff | None = None, publish: Callable[[Sample], None] | None = None,
+             publish_every: int = 10, interaction: Schedule | None = None,
+             on_tick: Callable[[int, float], None] | None = None) -> dict[str, Any]:
     """Run ``motion`` on ``driver`` (enabled) under a fresh supervisor; the run summary, with
     ``realtime_factor`` (motion time / wall time) and the recording under ``"recording"``.
     ``arm_weight``: the supervisor's model of the arm's weight (its limit is then on the
@@ -59,7 +76,7 @@ class _ConsoleInTheLoop(Heartbeat):
     """The console is this loop: it beats every tick, on the driver's clock (virtual time for a
     fast twin), until ``lost_at_s``; from then on the beat's age grows."""
 
-    def __init__(self, driver, lost_at_s: float):
+    def __init__(self, driver: Driver, lost_at_s: float):
         self._driver, self._lost_at_s = driver, lost_at_s
 
     def beat(self) -> None:
@@ -68,5 +85,5 @@ class _ConsoleInTheLoop(Heartbeat):
     def age_s(self) -> float:
         return float(self.ages_s(np.array((self._driver.read().t_s,)))[0])
 
-    def ages_s(self, t_s: np.ndarray) -> np.ndarray:
+    def ages_s(self, t_s: FloatArray) -> FloatArray:
         return np.where(t_s < self._lost_at_s, 0.0, t_s - self._lost_at_s)

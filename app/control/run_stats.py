@@ -13,6 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 from numba import types
+from numpy.typing import NDArray
 
 from app.motion.samples import PHASES
 
@@ -23,18 +24,21 @@ _SIG = types.void(types.int8[::1], _f8[:, :], _f8[:, :], _f8[:, :], _f8[:, :], _
 
 
 @numba.njit(cache=True)
-def _larger(m, v):                                    # pragma: no cover - compiled
+def _larger(m: float, v: float) -> float:            # pragma: no cover - compiled
     return v if (v > m or v != v) else m             # NaN wins, as in numpy's max
 
 
 @numba.njit(cache=True)
-def _smaller(m, v):                                   # pragma: no cover - compiled
+def _smaller(m: float, v: float) -> float:           # pragma: no cover - compiled
     return v if (v < m or v != v) else m
 
 
 @numba.njit(_SIG, cache=True)
-def _fold(phase, q, qd, q_cmd, tau_motor, tau_interaction, motion, stop, acc,
-          counts):                                    # pragma: no cover - compiled
+def _fold(phase: NDArray[np.int8], q: NDArray[np.float64], qd: NDArray[np.float64],
+          q_cmd: NDArray[np.float64], tau_motor: NDArray[np.float64],
+          tau_interaction: NDArray[np.float64], motion: int, stop: int,
+          acc: NDArray[np.float64],
+          counts: NDArray[np.int64]) -> None:        # pragma: no cover - compiled
     # acc rows: q min, q max, |qd| max, |tau_motor| max, |tau_interaction| max,
     # tracking error (q_cmd - q) sum of squares and |.| max over the motion phase
     for i in range(q.shape[0]):
@@ -79,10 +83,12 @@ class RunStats:
             self.t_first_s = float(t_s[0])
         self.t_last_s = float(t_s[-1])
         self.samples += len(t_s)
-        _fold(np.ascontiguousarray(block["phase"], dtype=np.int8),
-              *(np.asarray(block[k], dtype=float)
-                for k in ("q", "qd", "q_cmd", "tau_motor", "tau_interaction")),
-              _MOTION, _STOP, self._acc, self._counts)
+        phase = np.ascontiguousarray(block["phase"], dtype=np.int8)
+        q, qd, q_cmd, tau_motor, tau_interaction = (
+            np.asarray(block[k], dtype=float)
+            for k in ("q", "qd", "q_cmd", "tau_motor", "tau_interaction"))
+        _fold(phase, q, qd, q_cmd, tau_motor, tau_interaction, _MOTION, _STOP, self._acc,
+              self._counts)
 
     q_min = property(lambda self: self._acc[0].copy())
     q_max = property(lambda self: self._acc[1].copy())

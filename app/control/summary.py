@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.control.braking import REST_SPEED
 from app.control.controller import RunResult
 from app.control.recording import PHASES
 
+if TYPE_CHECKING:                    # types only
+    from app.kinematics import Robot
 
-def run_summary(result: RunResult, robot, *, torque_limits_nm: np.ndarray | None = None) -> dict:
+
+def run_summary(result: RunResult, robot: Robot, *,
+                torque_limits_nm: ArrayLike | None = None) -> dict[str, Any]:
     """status, stop reason, tracking error (motion phase) [deg], ROM reached [anatomical deg],
     peak speed [deg/s], peak motor / interaction torque [N·m], duration and samples. Read from
     the recording's running statistics (:meth:`Recording.stats`), not its arrays."""
@@ -55,14 +61,14 @@ def run_summary(result: RunResult, robot, *, torque_limits_nm: np.ndarray | None
     return summary
 
 
-def _by_joint(robot, values) -> dict:
+def _by_joint(robot: Robot, values: NDArray[np.float64] | None) -> dict[str, float | None]:
     if values is None:
         return {}
     return {name: (None if not math.isfinite(v) else float(v))
             for name, v in zip(robot.joint_names, values)}
 
 
-def stop_summary(result: RunResult) -> dict:
+def stop_summary(result: RunResult) -> dict[str, Any]:
     """The stop, measured on the recorded samples: ``stop_time_s`` from the tick that saw the
     request (or the trip) to the first sample from which every joint's measured speed stays at
     most REST_SPEED (None: the arm never came to rest, e.g. power removed while moving);
@@ -72,7 +78,7 @@ def stop_summary(result: RunResult) -> dict:
     stopping = np.zeros(0, int)
     if rec.stats().stop_samples:            # else the recording's arrays are not stacked
         stopping = np.flatnonzero(rec.phase == PHASES.index("stop"))
-    out = {"stop_time_s": None, "stop_distance_deg": None, "emergency_stop": result.emergency,
+    out: dict[str, Any] = {"stop_time_s": None, "stop_distance_deg": None, "emergency_stop": result.emergency,
            "power_off_t_s": rec.power_off_t_s,
            "escalation": None if result.escalation is None else {
                "kind": result.escalation.kind, "t_s": result.escalation.t_s,

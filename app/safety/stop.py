@@ -15,11 +15,12 @@ class StopMotion(NamedTuple):
 
 
 def decelerate_to_hold(q0: np.ndarray, qd0: np.ndarray, *, q_lo: np.ndarray, q_hi: np.ndarray,
-                       decel: np.ndarray, emergency_decel: float, period_s: float) -> StopMotion:
+                       decel: np.ndarray, emergency_decel: np.ndarray | float,
+                       period_s: float) -> StopMotion:
     """From set-point (q0, qd0), brake each joint at ``decel`` [rad/s²] to rest, then hold.
 
     A joint whose braking distance would cross its limit brakes harder, just enough to stop at
-    the limit, up to ``emergency_decel``; beyond that it stops at once (the servo holds q0).
+    the limit, up to ``emergency_decel`` (per joint, or one for all); beyond that it stops at once (the servo holds q0).
     The motion is monotone per joint, so it never overshoots its resting point. Returns at least
     one row: the final hold.
     """
