@@ -60,9 +60,11 @@ _R = TypeVar("_R", bound=EnvelopeRobot)
 _R_contra = TypeVar("_R_contra", bound=EnvelopeRobot, contravariant=True)
 
 
-class EnvelopeRom(Protocol[_R_contra]):
-    """What :meth:`MotionEnvelope.for_rom` reads of a ROM profile on a robot of type
-    ``_R_contra`` (an :class:`app.trajectory.RomProfile`, two layers above)."""
+class RomRanges(Protocol):
+    """A ROM profile's ranges and caps (an :class:`app.trajectory.RomProfile`, two layers
+    above): anatomical ``lo``, ``hi`` (dof,) [rad], ``max_velocity`` [rad/s],
+    ``max_acceleration`` [rad/s²], the humerus twist range [rad]. The safety's limits read it
+    too."""
 
     @property
     def lo(self) -> ArrayLike: ...
@@ -76,6 +78,12 @@ class EnvelopeRom(Protocol[_R_contra]):
     def twist_lo(self) -> float: ...
     @property
     def twist_hi(self) -> float: ...
+
+
+class EnvelopeRom(RomRanges, Protocol[_R_contra]):
+    """What :meth:`MotionEnvelope.for_rom` reads of a ROM profile on a robot of type
+    ``_R_contra``: its ranges, and them in joint coordinates."""
+
     def q_bounds(self, robot: _R_contra) -> FloatArray: ...
 
 

@@ -10,7 +10,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from app.envelope import MotionEnvelope
-from app.envelope.checker import anatomical_mapping
+from app.envelope.checker import RomRanges, anatomical_mapping
 from app.exceptions import InvalidInput
 from app.safety.interaction import interaction_limits_nm
 
@@ -184,22 +184,9 @@ class LimitedRobot(Protocol):
     def anatomical_from_q(self, q: np.ndarray) -> np.ndarray: ...
 
 
-class LimitedRom(Protocol):
-    """What :func:`limits_for` reads of a ROM profile (an :class:`app.trajectory.RomProfile`,
-    a layer above)."""
-
-    @property
-    def lo(self) -> np.ndarray: ...
-    @property
-    def hi(self) -> np.ndarray: ...
-    @property
-    def max_velocity(self) -> float: ...
-    @property
-    def max_acceleration(self) -> float: ...
-    @property
-    def twist_lo(self) -> float: ...
-    @property
-    def twist_hi(self) -> float: ...
+# What limits_for reads of a ROM profile (an app.trajectory.RomProfile, a layer above): the
+# ranges and caps the envelope describes.
+LimitedRom = RomRanges
 
 
 def limits_for(robot: LimitedRobot, rom: LimitedRom, *,
