@@ -14,7 +14,14 @@ which decides from the same sample as the tick-by-tick loop did. Decisions that 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:                    # the schedule imports this module
+    from app.interaction.progress import Progress, Snapshot
+    from app.interaction.schedule import InteractionSchedule, Level
 
 
 class Point(NamedTuple):
@@ -24,8 +31,8 @@ class Point(NamedTuple):
 
     offset: int
     p: int
-    progress: tuple
-    level: tuple
+    progress: Snapshot
+    level: Level
     reads_lag: bool
     lagging: bool
 
@@ -34,11 +41,12 @@ class Ahead:
     """The decisions ``points`` of one window, of ``progress`` (its
     :class:`app.interaction.progress.Progress`) in ``schedule``."""
 
-    def __init__(self, points: list[Point], progress, schedule):
+    def __init__(self, points: list[Point], progress: Progress, schedule: InteractionSchedule):
         self.points, self.progress, self.schedule = points, progress, schedule
         self.cut: int | None = None          # the window's tick where a decision was wrong
 
-    def stands(self, first: int, q_block, q_before) -> int:
+    def stands(self, first: int, q_block: NDArray[np.float64],
+               q_before: NDArray[np.float64] | None) -> int:
         """Of the ticks ``first``..``first + n - 1`` a block ran (measured q (n, dof); the
         sample before the block ``q_before``), how many stand: all, or up to the first
         decision made ahead that the measured samples contradict (the progress is then back

@@ -11,17 +11,27 @@ in (the arm was not allowed there): a reached bound within ``AT_WALL_DEG`` of a 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from app.exceptions import InvalidInput
 from app.interaction.motion_samples import motion_samples
+
+if TYPE_CHECKING:                    # types only
+    from app.control.recording import Recording
+    from app.kinematics import Robot
+    from app.motion.samples import SampleBlock
+    from app.trajectory import RomProfile
 
 KINDS = ("active", "passive")
 MIN_MOVED_DEG = 2.0
 AT_WALL_DEG = 1.0
 
 
-def reached_range(source, robot) -> dict[str, tuple[float, float]]:
+def reached_range(source: Recording | SampleBlock,
+                  robot: Robot) -> dict[str, tuple[float, float]]:
     """Per joint, the measured anatomical range [deg] of the motion phase of ``source`` (a
     recording or a session's stored samples, :func:`motion_samples`)."""
     q = motion_samples(source).q
@@ -32,7 +42,8 @@ def reached_range(source, robot) -> dict[str, tuple[float, float]]:
             zip(robot.joint_names, angles.min(axis=0), angles.max(axis=0))}
 
 
-def rom_proposal(recording, robot, rom, *, kind: str) -> dict:
+def rom_proposal(recording: Recording | SampleBlock, robot: Robot, rom: RomProfile, *,
+                 kind: str) -> dict[str, Any]:
     """The proposed ROM version from a transparent-mode ``recording`` on ``robot`` within the
     RomProfile ``rom`` it ran in: ``{"kind", "rom": <the PUT /rom document>, "joints": {id:
     {"reached_min_deg", "reached_max_deg", "assessed", "at_wall"}}}``."""
@@ -41,7 +52,8 @@ def rom_proposal(recording, robot, rom, *, kind: str) -> dict:
     return proposal_from_reached(reached_range(recording, robot), robot, rom, kind=kind)
 
 
-def proposal_from_reached(reached: dict, robot, rom, *, kind: str) -> dict:
+def proposal_from_reached(reached: Mapping[str, tuple[float, float]], robot: Robot,
+                          rom: RomProfile, *, kind: str) -> dict[str, Any]:
     """:func:`rom_proposal` from the ranges reached per joint ``{joint: (min_deg, max_deg)}``
     (anatomical); a joint left out was not assessed and keeps its range."""
     if kind not in KINDS:
@@ -55,7 +67,7 @@ def proposal_from_reached(reached: dict, robot, rom, *, kind: str) -> dict:
     device = np.degrees(robot.anatomical_from_q(robot.q_limits))
     device_lo, device_hi = device.min(axis=0), device.max(axis=0)
     document = rom.to_document()
-    joints = {}
+    joints: dict[str, dict[str, float | bool | None]] = {}
     for j, name in enumerate(robot.joint_names):
         if name not in reached:
             joints[name] = {"reached_min_deg": None, "reached_max_deg": None,

@@ -20,12 +20,18 @@ of the tracking error; the ROM walls (``wall_ramp_deg``) stand before its protec
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.exceptions import InvalidInput
 from app.motion.samples import MODES
+
+if TYPE_CHECKING:                    # types only
+    from app.safety import SafetyLimits, Supervisor
 
 FULL_ASSIST_ERROR_RAD = math.radians(10.0)   # full stiffness: the torque limit at this error
 _DAMPING_RATIO = 0.7
@@ -48,7 +54,7 @@ class ModeSettings:
     wall_ramp_deg: float = 1.5
     power_max_w: float = 15.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise InvalidInput("mode", self.mode, "one of " + ", ".join(MODES))
         ranges = {"assist_max": (0.0, 1.0), "assist_initial": (0.0, 1.0),
@@ -67,7 +73,7 @@ class ModeSettings:
                                f"at most assist_max ({self.assist_max:g})")
 
     @classmethod
-    def from_dict(cls, data: dict | None) -> ModeSettings:
+    def from_dict(cls, data: Mapping[str, Any] | None) -> ModeSettings:
         """From a stored or posted mapping; an unknown key is refused naming it."""
         data = dict(data or {})
         known = {f.name for f in fields(cls)}
@@ -77,21 +83,21 @@ class ModeSettings:
                                    "one of " + ", ".join(sorted(known)))
         return cls(**data)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @property
     def interactive(self) -> bool:
         return self.mode != "passive"
 
-    def supervise(self, supervisor) -> None:
+    def supervise(self, supervisor: Supervisor) -> None:
         """Set ``supervisor`` (an :class:`app.safety.Supervisor`) to this mode: in assist the
         robot may carry the arm's whole weight, in transparent and resist ``weight_support``
         of it."""
         supervisor.set_mode(self.mode, power_max_w=self.power_max_w,
                             weight_share=1.0 if self.mode == "assist" else self.weight_support)
 
-    def check_resistance(self, limits, joint_names) -> None:
+    def check_resistance(self, limits: SafetyLimits, joint_names: Sequence[str]) -> None:
         """Resist mode: the viscous resistance at the velocity cap, plus the elastic one across
         the range, within the supervisor's resistance limit at every joint."""
         if self.mode != "resist":
@@ -108,11 +114,14 @@ class ModeSettings:
                                f"{worst[j]:.2f} N·m)")
 
 
-def full_stiffness(torque_limit_nm: np.ndarray) -> np.ndarray:
+def full_stiffness(torque_limit_nm: ArrayLike) -> NDArray[np.float64]:
     """Each joint's stiffness at full assistance [N·m/rad]: its torque limit at 10° of error."""
-    return np.asarray(torque_limit_nm, float) / FULL_ASSIST_ERROR_RAD
+    stiffness: NDArray[np.float64] = np.asarray(torque_limit_nm, float) / FULL_ASSIST_ERROR_RAD
+    return stiffness
 
 
-def damping_for(stiffness: np.ndarray, inertia_kg_m2: np.ndarray) -> np.ndarray:
+def damping_for(stiffness: ArrayLike, inertia_kg_m2: ArrayLike) -> NDArray[np.float64]:
     """A damping [N·m·s/rad] of ratio 0.7 for the stiffness on the joint's inertia."""
-    return 2.0 * _DAMPING_RATIO * np.sqrt(np.asarray(stiffness) * np.asarray(inertia_kg_m2))
+    damping: NDArray[np.float64] = 2.0 * _DAMPING_RATIO * np.sqrt(
+        np.asarray(stiffness) * np.asarray(inertia_kg_m2))
+    return damping

@@ -3,11 +3,15 @@ what the ROM assessment and teaching by demonstration read."""
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.motion.samples import PHASES, SampleBlock
+
+if TYPE_CHECKING:                    # types only
+    from app.control.recording import Recording
 
 _MOTION = PHASES.index("motion")
 
@@ -15,11 +19,11 @@ _MOTION = PHASES.index("motion")
 class MotionSamples(NamedTuple):
     """t_s (n,) [s] and the measured q (n, dof) [rad] of the motion phase."""
 
-    t_s: np.ndarray
-    q: np.ndarray
+    t_s: NDArray[np.float64]
+    q: NDArray[np.float64]
 
 
-def motion_samples(source) -> MotionSamples:
+def motion_samples(source: Recording | SampleBlock) -> MotionSamples:
     """The motion phase of ``source``: an :class:`app.control.recording.Recording` or a stored
     :class:`SampleBlock` (``app.storage.samples.read_samples``)."""
     if isinstance(source, SampleBlock):

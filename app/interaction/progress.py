@@ -38,7 +38,17 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:                    # types only
+    from app.control.controller import Motion
+
+FloatArray = NDArray[np.float64]
+# A progress's state (travelled, rate, waited, ramped), to restore a decision made ahead.
+Snapshot = tuple[float, float, int, int]
 
 DECISION_S = 0.02           # 50 decisions a second: well inside the patient's 200 ms reaction
 COMPLETION_RAMP_S = 0.5
@@ -53,9 +63,9 @@ class Step(NamedTuple):
     set-points a tick) and its change a tick ``rate_change``; ``full``: the robot completes
     the repetition at full assistance (ramped in while the reference holds)."""
 
-    index: np.ndarray
-    rate: np.ndarray
-    rate_change: np.ndarray
+    index: NDArray[np.intp]  # type: ignore[assignment]  # the field shadows tuple.index
+    rate: FloatArray
+    rate_change: FloatArray
     full: bool = False
 
 
@@ -65,9 +75,10 @@ class Progress:
     repetition's budget of holding decisions (0: the clock); ``band_rad``: the tracking band;
     ``rate``: the rate it starts at (the previous repetition's)."""
 
-    def __init__(self, motion, start: int, end: int, *, wait_ticks: int, band_rad: float,
-                 decision_ticks: int, ramp_ticks: int, rate_ramp_ticks: int,
-                 lookback_ticks: int, period_s: float, qdd_max=None, rate: float = 1.0):
+    def __init__(self, motion: Motion, start: int, end: int, *, wait_ticks: int,
+                 band_rad: float, decision_ticks: int, ramp_ticks: int, rate_ramp_ticks: int,
+                 lookback_ticks: int, period_s: float, qdd_max: ArrayLike | None = None,
+                 rate: float = 1.0):
         self.q_plan, self.start, self.end = motion.q, start, end
         self._qd, self._qdd, self._period = motion.qd, motion.qdd, period_s
         self._qdd_max = None if qdd_max is None else _ACCELERATION_USE * np.asarray(qdd_max)
@@ -80,8 +91,8 @@ class Progress:
         self._rate_step = 1.0 / rate_ramp_ticks
 
     @classmethod
-    def for_repetition(cls, motion, start: int, end: int, *, wait_max_s: float,
-                       band_deg: float, period_s: float, qdd_max=None,
+    def for_repetition(cls, motion: Motion, start: int, end: int, *, wait_max_s: float,
+                       band_deg: float, period_s: float, qdd_max: ArrayLike | None = None,
                        rate: float = 1.0) -> Progress:
         """``motion``: q, qd, qdd (n, dof) at ``period_s``; ``qdd_max`` (dof,) [rad/s²]: the
         commanded acceleration cap the rate's changes keep within (None: no cap)."""
@@ -111,10 +122,10 @@ class Progress:
         """Whether the next decision reads the patient's lag (the reference may wait)."""
         return self._wait_ticks > 0 and not self.completing
 
-    def snapshot(self) -> tuple:
+    def snapshot(self) -> Snapshot:
         return (self.travelled, self.rate, self.waited, self.ramped)
 
-    def restore(self, snapshot: tuple) -> None:
+    def restore(self, snapshot: Snapshot) -> None:
         self.travelled, self.rate, self.waited, self.ramped = snapshot
 
     def next_step(self, lagging: bool, chunk: int) -> Step:
@@ -154,7 +165,8 @@ class Progress:
         self.rate = float(rate[-1]) if k else self.rate
         return Step(index, rate, change, full)
 
-    def _ramp_rate(self, target: float, k: int):
+    def _ramp_rate(self, target: float, k: int
+                   ) -> tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray]:
         """k ticks of the rate moving to ``target`` by at most ``1 / RATE_RAMP_S`` a second,
         and less where the change's acceleration ``ṙ · plan.qd`` with ``r² · plan.qdd`` would
         pass the cap (ṙ = 0 always fits: the plan is within it)."""
@@ -178,12 +190,14 @@ class Progress:
         moving = np.abs(qd) > 1e-12
         if not moving.any():
             return want
-        room_hi, room_lo = self._qdd_max - base, -self._qdd_max - base
+        cap = self._qdd_max
+        assert cap is not None, "_ramp_rate asks only with a cap"
+        room_hi, room_lo = cap - base, -cap - base
         bounds = np.stack((room_lo[moving] / qd[moving], room_hi[moving] / qd[moving]))
         lo, hi = bounds.min(axis=0).max(), bounds.max(axis=0).min()
         return float(np.clip(want, min(lo, 0.0), max(hi, 0.0)))
 
-    def lagging(self, q_measured: np.ndarray, p: int | None = None) -> bool:
+    def lagging(self, q_measured: FloatArray, p: int | None = None) -> bool:
         """Whether the patient at ``q_measured`` (dof,) lags the reference at path index ``p``
         (default the current one)."""
         p = self.p if p is None else p

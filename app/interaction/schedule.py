@@ -12,15 +12,24 @@ as its blocks runs exactly the tick-by-tick run.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from typing import NamedTuple
+from collections.abc import Callable, Iterable, Iterator
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.interaction.modes import ModeSettings, damping_for, full_stiffness
 from app.interaction.ahead import Ahead, Point
 from app.interaction.progress import COMPLETION_RAMP_S, Progress, Step
 from app.motion.interaction import InteractionCommand
+
+if TYPE_CHECKING:                    # types only: the run-time imports stay as they were
+    from app.control.controller import Motion
+    from app.control.recording import Recording
+
+FloatArray = NDArray[np.float64]
+# The assistance's ramp: from (dof,), to (dof,), from which motion tick.
+Level = tuple[FloatArray, FloatArray, int]
 
 # The position servo carried the arm's weight before the motion phase; in assist the command
 # hands that weight over to the patient and the assistance over this time, so a weak arm
@@ -36,9 +45,9 @@ class Window(NamedTuple):
     """A stretch of the motion phase: the reference set-points q, qd, qdd ((k, dof) [rad,
     rad/s, rad/s²]) and the interaction command sent with them (each field (k, dof))."""
 
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
     command: InteractionCommand
     ahead: Ahead | None = None
 
@@ -46,7 +55,7 @@ class Window(NamedTuple):
         """The ticks of the window that ran: all, unless a decision made ahead was wrong."""
         return len(self.q) if self.ahead is None or self.ahead.cut is None else self.ahead.cut
 
-    def stands(self, first: int, q_block: np.ndarray, q_before) -> int:
+    def stands(self, first: int, q_block: FloatArray, q_before: FloatArray | None) -> int:
         """How many of the ticks from ``first`` that a block ran (its measured q (n, dof); the
         sample before it ``q_before``) stand (:meth:`app.interaction.ahead.Ahead.stands`)."""
         return len(q_block) if self.ahead is None else self.ahead.stands(first, q_block,
@@ -62,8 +71,10 @@ class InteractionSchedule:
     [rad/s²]: the supervisor's commanded acceleration cap, which a waiting reference's changes
     of rate keep within."""
 
-    def __init__(self, settings: ModeSettings, motion, *, boundaries, torque_limit_nm,
-                 inertia_kg_m2, arm_weight, period_s: float, assistance=None, qdd_max=None):
+    def __init__(self, settings: ModeSettings, motion: Motion, *, boundaries: Iterable[int],
+                 torque_limit_nm: ArrayLike, inertia_kg_m2: ArrayLike,
+                 arm_weight: Callable[[FloatArray], FloatArray], period_s: float,
+                 assistance: ArrayLike | None = None, qdd_max: ArrayLike | None = None):
         if not settings.interactive:
             raise ValueError("a schedule is for an interaction mode")
         self.settings, self.motion, self.period_s = settings, motion, float(period_s)
@@ -75,12 +86,13 @@ class InteractionSchedule:
         level = settings.assist_initial if assistance is None else assistance
         self.assistance = np.clip(np.broadcast_to(np.asarray(level, float), (dof,)), 0.0,
                                   settings.assist_max).copy()
-        self.history: list[dict] = []
+        # one JSON object a repetition: tick, assistance, tracking, duration, waits
+        self.history: list[dict[str, Any]] = []
         self._start_pose = motion.q[0].copy()
         self._full = np.ones(dof)
         self._waits = settings.mode == "assist" and settings.wait_max_s > 0
         self._ramp_ticks = max(1, round(LEVEL_RAMP_S / period_s))
-        self._level = (self.assistance, self.assistance, 0)     # from, to, from which tick
+        self._level: Level = (self.assistance, self.assistance, 0)     # from, to, from which tick
         ticks = max(1, round(HANDOVER_S / period_s))
         # only assist hands over: in transparent and resist the patient carries the arm
         # from the start (a patient who cannot is stopped by the supervisor as it sags)
@@ -92,7 +104,7 @@ class InteractionSchedule:
         """The first boundary after plan tick ``tick`` (the motion's length when none)."""
         return next((b for b in self.boundaries if b > tick), len(self.motion.q))
 
-    def begin_repetition(self, tick: int, q_cmd: np.ndarray, q: np.ndarray) -> None:
+    def begin_repetition(self, tick: int, q_cmd: FloatArray, q: FloatArray) -> None:
         """Repetition starting at plan tick ``tick``; q_cmd, q ((m, dof) [rad]): the previous
         repetition's recorded reference and measured angles (empty for the first). At the
         motion's end (``tick`` = its length) it only adapts: :attr:`assistance` is then the
@@ -110,7 +122,8 @@ class InteractionSchedule:
                                  "tracking_rms_deg": None, "duration_s": None,
                                  "waited_s": 0.0, "completed_by_robot": False})
 
-    def windows(self, recording, *, ahead_ticks: int | None = None) -> Iterator[Window]:
+    def windows(self, recording: Recording, *,
+                ahead_ticks: int | None = None) -> Iterator[Window]:
         """The motion phase's windows, each made when asked for, from the samples ``recording``
         (:class:`app.control.recording.Recording`) holds by then; repetitions begin (and the
         assistance adapts) as the reference reaches them, and once more at the end.
@@ -143,13 +156,17 @@ class InteractionSchedule:
             last["completed_by_robot"] = progress.completing
         self.begin_repetition(n, recording.q_cmd[rows:], recording.q[rows:])
 
-    def _decide(self, progress: Progress, q_last, tick: int, ahead_ticks: int | None):
+    def _decide(self, progress: Progress, q_last: FloatArray | None, tick: int,
+                ahead_ticks: int | None) -> Window:
         """The next window from motion tick ``tick``: one decision from ``q_last`` (the last
         measured pose, None: none yet), or with ``ahead_ticks`` as many as fit, each assuming
         the patient lags as at the first."""
         lagging = bool(progress.reads_lag and q_last is not None
                        and progress.lagging(q_last))
-        points, steps, levels, offset = [], [], [], 0
+        points: list[Point] = []
+        steps: list[Step] = []
+        levels: list[FloatArray] = []
+        offset = 0
         limit = CHUNK_TICKS if ahead_ticks is None else ahead_ticks
         while not progress.done and offset < limit:
             points.append(Point(offset, progress.p, progress.snapshot(), self._level,
@@ -163,11 +180,12 @@ class InteractionSchedule:
             if ahead_ticks is None:
                 break
         step = steps[0] if len(steps) == 1 else Step(
-            *(np.concatenate(parts) for parts in zip(*(s[:3] for s in steps))))
+            np.concatenate([s.index for s in steps]), np.concatenate([s.rate for s in steps]),
+            np.concatenate([s.rate_change for s in steps]))
         level = levels[0] if len(levels) == 1 else np.concatenate(levels)
         return self._window(step, tick, level)._replace(ahead=Ahead(points, progress, self))
 
-    def _window(self, step, tick: int, levels: np.ndarray) -> Window:
+    def _window(self, step: Step, tick: int, levels: FloatArray) -> Window:
         """The window of ``step`` (:class:`app.interaction.progress.Step`) from motion tick
         ``tick`` at the assistance ``levels`` (k, dof): planned rows, at the rate's scaled
         velocity and acceleration."""
@@ -181,17 +199,19 @@ class InteractionSchedule:
             qd, qdd = rate * qd_plan, rate ** 2 * m.qdd[index] + change * qd_plan
         return Window(q, qd, qdd, self._command(q, qd, tick, k, levels))
 
-    def _level_to(self, level: np.ndarray, tick: int) -> None:
+    def _level_to(self, level: FloatArray, tick: int) -> None:
         """Ramp the assistance from where it is at ``tick`` to ``level`` (dof,)."""
         self._level = (self._levels(tick, 1)[0], level, tick)
 
-    def _levels(self, tick: int, k: int) -> np.ndarray:
+    def _levels(self, tick: int, k: int) -> FloatArray:
         """The assistance at motion ticks tick..tick+k-1 (k, dof)."""
         before, after, since = self._level
         share = np.clip((tick - since + 1 + np.arange(k)) / self._ramp_ticks, 0.0, 1.0)
-        return before + (after - before) * share[:, None]
+        levels: FloatArray = before + (after - before) * share[:, None]
+        return levels
 
-    def _command(self, q, qd, tick: int, k: int, level) -> InteractionCommand:
+    def _command(self, q: FloatArray, qd: FloatArray, tick: int, k: int,
+                 level: FloatArray) -> InteractionCommand:
         """The interaction rows for reference rows q, qd ((k, dof)) at motion ticks
         tick..tick+k-1; ``level``: the assistance, (dof,) or (k, dof)."""
         s, dof = self.settings, q.shape[1]

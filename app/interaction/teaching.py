@@ -10,15 +10,22 @@ importer does with measurement noise.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.exceptions import InvalidInput
 from app.mocap.keyframe_extraction import (DEFAULT_TOLERANCE_DEG, exercise_from_keyframes,
                                            extract_keyframes)
 from app.interaction.motion_samples import motion_samples
 from app.trajectory import plan_exercise
+
+if TYPE_CHECKING:                    # types only
+    from app.control.recording import Recording
+    from app.kinematics import Robot
+    from app.motion.samples import SampleBlock
+    from app.trajectory import RomProfile
 
 _WALL_MARGIN_DEG = 2.0
 
@@ -27,13 +34,14 @@ class Demonstration(NamedTuple):
     """keyframes (the stored form: name, t_s, stop, posture_deg), the captured series
     ``{"t_s", "anatomical_deg"}``, the template and its plan within the ROM."""
 
-    keyframes: list[dict]
-    captured: dict
+    keyframes: list[dict[str, Any]]      # JSON objects of mixed values
+    captured: dict[str, list[Any]]       # t_s (n,) and anatomical_deg (n, dof) as lists
     template: object
     plan: object
 
 
-def exercise_from_demonstration(recording, robot, rom, *, name: str = "demonstrated",
+def exercise_from_demonstration(recording: Recording | SampleBlock, robot: Robot,
+                                rom: RomProfile, *, name: str = "demonstrated",
                                 rate_hz: float = 100.0,
                                 tolerance_deg: float = DEFAULT_TOLERANCE_DEG) -> Demonstration:
     """The demonstrated motion in ``recording`` (a dry run's recording or a session's stored
@@ -44,7 +52,8 @@ def exercise_from_demonstration(recording, robot, rom, *, name: str = "demonstra
                                 tolerance_deg=tolerance_deg)
 
 
-def exercise_from_motion(t_s, q, robot, rom, *, name: str = "demonstrated",
+def exercise_from_motion(t_s: ArrayLike, q: ArrayLike, robot: Robot, rom: RomProfile, *,
+                         name: str = "demonstrated",
                          rate_hz: float = 100.0,
                          tolerance_deg: float = DEFAULT_TOLERANCE_DEG) -> Demonstration:
     """:func:`exercise_from_demonstration` from the measured motion itself: ``t_s`` (n,) [s]
