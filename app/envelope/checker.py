@@ -18,13 +18,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from collections.abc import Callable
-from typing import Protocol, TypeVar
 
 import numba
 import numpy as np
 from numba import types
 from numpy.typing import ArrayLike, NDArray
 
+from app.envelope.readers import AnatomicalRobot, EnvelopeRom, RobotT
 from app.exceptions import LimitViolation, RateLimitViolation, RomViolation, TwistViolation
 
 POSITION_TOL_RAD = 3e-9          # round-off of the planned polynomials, nothing more
@@ -36,55 +36,6 @@ _vec = types.float64[::1]
 _CHUNK = 64                      # rows the compiled search checks column by column at a time
 
 FloatArray = NDArray[np.float64]
-
-
-class AnatomicalRobot(Protocol):
-    """What :func:`anatomical_mapping` reads of a robot (an :class:`app.kinematics.Robot`, or
-    the safety's ``LimitedRobot``: both layers above, so described here)."""
-
-    @property
-    def dof(self) -> int: ...
-    def anatomical_from_q(self, q: FloatArray) -> FloatArray: ...
-
-
-class EnvelopeRobot(AnatomicalRobot, Protocol):
-    """What :meth:`MotionEnvelope.for_rom` reads of a robot."""
-
-    @property
-    def joint_names(self) -> tuple[str, ...]: ...
-    @property
-    def humerus_twist(self) -> Callable[[FloatArray], FloatArray]: ...
-
-
-_R = TypeVar("_R", bound=EnvelopeRobot)
-_R_contra = TypeVar("_R_contra", bound=EnvelopeRobot, contravariant=True)
-
-
-class RomRanges(Protocol):
-    """A ROM profile's ranges and caps (an :class:`app.trajectory.RomProfile`, two layers
-    above): anatomical ``lo``, ``hi`` (dof,) [rad], ``max_velocity`` [rad/s],
-    ``max_acceleration`` [rad/s²], the humerus twist range [rad]. The safety's limits read it
-    too."""
-
-    @property
-    def lo(self) -> ArrayLike: ...
-    @property
-    def hi(self) -> ArrayLike: ...
-    @property
-    def max_velocity(self) -> float: ...
-    @property
-    def max_acceleration(self) -> float: ...
-    @property
-    def twist_lo(self) -> float: ...
-    @property
-    def twist_hi(self) -> float: ...
-
-
-class EnvelopeRom(RomRanges, Protocol[_R_contra]):
-    """What :meth:`MotionEnvelope.for_rom` reads of a ROM profile on a robot of type
-    ``_R_contra``: its ranges, and them in joint coordinates."""
-
-    def q_bounds(self, robot: _R_contra) -> FloatArray: ...
 
 
 @numba.njit(cache=True)
@@ -153,7 +104,7 @@ class MotionEnvelope:
     label: str = "ROM limits"
 
     @classmethod
-    def for_rom(cls, robot: _R, rom: EnvelopeRom[_R]) -> MotionEnvelope:
+    def for_rom(cls, robot: RobotT, rom: EnvelopeRom[RobotT]) -> MotionEnvelope:
         """The patient's ROM profile (within the device limits) on ``robot``."""
         q_lo, q_hi = rom.q_bounds(robot)
         return cls(robot.joint_names, q_lo, q_hi, np.full(robot.dof, rom.max_velocity),

@@ -10,7 +10,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from app.envelope import MotionEnvelope
-from app.envelope.checker import RomRanges, anatomical_mapping
+from app.envelope.checker import anatomical_mapping
+from app.envelope.readers import RomRanges
 from app.exceptions import InvalidInput
 from app.safety.interaction import interaction_limits_nm
 
