@@ -176,9 +176,14 @@ def _record_stop(request: Request, principal, action: str, **details) -> None:
 
 @router.get("/controller", response_model=ControllerOut, summary="The controller's state")
 async def controller_state(request: Request, db: Db, principal: Reader):
-    station = request.app.state.settings.station
-    references = [{k: row[k] for k in _REFERENCE_FIELDS}
-                  for row in reference_store.current_references(db, station=station)]
+    settings = request.app.state.settings
+    station = settings.station
+    # The stop path's state read: a console on the twin has no drives to reference and reads
+    # nothing from the database here (a query on the loop waited behind four sample downloads:
+    # 105 ms where the bound is 100); a CANopen console reads its station's few rows.
+    references = [] if settings.driver != "canopen" else [
+        {k: row[k] for k in _REFERENCE_FIELDS}
+        for row in reference_store.current_references(db, station=station)]
     return json_response({**_controller(request), "station": station,
                           "drive_references": references})
 
